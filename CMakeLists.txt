@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.20)
+project(cosim
+  VERSION 0.1.0
+  DESCRIPTION "DEM-SEM co-simulation for computational seismology and fracture mechanics"
+  LANGUAGES C CXX)  # C is needed by FindHDF5's try-compile
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(COSIM_NATIVE_ARCH "Compile with -march=native (turn off for portable binaries)" ON)
+option(COSIM_OPENMP "Use OpenMP threads in the solver kernels" ON)
+option(COSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(COSIM_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(COSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+# ---- dependencies (Debian 12 packages; see scripts/install_deps.sh) ----
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+if(COSIM_OPENMP)
+  find_package(OpenMP REQUIRED)
+endif()
+
+# ---- common compile settings, applied through an interface target ----
+add_library(cosim_options INTERFACE)
+add_library(cosim::options ALIAS cosim_options)
+target_compile_options(cosim_options INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>)
+if(COSIM_WARNINGS_AS_ERRORS)
+  target_compile_options(cosim_options INTERFACE -Werror)
+endif()
+if(COSIM_NATIVE_ARCH)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native COSIM_HAS_MARCH_NATIVE)
+  if(COSIM_HAS_MARCH_NATIVE)
+    target_compile_options(cosim_options INTERFACE $<$<CONFIG:Release,RelWithDebInfo>:-march=native>)
+  endif()
+endif()
+target_compile_options(cosim_options INTERFACE $<$<CONFIG:Release>:-O3>)
+if(COSIM_SANITIZE)
+  target_compile_options(cosim_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(cosim_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(COSIM_OPENMP)
+  target_link_libraries(cosim_options INTERFACE OpenMP::OpenMP_CXX)
+  target_compile_definitions(cosim_options INTERFACE COSIM_HAVE_OPENMP=1)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(sem_solver)
+
+if(COSIM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,19 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# One test executable per source folder; tests mirror the source tree (tests/<folder>/test_*.cpp).
+function(cosim_add_test_folder folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/test_*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  set(target test_${folder})
+  add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp ${sources})
+  target_link_libraries(${target} PRIVATE ${ARGN} Catch2::Catch2)
+  target_compile_definitions(${target} PRIVATE
+    COSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" COSIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  catch_discover_tests(${target} PROPERTIES TIMEOUT 900)
+endfunction()
+
+cosim_add_test_folder(common cosim::common)
+cosim_add_test_folder(sem_solver cosim::sem)
