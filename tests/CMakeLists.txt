@@ -12,7 +12,8 @@ function(cosim_add_test_folder folder)
   target_link_libraries(${target} PRIVATE ${ARGN} Catch2::Catch2)
   target_compile_definitions(${target} PRIVATE
     COSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" COSIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  catch_discover_tests(${target} PROPERTIES TIMEOUT 900)
+  # Test cases tagged [slow] are not registered with CTest: run them with `build/bin/test_<folder> "[slow]"`.
+  catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900)
 endfunction()
 
 cosim_add_test_folder(common cosim::common)

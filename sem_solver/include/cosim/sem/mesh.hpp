@@ -1,0 +1,131 @@
+#pragma once
+// Geometric quadrilateral mesh (QuadMesh) and its spectral-element discretisation (SpectralMesh).
+//
+// Reference element [−1, 1]²: vertex 0 = (−1,−1), 1 = (+1,−1), 2 = (+1,+1), 3 = (−1,+1) (counter-clockwise).
+// Local edges: 0 = v0→v1 (η = −1), 1 = v1→v2 (ξ = +1), 2 = v2→v3 (η = +1), 3 = v3→v0 (ξ = −1).
+// GLL points of element e are numbered p = j*(N+1) + i, i along ξ and j along η.
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cosim/sem/gll.hpp"
+
+namespace cosim::sem {
+
+/// What a boundary edge is. `interior_hole` marks the edges exposed by removing elements.
+enum class BoundaryTag { left, right, bottom, top, interior_hole };
+
+/// "left", "right", "bottom", "top", "interior_hole".
+std::string to_string(BoundaryTag tag);
+
+struct BoundaryEdge {
+  int element = 0;     ///< element index
+  int local_edge = 0;  ///< 0..3, see the convention above
+  BoundaryTag tag = BoundaryTag::left;
+};
+
+/// A mesh of 4-node (bilinear) quadrilaterals, as it could be read from Gmsh.
+struct QuadMesh {
+  std::vector<std::array<double, 2>> vertices;  ///< (x, z) of each vertex, m
+  std::vector<std::array<int, 4>> elements;     ///< 4 vertex indices per element, counter-clockwise
+  std::vector<BoundaryEdge> boundary_edges;     ///< tagged boundary edges
+
+  int n_vertices() const { return static_cast<int>(vertices.size()); }
+  int n_elements() const { return static_cast<int>(elements.size()); }
+
+  /// Checks indices and that every element has a positive Jacobian at its 4 corners (which for a bilinear
+  /// quad means positive everywhere) and edges refer to existing elements. Throws cosim::Error naming the
+  /// first offending element.
+  void validate() const;
+};
+
+/// Structured mesh of [xmin, xmax] × [zmin, zmax] with nx × nz equal rectangles, element (ix, iz) having
+/// index iz*nx + ix (row-major from the bottom-left). `removed`, when not empty, has nx*nz entries;
+/// removed[iz*nx + ix] = true deletes that element (a hole). Edges on the outer box are tagged
+/// left/right/bottom/top; edges exposed by removed elements are tagged interior_hole. Unused vertices are
+/// dropped and elements are renumbered in row-major order of the kept ones.
+QuadMesh make_rectangle_mesh(double xmin, double xmax, double zmin, double zmax, int nx, int nz,
+                             const std::vector<bool>& removed = {});
+
+/// Spectral-element discretisation of a QuadMesh at polynomial degree N: global numbering of GLL points
+/// (shared between elements by topology, not by coordinate comparison), coordinates, geometric factors
+/// and point location.
+class SpectralMesh {
+ public:
+  SpectralMesh(QuadMesh mesh, int degree);
+
+  int degree() const { return basis_.degree; }
+  int points_per_side() const { return basis_.degree + 1; }
+  int points_per_element() const { return (basis_.degree + 1) * (basis_.degree + 1); }
+  int n_elements() const { return quad_.n_elements(); }
+  int n_points() const { return n_points_; }
+  const GllBasis& basis() const { return basis_; }
+  const QuadMesh& quad_mesh() const { return quad_; }
+
+  /// ibool[e * points_per_element() + j*(N+1) + i]: global index of local point (i, j) of element e.
+  const std::vector<int>& ibool() const { return ibool_; }
+  int global_index(int element, int i, int j) const {
+    return ibool_[static_cast<std::size_t>(element) * points_per_element() + j * (basis_.degree + 1) + i];
+  }
+  /// Coordinates of the global points, m.
+  const std::vector<double>& x() const { return x_; }
+  const std::vector<double>& z() const { return z_; }
+
+  /// Per element-point geometric factors (indexed like ibool): ∂ξ/∂x, ∂ξ/∂z, ∂η/∂x, ∂η/∂z, the Jacobian
+  /// determinant J and J·w_i·w_j.
+  const std::vector<double>& dxi_dx() const { return xix_; }
+  const std::vector<double>& dxi_dz() const { return xiz_; }
+  const std::vector<double>& deta_dx() const { return etax_; }
+  const std::vector<double>& deta_dz() const { return etaz_; }
+  const std::vector<double>& jacobian() const { return jac_; }
+  const std::vector<double>& jacobian_weight() const { return jw_; }
+
+  /// True when element e is an axis-aligned rectangle with v0 bottom-left (∂ξ/∂z = ∂η/∂x = 0 and the
+  /// Jacobian is constant, to round-off): the operator uses a cheaper kernel for those.
+  bool is_axis_aligned(int element) const { return axis_aligned_[element] != 0; }
+
+  /// Bilinear map of element e at reference (ξ, η).
+  std::array<double, 2> map_to_physical(int element, double xi, double eta) const;
+
+  struct Location {
+    int element = -1;
+    double xi = 0.0;
+    double eta = 0.0;
+  };
+  /// Element containing (x, z) and the reference coordinates (Newton inversion of the bilinear map).
+  /// A point on an edge shared by several elements resolves to the lowest element index. Throws
+  /// cosim::Error naming the point and the mesh bounding box when the point is outside the mesh (this
+  /// includes holes).
+  Location locate(double x, double z) const;
+
+  /// (global point, weight) pairs of the tensor-product Lagrange basis at (x, z): u(x, z) = Σ w u_g, and a
+  /// point force f at (x, z) contributes F_g += w f (the exact weak form of a Dirac force).
+  std::vector<std::pair<int, double>> interpolation_weights(double x, double z) const;
+
+  /// Bounding box {xmin, xmax, zmin, zmax} of the mesh.
+  std::array<double, 4> bounding_box() const { return bbox_; }
+
+  /// Heap memory held by this object, bytes.
+  std::size_t memory_bytes() const;
+
+ private:
+  void number_points();
+  void compute_geometry();
+  bool inverse_map(int element, double x, double z, double& xi, double& eta) const;
+
+  QuadMesh quad_;
+  GllBasis basis_;
+  int n_points_ = 0;
+  std::vector<int> ibool_;
+  std::vector<double> x_, z_;
+  std::vector<double> xix_, xiz_, etax_, etaz_, jac_, jw_;
+  std::vector<std::uint8_t> axis_aligned_;
+  std::vector<std::array<double, 4>> element_bbox_;
+  std::array<double, 4> bbox_{};
+};
+
+}  // namespace cosim::sem

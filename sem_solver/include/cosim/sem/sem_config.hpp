@@ -1,0 +1,48 @@
+#pragma once
+// Configuration of a standalone SEM run, parsed once from TOML into an immutable struct.
+//
+//   [mesh]                        # built-in structured mesher for a rectangle
+//   xmin = -2000.0                # m
+//   xmax = 2000.0
+//   zmin = -2000.0
+//   zmax = 0.0                    # free surface at z = 0 (z up)
+//   element_size = 20.0           # m; (xmax-xmin) and (zmax-zmin) must be multiples of it
+//   degree = 4                    # GLL polynomial degree, 1..10
+//   absorbing = ["left", "right", "bottom"]   # Stacey edges; the others are free
+//
+// plus the shared [material], [source] (optional), [time], [[receivers]], [output] tables
+// (common/include/cosim/common/problem_config.hpp).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/problem_config.hpp"
+
+namespace cosim::sem {
+
+struct RectangleMeshConfig {
+  double xmin = 0.0, xmax = 0.0, zmin = 0.0, zmax = 0.0;  ///< m
+  int n_elements_x = 0;
+  int n_elements_z = 0;
+  int degree = 4;
+  std::vector<std::string> absorbing;  ///< subset of {"left", "right", "bottom", "top"}
+};
+
+struct SemConfig {
+  std::string source_file;         ///< where it was read from (for messages and provenance)
+  std::string text;                ///< the configuration text as read
+  Material material;
+  RectangleMeshConfig mesh;
+  std::optional<PointForceSource> source;
+  std::vector<Receiver> receivers;
+  TimeConfig time;
+  OutputConfig output;
+};
+
+/// Parses and validates a whole SEM configuration; unknown tables or keys are errors.
+SemConfig parse_sem_config(const ConfigDocument& document);
+SemConfig load_sem_config(const std::string& file);
+
+}  // namespace cosim::sem

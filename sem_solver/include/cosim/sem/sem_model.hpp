@@ -1,0 +1,106 @@
+#pragma once
+// The SEM physics of one run: mesh, operator, point source and receivers, and the central-difference state.
+// No I/O and no transport: the driver (sem_run.hpp) or a coupler calls it and decides what to record.
+//
+// One time step, split where a coupler inserts the multiplier correction (DESIGN §2–3):
+//   predict()                      u⁺ = u + dt v + dt²/2 a,  v* = v + dt/2 a
+//   compute_free_acceleration()    ã = M⁻¹(F(t⁺) − K u⁺ − C_abs v*)
+//   (a coupler subtracts M⁻¹ C1ᵀ Λ here)
+//   correct()                      v⁺ = v* + dt/2 a⁺, t ← t + dt
+// step() runs the three in order. Work terms for the energy balance are accumulated every step on the few
+// degrees of freedom they involve (source and absorbing edges), as force·(u⁺ − u) with the trapezoidal rule.
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cosim/common/central_difference.hpp"
+#include "cosim/common/problem_config.hpp"
+#include "cosim/sem/elastic_operator.hpp"
+#include "cosim/sem/mesh.hpp"
+#include "cosim/sem/sem_config.hpp"
+
+namespace cosim::sem {
+
+/// Energies per metre of thickness (J/m). total_mechanical() = kinetic + strain; the balance
+/// kinetic + strain + absorbed − source_work stays equal to its initial value to O(dt²).
+struct SemEnergy {
+  double kinetic = 0.0;      ///< ½ vᵀ M v
+  double strain = 0.0;       ///< ½ uᵀ K u
+  double absorbed = 0.0;     ///< work done on the absorbing edges, ∫ vᵀ C_abs v dt ≥ 0
+  double source_work = 0.0;  ///< work done by the point force, ∫ f·v dt
+  [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
+  [[nodiscard]] double balance() const { return kinetic + strain + absorbed - source_work; }
+};
+
+/// Time-step limits of a model, seconds.
+struct TimeStepLimits {
+  double cfl_reference = 0.0;  ///< smallest GLL spacing / vp (the step at Courant number 1)
+  double stability = 0.0;      ///< 2 / sqrt(λ_max(M⁻¹K)), central difference without damping
+};
+
+class SemModel {
+ public:
+  /// Builds the mesh, the operator and the source/receiver interpolation. Throws cosim::Error for a source
+  /// or receiver outside the mesh.
+  explicit SemModel(const SemConfig& config);
+
+  /// The CFL reference step and the exact central-difference limit (power iteration, ~0.1–1 s to compute).
+  [[nodiscard]] TimeStepLimits time_step_limits() const;
+  /// Sets dt (s) and resets the state to rest at t = 0.
+  void set_time_step(double time_step);
+  [[nodiscard]] double time_step() const;
+
+  void predict();
+  void compute_free_acceleration();
+  void correct();
+  void step();
+
+  [[nodiscard]] double time() const { return time_; }
+  [[nodiscard]] long step_index() const { return step_index_; }
+  /// Energies at the current time (costs two dot products over the mesh).
+  [[nodiscard]] SemEnergy energy() const;
+  /// Displacement (ux, uz) at receiver i, m.
+  [[nodiscard]] std::array<double, 2> receiver_displacement(std::size_t receiver) const;
+  [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
+
+  /// Throws cosim::Error naming step, time and the place of the largest displacement when the state is
+  /// not finite or its mechanical energy exceeds `energy_bound` (J/m).
+  void check_state(double energy_bound) const;
+
+  [[nodiscard]] const SpectralMesh& mesh() const { return *mesh_; }
+  [[nodiscard]] const ElasticOperator& elastic_operator() const { return *operator_; }
+  [[nodiscard]] const CentralDifference& integrator() const { return *integrator_; }
+  [[nodiscard]] std::size_t memory_bytes() const;
+
+ private:
+  struct PointWeights {
+    std::vector<std::pair<int, double>> weights;  ///< (global point, basis weight)
+  };
+
+  std::unique_ptr<SpectralMesh> mesh_;
+  std::unique_ptr<ElasticOperator> operator_;
+  std::unique_ptr<CentralDifference> integrator_;
+  std::optional<PointForceSource> source_;
+  PointWeights source_weights_;
+  std::vector<Receiver> receivers_;
+  std::vector<PointWeights> receiver_weights_;
+  std::vector<double> internal_force_;  ///< K u at the current step
+
+  // Work bookkeeping on the absorbing and source dofs only.
+  std::vector<int> absorbing_dofs_;
+  std::vector<double> absorbing_force_previous_;  ///< C_abs v* of the previous step, per absorbing dof
+  std::vector<double> absorbing_increment_;       ///< u⁺ − u of the current step, per absorbing dof
+  std::array<double, 2> source_increment_{};      ///< interpolated u⁺ − u at the source
+  double source_force_previous_ = 0.0;            ///< F(t) of the previous step (scalar amplitude)
+  double absorbed_work_ = 0.0;
+  double source_work_ = 0.0;
+
+  double time_ = 0.0;
+  long step_index_ = 0;
+};
+
+}  // namespace cosim::sem

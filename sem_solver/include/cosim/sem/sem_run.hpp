@@ -1,0 +1,37 @@
+#pragma once
+// The standalone SEM driver: chooses and checks the time step, steps the model, records receivers and
+// energies, reports progress and writes the result files (common/include/cosim/common/output.hpp).
+
+#include <string>
+#include <vector>
+
+#include "cosim/common/output.hpp"
+#include "cosim/sem/sem_config.hpp"
+#include "cosim/sem/sem_model.hpp"
+
+namespace cosim::sem {
+
+struct RunOptions {
+  std::string output_directory = "results/sem";
+  int threads = 0;          ///< OpenMP threads; 0 keeps the OpenMP default
+  bool check_only = false;  ///< build the model and report the time step, do not step
+  bool write_files = true;
+};
+
+struct RunResult {
+  double time_step = 0.0;  ///< s
+  TimeStepLimits limits;
+  long n_steps = 0;
+  std::vector<Seismogram> seismograms;
+  TimeSeriesTable energy{{"t", "kinetic", "strain", "absorbed", "source_work", "balance"}};
+  double wall_seconds = 0.0;
+};
+
+/// The time step a configuration asks for, checked against the model's limits: "auto" gives
+/// courant_number × cfl_reference; any step above 0.98 × the stability limit (2% margin for the power
+/// iteration's under-estimate of λ_max and for the Stacey damping) is a cosim::Error saying both values.
+double choose_time_step(const TimeConfig& time, const TimeStepLimits& limits, const std::string& config_file);
+
+RunResult run_sem(const SemConfig& config, const RunOptions& options);
+
+}  // namespace cosim::sem

@@ -1,0 +1,370 @@
+#include "cosim/sem/mesh.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <sstream>
+#include <unordered_map>
+
+#include "cosim/common/error.hpp"
+
+namespace cosim::sem {
+
+std::string to_string(BoundaryTag tag) {
+  switch (tag) {
+    case BoundaryTag::left: return "left";
+    case BoundaryTag::right: return "right";
+    case BoundaryTag::bottom: return "bottom";
+    case BoundaryTag::top: return "top";
+    case BoundaryTag::interior_hole: return "interior_hole";
+  }
+  return "unknown";
+}
+
+namespace {
+
+// Bilinear shape functions and their reference derivatives at (ξ, η).
+void shape(double xi, double eta, double* n, double* dn_dxi, double* dn_deta) {
+  n[0] = 0.25 * (1 - xi) * (1 - eta);
+  n[1] = 0.25 * (1 + xi) * (1 - eta);
+  n[2] = 0.25 * (1 + xi) * (1 + eta);
+  n[3] = 0.25 * (1 - xi) * (1 + eta);
+  dn_dxi[0] = -0.25 * (1 - eta);
+  dn_dxi[1] = 0.25 * (1 - eta);
+  dn_dxi[2] = 0.25 * (1 + eta);
+  dn_dxi[3] = -0.25 * (1 + eta);
+  dn_deta[0] = -0.25 * (1 - xi);
+  dn_deta[1] = -0.25 * (1 + xi);
+  dn_deta[2] = 0.25 * (1 + xi);
+  dn_deta[3] = 0.25 * (1 - xi);
+}
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+void QuadMesh::validate() const {
+  const int nv = n_vertices();
+  for (int e = 0; e < n_elements(); ++e) {
+    for (int a = 0; a < 4; ++a) {
+      require(elements[e][a] >= 0 && elements[e][a] < nv,
+              "QuadMesh: element " + std::to_string(e) + " refers to vertex " + std::to_string(elements[e][a]) +
+                  " but the mesh has " + std::to_string(nv) + " vertices");
+    }
+    // For a bilinear map J(ξ,η) is bilinear, so positivity at the 4 corners implies positivity inside.
+    for (int a = 0; a < 4; ++a) {
+      const auto& p = vertices[elements[e][a]];
+      const auto& q = vertices[elements[e][(a + 1) % 4]];
+      const auto& r = vertices[elements[e][(a + 3) % 4]];
+      const double cross = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+      require(cross > 0.0, "QuadMesh: element " + std::to_string(e) +
+                               " is not strictly convex and counter-clockwise (non-positive Jacobian at its corner " +
+                               std::to_string(a) + ", vertex (" + fmt(p[0]) + ", " + fmt(p[1]) + "))");
+    }
+  }
+  for (const auto& edge : boundary_edges) {
+    require(edge.element >= 0 && edge.element < n_elements() && edge.local_edge >= 0 && edge.local_edge < 4,
+            "QuadMesh: boundary edge (element " + std::to_string(edge.element) + ", local edge " +
+                std::to_string(edge.local_edge) + ") is out of range");
+  }
+}
+
+QuadMesh make_rectangle_mesh(double xmin, double xmax, double zmin, double zmax, int nx, int nz,
+                             const std::vector<bool>& removed) {
+  require(nx >= 1 && nz >= 1, "make_rectangle_mesh: need nx, nz >= 1 (got " + std::to_string(nx) + ", " +
+                                  std::to_string(nz) + ")");
+  require(xmax > xmin && zmax > zmin, "make_rectangle_mesh: empty box [" + fmt(xmin) + ", " + fmt(xmax) + "] x [" +
+                                          fmt(zmin) + ", " + fmt(zmax) + "]");
+  require(removed.empty() || removed.size() == static_cast<std::size_t>(nx) * nz,
+          "make_rectangle_mesh: the element mask has " + std::to_string(removed.size()) + " entries, expected nx*nz = " +
+              std::to_string(nx * nz));
+  auto is_kept = [&](int ix, int iz) {
+    if (ix < 0 || ix >= nx || iz < 0 || iz >= nz) return false;
+    return removed.empty() || !removed[static_cast<std::size_t>(iz) * nx + ix];
+  };
+  QuadMesh mesh;
+  const int nvx = nx + 1;
+  std::vector<int> vertex_id(static_cast<std::size_t>(nvx) * (nz + 1), -1);
+  auto vertex = [&](int ix, int iz) {
+    int& id = vertex_id[static_cast<std::size_t>(iz) * nvx + ix];
+    if (id < 0) {
+      id = mesh.n_vertices();
+      // Exact end points: no accumulated round-off at xmax, zmax.
+      const double x = ix == nx ? xmax : xmin + (xmax - xmin) * ix / nx;
+      const double z = iz == nz ? zmax : zmin + (zmax - zmin) * iz / nz;
+      mesh.vertices.push_back({x, z});
+    }
+    return id;
+  };
+  for (int iz = 0; iz < nz; ++iz) {
+    for (int ix = 0; ix < nx; ++ix) {
+      if (!is_kept(ix, iz)) continue;
+      const int e = mesh.n_elements();
+      mesh.elements.push_back({vertex(ix, iz), vertex(ix + 1, iz), vertex(ix + 1, iz + 1), vertex(ix, iz + 1)});
+      // Neighbours across local edges 0 (below), 1 (right), 2 (above), 3 (left).
+      const int nbx[4] = {ix, ix + 1, ix, ix - 1};
+      const int nbz[4] = {iz - 1, iz, iz + 1, iz};
+      const BoundaryTag outer[4] = {BoundaryTag::bottom, BoundaryTag::right, BoundaryTag::top, BoundaryTag::left};
+      for (int k = 0; k < 4; ++k) {
+        const bool outside = nbx[k] < 0 || nbx[k] >= nx || nbz[k] < 0 || nbz[k] >= nz;
+        if (outside) {
+          mesh.boundary_edges.push_back({e, k, outer[k]});
+        } else if (!is_kept(nbx[k], nbz[k])) {
+          mesh.boundary_edges.push_back({e, k, BoundaryTag::interior_hole});
+        }
+      }
+    }
+  }
+  require(mesh.n_elements() > 0, "make_rectangle_mesh: the element mask removes every element");
+  return mesh;
+}
+
+SpectralMesh::SpectralMesh(QuadMesh mesh, int degree) : quad_(std::move(mesh)), basis_(make_gll_basis(degree)) {
+  require(quad_.n_elements() > 0, "SpectralMesh: the quad mesh has no elements");
+  quad_.validate();
+  number_points();
+  compute_geometry();
+}
+
+void SpectralMesh::number_points() {
+  const int n = basis_.degree;
+  const int np = n + 1;
+  const int ne = quad_.n_elements();
+  ibool_.assign(static_cast<std::size_t>(ne) * np * np, -1);
+  std::vector<int> vertex_gid(quad_.n_vertices(), -1);
+  std::unordered_map<std::int64_t, int> edge_base;  // key min*nv+max → first id of its N−1 interior points
+  const std::int64_t nv = quad_.n_vertices();
+  int next = 0;
+  // Number in first-encounter order while sweeping the elements: neighbouring elements get nearby indices,
+  // which keeps the gather/scatter of the stiffness kernel cache-friendly.
+  for (int e = 0; e < ne; ++e) {
+    const auto& v = quad_.elements[e];
+    for (int j = 0; j < np; ++j) {
+      for (int i = 0; i < np; ++i) {
+        int& gid = ibool_[static_cast<std::size_t>(e) * np * np + j * np + i];
+        const bool bi = (i == 0 || i == n);
+        const bool bj = (j == 0 || j == n);
+        if (bi && bj) {  // corner
+          const int corner = (j == 0) ? (i == 0 ? 0 : 1) : (i == n ? 2 : 3);
+          int& g = vertex_gid[v[corner]];
+          if (g < 0) g = next++;
+          gid = g;
+        } else if (bi || bj) {  // edge interior point: local edge and position k from its first vertex
+          int edge = 0;
+          int k = 0;
+          if (j == 0) {
+            edge = 0;
+            k = i;
+          } else if (i == n) {
+            edge = 1;
+            k = j;
+          } else if (j == n) {
+            edge = 2;
+            k = n - i;
+          } else {
+            edge = 3;
+            k = n - j;
+          }
+          const int va = v[edge];
+          const int vb = v[(edge + 1) % 4];
+          const std::int64_t key = std::min(va, vb) * nv + std::max(va, vb);
+          auto it = edge_base.find(key);
+          if (it == edge_base.end()) {
+            it = edge_base.emplace(key, next).first;
+            next += n - 1;
+          }
+          const int pos = (va < vb) ? k : n - k;  // position from the lower-numbered vertex
+          gid = it->second + pos - 1;
+        } else {
+          gid = next++;
+        }
+      }
+    }
+  }
+  n_points_ = next;
+}
+
+void SpectralMesh::compute_geometry() {
+  const int np = basis_.degree + 1;
+  const int npe = np * np;
+  const int ne = quad_.n_elements();
+  const std::size_t total = static_cast<std::size_t>(ne) * npe;
+  x_.assign(n_points_, 0.0);
+  z_.assign(n_points_, 0.0);
+  xix_.assign(total, 0.0);
+  xiz_.assign(total, 0.0);
+  etax_.assign(total, 0.0);
+  etaz_.assign(total, 0.0);
+  jac_.assign(total, 0.0);
+  jw_.assign(total, 0.0);
+  axis_aligned_.assign(ne, 0);
+  element_bbox_.assign(ne, {0, 0, 0, 0});
+  bbox_ = {std::numeric_limits<double>::max(), -std::numeric_limits<double>::max(),
+           std::numeric_limits<double>::max(), -std::numeric_limits<double>::max()};
+  for (int e = 0; e < ne; ++e) {
+    double vx[4];
+    double vz[4];
+    for (int a = 0; a < 4; ++a) {
+      vx[a] = quad_.vertices[quad_.elements[e][a]][0];
+      vz[a] = quad_.vertices[quad_.elements[e][a]][1];
+    }
+    auto& eb = element_bbox_[e];
+    eb = {*std::min_element(vx, vx + 4), *std::max_element(vx, vx + 4), *std::min_element(vz, vz + 4),
+          *std::max_element(vz, vz + 4)};
+    bbox_[0] = std::min(bbox_[0], eb[0]);
+    bbox_[1] = std::max(bbox_[1], eb[1]);
+    bbox_[2] = std::min(bbox_[2], eb[2]);
+    bbox_[3] = std::max(bbox_[3], eb[3]);
+    const double size = std::max(eb[1] - eb[0], eb[3] - eb[2]);
+    const double tol = 1e-13 * size;
+    axis_aligned_[e] = (std::abs(vz[1] - vz[0]) <= tol && std::abs(vx[2] - vx[1]) <= tol &&
+                        std::abs(vz[3] - vz[2]) <= tol && std::abs(vx[0] - vx[3]) <= tol && vx[1] > vx[0] &&
+                        vz[3] > vz[0])
+                           ? 1
+                           : 0;
+    for (int j = 0; j < np; ++j) {
+      for (int i = 0; i < np; ++i) {
+        double sh[4];
+        double dxi[4];
+        double deta[4];
+        shape(basis_.nodes[i], basis_.nodes[j], sh, dxi, deta);
+        double x = 0, z = 0, x_xi = 0, x_eta = 0, z_xi = 0, z_eta = 0;
+        for (int a = 0; a < 4; ++a) {
+          x += sh[a] * vx[a];
+          z += sh[a] * vz[a];
+          x_xi += dxi[a] * vx[a];
+          x_eta += deta[a] * vx[a];
+          z_xi += dxi[a] * vz[a];
+          z_eta += deta[a] * vz[a];
+        }
+        const double jac = x_xi * z_eta - x_eta * z_xi;
+        const std::size_t q = static_cast<std::size_t>(e) * npe + j * np + i;
+        // Corners/edges are shared: every element computes the same bilinear-map value along a shared
+        // straight edge up to round-off; the last writer wins, which is deterministic.
+        const int g = ibool_[q];
+        x_[g] = x;
+        z_[g] = z;
+        jac_[q] = jac;
+        jw_[q] = jac * basis_.weights[i] * basis_.weights[j];
+        xix_[q] = z_eta / jac;
+        xiz_[q] = -x_eta / jac;
+        etax_[q] = -z_xi / jac;
+        etaz_[q] = x_xi / jac;
+      }
+    }
+  }
+}
+
+std::array<double, 2> SpectralMesh::map_to_physical(int element, double xi, double eta) const {
+  double sh[4];
+  double dxi[4];
+  double deta[4];
+  shape(xi, eta, sh, dxi, deta);
+  double x = 0, z = 0;
+  for (int a = 0; a < 4; ++a) {
+    x += sh[a] * quad_.vertices[quad_.elements[element][a]][0];
+    z += sh[a] * quad_.vertices[quad_.elements[element][a]][1];
+  }
+  return {x, z};
+}
+
+bool SpectralMesh::inverse_map(int element, double x, double z, double& xi, double& eta) const {
+  double vx[4];
+  double vz[4];
+  for (int a = 0; a < 4; ++a) {
+    vx[a] = quad_.vertices[quad_.elements[element][a]][0];
+    vz[a] = quad_.vertices[quad_.elements[element][a]][1];
+  }
+  const auto& eb = element_bbox_[element];
+  const double size = std::max(eb[1] - eb[0], eb[3] - eb[2]);
+  xi = 0.0;
+  eta = 0.0;
+  for (int it = 0; it < 50; ++it) {
+    double sh[4];
+    double dxi[4];
+    double deta[4];
+    shape(xi, eta, sh, dxi, deta);
+    double fx = -x, fz = -z, a = 0, b = 0, c = 0, d = 0;
+    for (int k = 0; k < 4; ++k) {
+      fx += sh[k] * vx[k];
+      fz += sh[k] * vz[k];
+      a += dxi[k] * vx[k];
+      b += deta[k] * vx[k];
+      c += dxi[k] * vz[k];
+      d += deta[k] * vz[k];
+    }
+    const double det = a * d - b * c;
+    if (!(std::abs(det) > 0.0)) return false;
+    const double dx = (d * fx - b * fz) / det;
+    const double de = (-c * fx + a * fz) / det;
+    xi -= dx;
+    eta -= de;
+    // Keep the iterate in a sane range (the point may be far outside this element).
+    xi = std::clamp(xi, -3.0, 3.0);
+    eta = std::clamp(eta, -3.0, 3.0);
+    if (std::abs(fx) + std::abs(fz) <= 1e-14 * size && std::abs(dx) + std::abs(de) < 1e-14) break;
+    if (std::abs(dx) + std::abs(de) < 1e-15) break;
+  }
+  const double tol = 1e-10;
+  return std::abs(xi) <= 1.0 + tol && std::abs(eta) <= 1.0 + tol;
+}
+
+SpectralMesh::Location SpectralMesh::locate(double x, double z) const {
+  const double size = std::max(bbox_[1] - bbox_[0], bbox_[3] - bbox_[2]);
+  const double tol = 1e-10 * size;
+  auto outside_message = [&]() {
+    return "point (" + fmt(x) + ", " + fmt(z) + ") is outside the mesh (bounding box x in [" + fmt(bbox_[0]) + ", " +
+           fmt(bbox_[1]) + "], z in [" + fmt(bbox_[2]) + ", " + fmt(bbox_[3]) + "]" +
+           ((x >= bbox_[0] - tol && x <= bbox_[1] + tol && z >= bbox_[2] - tol && z <= bbox_[3] + tol)
+                ? "; the point is inside the bounding box but in no element, e.g. in a hole)"
+                : ")");
+  };
+  require(std::isfinite(x) && std::isfinite(z), outside_message());
+  for (int e = 0; e < n_elements(); ++e) {
+    const auto& eb = element_bbox_[e];
+    if (x < eb[0] - tol || x > eb[1] + tol || z < eb[2] - tol || z > eb[3] + tol) continue;
+    double xi = 0.0;
+    double eta = 0.0;
+    if (inverse_map(e, x, z, xi, eta)) {
+      return {e, std::clamp(xi, -1.0, 1.0), std::clamp(eta, -1.0, 1.0)};
+    }
+  }
+  throw Error(outside_message());
+}
+
+std::vector<std::pair<int, double>> SpectralMesh::interpolation_weights(double x, double z) const {
+  const Location loc = locate(x, z);
+  const int np = basis_.degree + 1;
+  double lx[kMaxDegree + 1];
+  double lz[kMaxDegree + 1];
+  lagrange_values(basis_.nodes, loc.xi, lx);
+  lagrange_values(basis_.nodes, loc.eta, lz);
+  std::vector<std::pair<int, double>> out;
+  out.reserve(static_cast<std::size_t>(np) * np);
+  for (int j = 0; j < np; ++j) {
+    for (int i = 0; i < np; ++i) out.emplace_back(global_index(loc.element, i, j), lx[i] * lz[j]);
+  }
+  return out;
+}
+
+std::size_t SpectralMesh::memory_bytes() const {
+  std::size_t bytes = 0;
+  bytes += quad_.vertices.capacity() * sizeof(quad_.vertices[0]);
+  bytes += quad_.elements.capacity() * sizeof(quad_.elements[0]);
+  bytes += quad_.boundary_edges.capacity() * sizeof(BoundaryEdge);
+  bytes += ibool_.capacity() * sizeof(int);
+  bytes += (x_.capacity() + z_.capacity()) * sizeof(double);
+  bytes += (xix_.capacity() + xiz_.capacity() + etax_.capacity() + etaz_.capacity() + jac_.capacity() +
+            jw_.capacity()) *
+           sizeof(double);
+  bytes += axis_aligned_.capacity() + element_bbox_.capacity() * sizeof(element_bbox_[0]);
+  return bytes;
+}
+
+}  // namespace cosim::sem

@@ -1,0 +1,57 @@
+#include "cosim/sem/sem_config.hpp"
+
+#include <cmath>
+
+namespace cosim::sem {
+
+namespace {
+
+int divide_exactly(ConfigTable& table, double length, double element_size, const std::string& what) {
+  const double ratio = length / element_size;
+  const double rounded = std::round(ratio);
+  if (rounded < 1.0 || std::abs(ratio - rounded) > 1e-9 * std::max(1.0, ratio)) {
+    throw table.error("element_size", "expected a divisor of the " + what + " extent " +
+                                          format_number(length) + " m (gives " + format_number(ratio) +
+                                          " elements)");
+  }
+  if (rounded > 1e6) throw table.error("element_size", "gives more than 1e6 elements along " + what);
+  return static_cast<int>(rounded);
+}
+
+RectangleMeshConfig parse_mesh(ConfigTable table) {
+  RectangleMeshConfig mesh;
+  mesh.xmin = table.number("xmin", Range::any(), "m");
+  mesh.xmax = table.number("xmax", Range::any(), "m");
+  mesh.zmin = table.number("zmin", Range::any(), "m");
+  mesh.zmax = table.number("zmax", Range::any(), "m");
+  if (!(mesh.xmax > mesh.xmin)) throw table.error("xmax", "expected xmax > xmin = " + format_number(mesh.xmin));
+  if (!(mesh.zmax > mesh.zmin)) throw table.error("zmax", "expected zmax > zmin = " + format_number(mesh.zmin));
+  const double element_size = table.number("element_size", Range::positive(), "m");
+  mesh.n_elements_x = divide_exactly(table, mesh.xmax - mesh.xmin, element_size, "x");
+  mesh.n_elements_z = divide_exactly(table, mesh.zmax - mesh.zmin, element_size, "z");
+  mesh.degree = static_cast<int>(table.integer_or("degree", 4, 1, 10));
+  mesh.absorbing = table.string_array_or("absorbing", {"left", "right", "bottom"}, {"left", "right", "bottom", "top"});
+  table.finish();
+  return mesh;
+}
+
+}  // namespace
+
+SemConfig parse_sem_config(const ConfigDocument& document) {
+  ConfigTable root = document.root();
+  SemConfig config;
+  config.source_file = document.file();
+  config.text = document.text();
+  config.material = parse_material(root.table("material"));
+  config.mesh = parse_mesh(root.table("mesh"));
+  if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
+  config.receivers = parse_receivers(root.table_array("receivers", false));
+  config.time = parse_time(root.table("time"));
+  config.output = parse_output(root.optional_table("output"));
+  root.finish();
+  return config;
+}
+
+SemConfig load_sem_config(const std::string& file) { return parse_sem_config(*ConfigDocument::parse_file(file)); }
+
+}  // namespace cosim::sem

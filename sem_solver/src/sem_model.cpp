@@ -1,0 +1,227 @@
+#include "cosim/sem/sem_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/error.hpp"
+
+namespace cosim::sem {
+
+namespace {
+
+BoundaryTag tag_from_name(const std::string& name) {
+  if (name == "left") return BoundaryTag::left;
+  if (name == "right") return BoundaryTag::right;
+  if (name == "bottom") return BoundaryTag::bottom;
+  if (name == "top") return BoundaryTag::top;
+  throw Error("unknown boundary name '" + name + "'");
+}
+
+}  // namespace
+
+SemModel::SemModel(const SemConfig& config) : source_(config.source), receivers_(config.receivers) {
+  const RectangleMeshConfig& m = config.mesh;
+  mesh_ = std::make_unique<SpectralMesh>(
+      make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z), m.degree);
+  OperatorOptions options;
+  for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
+  operator_ = std::make_unique<ElasticOperator>(*mesh_, config.material, options);
+
+  auto locate = [&](double x, double z, const std::string& what) {
+    try {
+      return PointWeights{mesh_->interpolation_weights(x, z)};
+    } catch (const Error& error) {
+      throw Error(config.source_file + ": " + what + " at (x, z) = (" + format_number(x) + ", " +
+                  format_number(z) + ") m is outside the mesh: " + error.what());
+    }
+  };
+  if (source_) source_weights_ = locate(source_->x, source_->z, "the source");
+  for (const Receiver& receiver : receivers_) {
+    receiver_weights_.push_back(locate(receiver.x, receiver.z, "receiver '" + receiver.name + "'"));
+  }
+
+  const std::vector<double>& damping = operator_->absorbing_damping();
+  for (std::size_t dof = 0; dof < damping.size(); ++dof) {
+    if (damping[dof] != 0.0) absorbing_dofs_.push_back(static_cast<int>(dof));
+  }
+  absorbing_force_previous_.assign(absorbing_dofs_.size(), 0.0);
+  absorbing_increment_.assign(absorbing_dofs_.size(), 0.0);
+  internal_force_.assign(static_cast<std::size_t>(operator_->n_dofs()), 0.0);
+}
+
+TimeStepLimits SemModel::time_step_limits() const {
+  TimeStepLimits limits;
+  limits.cfl_reference = operator_->min_gll_spacing_over_vp();
+  limits.stability = 2.0 / std::sqrt(operator_->max_eigenvalue_estimate());
+  return limits;
+}
+
+void SemModel::set_time_step(double time_step) {
+  integrator_ = std::make_unique<CentralDifference>(static_cast<std::size_t>(operator_->n_dofs()), time_step);
+  std::fill(internal_force_.begin(), internal_force_.end(), 0.0);
+  std::fill(absorbing_force_previous_.begin(), absorbing_force_previous_.end(), 0.0);
+  absorbed_work_ = 0.0;
+  source_work_ = 0.0;
+  time_ = 0.0;
+  step_index_ = 0;
+  // Initial acceleration at rest: a(0) = M⁻¹ F(0).
+  source_force_previous_ = source_ ? source_->time_function(0.0) : 0.0;
+  if (source_) {
+    std::vector<double>& a = integrator_->acceleration();
+    const std::vector<double>& inverse_mass = operator_->inverse_mass();
+    for (const auto& [point, w] : source_weights_.weights) {
+      for (int c = 0; c < 2; ++c) {
+        a[2 * point + c] += w * source_force_previous_ * source_->direction[c] * inverse_mass[point];
+      }
+    }
+  }
+}
+
+double SemModel::time_step() const {
+  require(integrator_ != nullptr, "SemModel: set_time_step() has not been called");
+  return integrator_->time_step();
+}
+
+void SemModel::predict() {
+  require(integrator_ != nullptr, "SemModel: set_time_step() has not been called");
+  const double dt = integrator_->time_step();
+  const std::vector<double>& v = integrator_->velocity();
+  const std::vector<double>& a = integrator_->acceleration();
+  // Displacement increments u⁺ − u where the work terms need them, before the update.
+  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+    absorbing_increment_[k] = dt * v[dof] + 0.5 * dt * dt * a[dof];
+  }
+  source_increment_ = {0.0, 0.0};
+  for (const auto& [point, w] : source_weights_.weights) {
+    for (int c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+      source_increment_[c] += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+    }
+  }
+  integrator_->predict();
+}
+
+void SemModel::compute_free_acceleration() {
+  const double time_next = time_ + integrator_->time_step();
+  const std::vector<double>& u = integrator_->displacement();
+  const std::vector<double>& v_star = integrator_->velocity();
+  std::vector<double>& a = integrator_->acceleration();
+  operator_->apply_stiffness(u.data(), internal_force_.data());
+
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  const std::vector<double>& damping = operator_->absorbing_damping();
+  const double* ku = internal_force_.data();
+  double* acc = a.data();
+  const double* inv_m = inverse_mass.data();
+  const auto n_points = static_cast<std::ptrdiff_t>(operator_->n_points());
+#pragma omp parallel for schedule(static) if (n_points > 100000)
+  for (std::ptrdiff_t p = 0; p < n_points; ++p) {
+    acc[2 * p] = -ku[2 * p] * inv_m[p];
+    acc[2 * p + 1] = -ku[2 * p + 1] * inv_m[p];
+  }
+  // Stacey damping, only on its dofs, and its work with the trapezoidal rule.
+  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+    const double damping_force = damping[dof] * v_star[dof];
+    acc[dof] -= damping_force * inv_m[dof / 2];
+    absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * absorbing_increment_[k];
+    absorbing_force_previous_[k] = damping_force;
+  }
+  if (source_) {
+    const double amplitude = source_->time_function(time_next);
+    for (const auto& [point, w] : source_weights_.weights) {
+      for (int c = 0; c < 2; ++c) {
+        acc[2 * point + c] += w * amplitude * source_->direction[c] * inv_m[point];
+      }
+    }
+    for (int c = 0; c < 2; ++c) {
+      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
+    }
+    source_force_previous_ = amplitude;
+  }
+}
+
+void SemModel::correct() {
+  integrator_->correct();
+  ++step_index_;
+  time_ = static_cast<double>(step_index_) * integrator_->time_step();
+}
+
+void SemModel::step() {
+  predict();
+  compute_free_acceleration();
+  correct();
+}
+
+SemEnergy SemModel::energy() const {
+  SemEnergy energy;
+  const std::vector<double>& u = integrator_->displacement();
+  energy.kinetic = operator_->kinetic_energy(integrator_->velocity().data());
+  double work = 0.0;
+  const auto n = static_cast<std::ptrdiff_t>(u.size());
+  const double* ku = internal_force_.data();
+  const double* up = u.data();
+#pragma omp parallel for reduction(+ : work) schedule(static) if (n > 200000)
+  for (std::ptrdiff_t i = 0; i < n; ++i) work += up[i] * ku[i];
+  energy.strain = 0.5 * work;
+  energy.absorbed = absorbed_work_;
+  energy.source_work = source_work_;
+  return energy;
+}
+
+std::array<double, 2> SemModel::receiver_displacement(std::size_t receiver) const {
+  const std::vector<double>& u = integrator_->displacement();
+  std::array<double, 2> value{0.0, 0.0};
+  for (const auto& [point, w] : receiver_weights_[receiver].weights) {
+    value[0] += w * u[2 * static_cast<std::size_t>(point)];
+    value[1] += w * u[2 * static_cast<std::size_t>(point) + 1];
+  }
+  return value;
+}
+
+void SemModel::check_state(double energy_bound) const {
+  const std::vector<double>& u = integrator_->displacement();
+  const std::vector<double>& v = integrator_->velocity();
+  std::size_t worst = 0;
+  double worst_value = 0.0;
+  bool finite = true;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const double value = std::abs(u[i]);
+    if (!std::isfinite(value) || !std::isfinite(v[i])) {
+      finite = false;
+      worst = i;
+      break;
+    }
+    if (value > worst_value) {
+      worst_value = value;
+      worst = i;
+    }
+  }
+  const SemEnergy e = finite ? energy() : SemEnergy{};
+  const bool bounded = std::isfinite(e.total_mechanical()) && e.total_mechanical() <= energy_bound;
+  if (finite && bounded) return;
+  const std::size_t point = worst / 2;
+  std::ostringstream message;
+  message << "SEM run unstable at step " << step_index_ << ", t = " << time_ << " s: ";
+  if (!finite) {
+    message << "non-finite displacement or velocity";
+  } else {
+    message << "mechanical energy " << e.total_mechanical() << " J/m exceeds the bound " << energy_bound
+            << " J/m (10x the energy put in)";
+  }
+  message << " at global point " << point << " (x, z) = (" << mesh_->x()[point] << ", " << mesh_->z()[point]
+          << ") m, |u| = " << worst_value << " m. Reduce dt (time.dt or time.courant_number).";
+  throw Error(message.str());
+}
+
+std::size_t SemModel::memory_bytes() const {
+  std::size_t bytes = mesh_->memory_bytes() + operator_->memory_bytes();
+  bytes += internal_force_.capacity() * sizeof(double);
+  if (integrator_) bytes += 3 * integrator_->n_dofs() * sizeof(double);
+  return bytes;
+}
+
+}  // namespace cosim::sem
