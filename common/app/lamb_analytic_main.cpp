@@ -37,7 +37,10 @@ int main(int argc, char** argv) {
   app.add_option("--sample-interval", sample_interval,
                  "sampling interval in s (default: the configuration's dt if it is a number, else 1e-4 s)")
       ->check(CLI::PositiveNumber);
+  bool quiet = false;
+  app.add_flag("-q,--quiet", quiet, "print warnings and errors only");
   CLI11_PARSE(app, argc, argv);
+  if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
 
   const cosim::Logger logger("lamb_analytic");
   try {

@@ -79,6 +79,34 @@ void SemModel::set_time_step(double time_step) {
   }
 }
 
+void SemModel::set_state(const std::vector<double>& displacement, const std::vector<double>& velocity) {
+  require(integrator_ != nullptr, "SemModel::set_state: call set_time_step() first");
+  const auto n_dofs = static_cast<std::size_t>(operator_->n_dofs());
+  require(displacement.size() == n_dofs && velocity.size() == n_dofs,
+          "SemModel::set_state: expected " + std::to_string(n_dofs) + " entries");
+  integrator_->displacement() = displacement;
+  integrator_->velocity() = velocity;
+  // a = M⁻¹(F(t) − K u − C_abs v): compute_free_acceleration() evaluates at t + dt with v*, so do it here.
+  operator_->apply_stiffness(displacement.data(), internal_force_.data());
+  std::vector<double>& a = integrator_->acceleration();
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  const std::vector<double>& damping = operator_->absorbing_damping();
+  for (std::size_t dof = 0; dof < n_dofs; ++dof) {
+    a[dof] = -(internal_force_[dof] + damping[dof] * velocity[dof]) * inverse_mass[dof / 2];
+  }
+  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+    absorbing_force_previous_[k] = damping[dof] * velocity[dof];
+  }
+  if (source_) {
+    for (const auto& [point, w] : source_weights_.weights) {
+      for (int c = 0; c < 2; ++c) {
+        a[2 * point + c] += w * source_force_previous_ * source_->direction[c] * inverse_mass[point];
+      }
+    }
+  }
+}
+
 double SemModel::time_step() const {
   require(integrator_ != nullptr, "SemModel: set_time_step() has not been called");
   return integrator_->time_step();

@@ -54,6 +54,10 @@ class SemModel {
   void set_time_step(double time_step);
   [[nodiscard]] double time_step() const;
 
+  /// Sets the state at the current time to displacement u and velocity v (n_dofs() entries each, m and
+  /// m/s) and recomputes a = M⁻¹(F − K u − C_abs v). Call after set_time_step().
+  void set_state(const std::vector<double>& displacement, const std::vector<double>& velocity);
+
   void predict();
   void compute_free_acceleration();
   void correct();

@@ -1,0 +1,147 @@
+// Bad input for the SEM: each gives a clear message naming what is wrong, and the executable exits non-zero.
+#include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "cosim/common/config.hpp"
+#include "cosim/sem/sem_model.hpp"
+#include "cosim/sem/sem_run.hpp"
+
+namespace {
+
+const std::string kBase = R"(
+[material]
+density = 2200.0
+young_modulus = 18.8e9
+poisson_ratio = 0.25
+[mesh]
+xmin = 0.0
+xmax = 200.0
+zmin = -100.0
+zmax = 0.0
+element_size = 50.0
+degree = 4
+[time]
+duration = 0.01
+)";
+
+struct ExecResult {
+  int exit_code = 0;
+  std::string output;
+};
+
+// Runs build/bin/sem_solver on a configuration written to a file, capturing stderr.
+ExecResult run_sem_solver(const std::string& text, const std::string& name) {
+  const std::string dir = std::string(COSIM_BINARY_DIR) + "/test_bad_input";
+  std::system(("mkdir -p " + dir).c_str());
+  const std::string file = dir + "/" + name + ".toml";
+  std::ofstream(file) << text;
+  const std::string log = dir + "/" + name + ".log";
+  const std::string command = std::string(COSIM_BINARY_DIR) + "/bin/sem_solver " + file + " --output " + dir +
+                              "/out_" + name + " --quiet 2> " + log;
+  const int status = std::system(command.c_str());
+  ExecResult result;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  result.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  std::printf("[%s] exit %d: %s", name.c_str(), result.exit_code, result.output.c_str());
+  return result;
+}
+
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+}  // namespace
+
+TEST_CASE("sem_solver: missing key", "[integration][bad_input]") {
+  std::string text = kBase;
+  text.replace(text.find("duration = 0.01"), 15, "");
+  const ExecResult r = run_sem_solver(text + "dt = \"auto\"\n", "missing_key");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "missing required key 'time.duration'"));
+}
+
+TEST_CASE("sem_solver: unknown key", "[integration][bad_input]") {
+  const ExecResult r = run_sem_solver(kBase + "dt = \"auto\"\ncourant = 0.3\n", "unknown_key");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "unknown_key.toml:16:1: unknown key 'time.courant'"));
+}
+
+TEST_CASE("sem_solver: wrong type", "[integration][bad_input]") {
+  std::string text = kBase;
+  text.replace(text.find("degree = 4"), 10, "degree = 4.5");
+  const ExecResult r = run_sem_solver(text + "dt = \"auto\"\n", "wrong_type");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "'mesh.degree' = 4.5: wrong type: expected an integer in [1, 10]"));
+}
+
+TEST_CASE("sem_solver: negative modulus", "[integration][bad_input]") {
+  std::string text = kBase;
+  text.replace(text.find("young_modulus = 18.8e9"), 22, "young_modulus = -18.8e9");
+  const ExecResult r = run_sem_solver(text + "dt = \"auto\"\n", "negative_modulus");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "negative_modulus.toml:4:"));
+  CHECK(contains(r.output, "'material.young_modulus' = -1.88e+10: out of range: expected a number > 0 (Pa)"));
+}
+
+TEST_CASE("sem_solver: Poisson's ratio of 0.5", "[integration][bad_input]") {
+  std::string text = kBase;
+  text.replace(text.find("poisson_ratio = 0.25"), 20, "poisson_ratio = 0.5");
+  const ExecResult r = run_sem_solver(text + "dt = \"auto\"\n", "poisson");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "'material.poisson_ratio' = 0.5: out of range: expected a number in (-1, 0.5)"));
+}
+
+TEST_CASE("sem_solver: dt above the stable limit", "[integration][bad_input]") {
+  const ExecResult r = run_sem_solver(kBase + "dt = 1e-3\n", "dt_unstable");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "time step 0.001 s (time.dt) is above the stable limit"));
+  // The same through the library: the limit is 2/sqrt(λ_max), and a step just below it is accepted.
+  const auto config = cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(kBase + "dt = 1e-3\n", "t.toml"));
+  const cosim::sem::SemModel model(config);
+  const auto limits = model.time_step_limits();
+  std::printf("stability limit %.6e s, CFL reference %.6e s, ratio (critical Courant number) %.4f\n",
+              limits.stability, limits.cfl_reference, limits.stability / limits.cfl_reference);
+  cosim::TimeConfig time = config.time;
+  time.time_step = 0.97 * limits.stability;
+  CHECK_NOTHROW(cosim::sem::choose_time_step(time, limits, "t.toml"));
+  time.time_step = 0.99 * limits.stability;
+  CHECK_THROWS_AS(cosim::sem::choose_time_step(time, limits, "t.toml"), cosim::Error);
+}
+
+TEST_CASE("sem_solver: receiver outside the mesh", "[integration][bad_input]") {
+  const ExecResult r = run_sem_solver(kBase + "dt = \"auto\"\n[[receivers]]\nname = \"far\"\nx = 500.0\nz = 0.0\n",
+                                      "receiver_outside");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "receiver 'far' at (x, z) = (500, 0) m is outside the mesh"));
+}
+
+TEST_CASE("sem_solver: unreadable file", "[integration][bad_input]") {
+  const std::string command = std::string(COSIM_BINARY_DIR) + "/bin/sem_solver /nonexistent/run.toml 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string output;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) output += buffer;
+  const int status = pclose(pipe);
+  std::printf("[unreadable] exit %d: %s", WEXITSTATUS(status), output.c_str());
+  CHECK(WEXITSTATUS(status) == 1);
+  CHECK(contains(output, "/nonexistent/run.toml: cannot open the configuration file"));
+}
+
+TEST_CASE("sem_solver --help documents every option", "[integration][bad_input]") {
+  const std::string command = std::string(COSIM_BINARY_DIR) + "/bin/sem_solver --help 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string output;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) output += buffer;
+  CHECK(pclose(pipe) == 0);
+  for (const char* option : {"CONFIG", "--output", "--threads", "--check", "--quiet"}) {
+    CHECK(contains(output, option));
+  }
+}

@@ -1,0 +1,493 @@
+// Elastic operator: patch test, symmetry, rigid-body modes, mass, Stacey damping, assembled reference,
+// threading, interpolation and point location.
+#include <catch2/catch.hpp>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <set>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "cosim/common/error.hpp"
+#include "cosim/common/material.hpp"
+#include "cosim/sem/elastic_operator.hpp"
+#include "cosim/sem/gll.hpp"
+#include "cosim/sem/mesh.hpp"
+
+using namespace cosim::sem;
+
+namespace {
+
+const cosim::Material kRock = cosim::Material::from_young_poisson(2500.0, 3.0e10, 0.25);
+
+// Randomly moves every vertex that is not on the outer bounding box by up to `amp` × element size
+// (amp <= 0.2 keeps the quads convex); hole vertices move too.
+void distort(QuadMesh& m, double amp, double h, unsigned seed) {
+  double xmin = 1e300, xmax = -1e300, zmin = 1e300, zmax = -1e300;
+  for (const auto& v : m.vertices) {
+    xmin = std::min(xmin, v[0]);
+    xmax = std::max(xmax, v[0]);
+    zmin = std::min(zmin, v[1]);
+    zmax = std::max(zmax, v[1]);
+  }
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-amp * h, amp * h);
+  for (auto& v : m.vertices) {
+    const double eps = 1e-9 * h;
+    const bool on_x = std::abs(v[0] - xmin) < eps || std::abs(v[0] - xmax) < eps;
+    const bool on_z = std::abs(v[1] - zmin) < eps || std::abs(v[1] - zmax) < eps;
+    if (!on_x) v[0] += u(rng);
+    if (!on_z) v[1] += u(rng);
+    if (on_x && !on_z) v[1] += 0.0;
+  }
+}
+
+double norm(const std::vector<double>& a) {
+  double s = 0.0;
+  for (double x : a) s += x * x;
+  return std::sqrt(s);
+}
+
+double dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
+}
+
+std::vector<double> random_vector(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> v(n);
+  for (auto& x : v) x = u(rng);
+  return v;
+}
+
+// Heterogeneous material and weight used by several tests (smooth functions of position on [0, 3]²).
+cosim::Material varying_material(double x, double z) {
+  return cosim::Material::from_young_poisson(2000.0 + 100.0 * x, 2.0e10 * (1.0 + 0.2 * std::sin(x + 2.0 * z)),
+                                             0.22 + 0.02 * z);
+}
+double varying_alpha(double x, double z) { return 0.55 + 0.15 * x - 0.05 * z + 0.0 * x * z; }
+
+// Dense stiffness assembled element by element from BᵀDB at the GLL points (B from lagrange_derivatives and a
+// Jacobian recomputed here from the vertices: independent of the operator's precombined factors and kernel).
+Eigen::MatrixXd assemble_dense(const SpectralMesh& sm, const std::function<cosim::Material(double, double)>& mat,
+                               const std::function<double(double, double)>& alpha) {
+  const int n = sm.degree();
+  const int np = n + 1;
+  const int npe = np * np;
+  const auto& nodes = sm.basis().nodes;
+  const auto& w = sm.basis().weights;
+  Eigen::MatrixXd k = Eigen::MatrixXd::Zero(2 * sm.n_points(), 2 * sm.n_points());
+  std::vector<double> dl(np), l(np);
+  for (int e = 0; e < sm.n_elements(); ++e) {
+    const auto& quad = sm.quad_mesh();
+    double vx[4], vz[4];
+    for (int a = 0; a < 4; ++a) {
+      vx[a] = quad.vertices[quad.elements[e][a]][0];
+      vz[a] = quad.vertices[quad.elements[e][a]][1];
+    }
+    Eigen::MatrixXd ke = Eigen::MatrixXd::Zero(2 * npe, 2 * npe);
+    for (int b = 0; b < np; ++b) {
+      for (int a = 0; a < np; ++a) {
+        const double xi = nodes[a], eta = nodes[b];
+        const double dnx[4] = {-(1 - eta) / 4, (1 - eta) / 4, (1 + eta) / 4, -(1 + eta) / 4};
+        const double dne[4] = {-(1 - xi) / 4, -(1 + xi) / 4, (1 + xi) / 4, (1 - xi) / 4};
+        double x_xi = 0, x_eta = 0, z_xi = 0, z_eta = 0;
+        for (int c = 0; c < 4; ++c) {
+          x_xi += dnx[c] * vx[c];
+          x_eta += dne[c] * vx[c];
+          z_xi += dnx[c] * vz[c];
+          z_eta += dne[c] * vz[c];
+        }
+        const double jac = x_xi * z_eta - x_eta * z_xi;
+        const int g = sm.global_index(e, a, b);
+        const cosim::Material m = mat(sm.x()[g], sm.z()[g]);
+        const double al = alpha ? alpha(sm.x()[g], sm.z()[g]) : 1.0;
+        Eigen::Matrix3d d;
+        d << m.lambda + 2 * m.mu, m.lambda, 0, m.lambda, m.lambda + 2 * m.mu, 0, 0, 0, m.mu;
+        Eigen::MatrixXd bm = Eigen::MatrixXd::Zero(3, 2 * npe);
+        cosim::sem::lagrange_derivatives(nodes, xi, dl.data());
+        std::vector<double> dl_eta(np);
+        cosim::sem::lagrange_derivatives(nodes, eta, dl_eta.data());
+        for (int j = 0; j < np; ++j) {
+          for (int i = 0; i < np; ++i) {
+            // φ_ij = l_i(ξ) l_j(η) at node (a, b): l_i(ξ_a) = δ_ia.
+            const double dxi = dl[i] * (j == b ? 1.0 : 0.0);
+            const double deta = (i == a ? 1.0 : 0.0) * dl_eta[j];
+            const double dx = (z_eta * dxi - z_xi * deta) / jac;
+            const double dz = (-x_eta * dxi + x_xi * deta) / jac;
+            const int p = j * np + i;
+            bm(0, 2 * p) = dx;
+            bm(1, 2 * p + 1) = dz;
+            bm(2, 2 * p) = dz;
+            bm(2, 2 * p + 1) = dx;
+          }
+        }
+        ke += (al * jac * w[a] * w[b]) * bm.transpose() * d * bm;
+      }
+    }
+    for (int p = 0; p < npe; ++p) {
+      for (int q = 0; q < npe; ++q) {
+        const int gp = sm.ibool()[static_cast<std::size_t>(e) * npe + p];
+        const int gq = sm.ibool()[static_cast<std::size_t>(e) * npe + q];
+        for (int c = 0; c < 2; ++c) {
+          for (int d2 = 0; d2 < 2; ++d2) k(2 * gp + c, 2 * gq + d2) += ke(2 * p + c, 2 * q + d2);
+        }
+      }
+    }
+  }
+  return k;
+}
+
+std::vector<bool> centre_hole_3x3() {
+  std::vector<bool> removed(9, false);
+  removed[4] = true;
+  return removed;
+}
+
+// Global points lying on any boundary edge (outer or hole).
+std::set<int> boundary_points(const SpectralMesh& sm) {
+  std::set<int> s;
+  const int n = sm.degree();
+  for (const auto& edge : sm.quad_mesh().boundary_edges) {
+    for (int k = 0; k <= n; ++k) {
+      int i = 0, j = 0;
+      switch (edge.local_edge) {
+        case 0: i = k; j = 0; break;
+        case 1: i = n; j = k; break;
+        case 2: i = n - k; j = n; break;
+        default: i = 0; j = n - k; break;
+      }
+      s.insert(sm.global_index(edge.element, i, j));
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("Matrix-free stiffness equals the assembled BtDB reference", "[unit]") {
+  for (const bool distorted : {false, true}) {
+    for (const int n : {1, 2, 4, 7, 10}) {
+      QuadMesh q = make_rectangle_mesh(0.0, 3.0, 0.0, 3.0, 3, 3, centre_hole_3x3());
+      if (distorted) distort(q, 0.15, 1.0, 11);
+      const SpectralMesh sm(q, n);
+      OperatorOptions opt;
+      opt.weight = varying_alpha;
+      const ElasticOperator op(sm, ElasticOperator::MaterialField(varying_material), opt);
+      const Eigen::MatrixXd k = assemble_dense(sm, varying_material, varying_alpha);
+      const auto u = random_vector(op.n_dofs(), 5 + n);
+      std::vector<double> ku(op.n_dofs());
+      op.apply_stiffness(u.data(), ku.data());
+      const Eigen::VectorXd ref = k * Eigen::Map<const Eigen::VectorXd>(u.data(), op.n_dofs());
+      const double err = (Eigen::Map<const Eigen::VectorXd>(ku.data(), op.n_dofs()) - ref).norm() / ref.norm();
+      const double se = op.strain_energy(u.data());
+      const double se_ref = 0.5 * Eigen::Map<const Eigen::VectorXd>(u.data(), op.n_dofs()).dot(ref);
+      std::printf("K u vs assembled (%s, N=%2d, %d points): relative error %.2e, strain energy rel. diff %.2e\n",
+                  distorted ? "distorted" : "rectangles", n, op.n_points(), err, std::abs(se - se_ref) / se_ref);
+      // Same quadrature, different evaluation order: differences are round-off amplified by the condition of the
+      // sum (~N² for the derivative matrix), ~1e-15..1e-14; 1e-12 is the required bound.
+      CHECK(err < 1e-12);
+      CHECK(std::abs(se - se_ref) < 1e-12 * se_ref);
+    }
+  }
+}
+
+TEST_CASE("Stiffness is symmetric and annihilates rigid-body modes", "[unit]") {
+  QuadMesh q = make_rectangle_mesh(0.0, 3.0, 0.0, 3.0, 6, 6);
+  distort(q, 0.18, 0.5, 21);
+  for (const int n : {1, 3, 5, 8}) {
+    const SpectralMesh sm(q, n);
+    OperatorOptions opt;
+    opt.weight = varying_alpha;
+    const ElasticOperator op(sm, ElasticOperator::MaterialField(varying_material), opt);
+    const auto u = random_vector(op.n_dofs(), 1);
+    const auto v = random_vector(op.n_dofs(), 2);
+    std::vector<double> ku(op.n_dofs()), kv(op.n_dofs());
+    op.apply_stiffness(u.data(), ku.data());
+    op.apply_stiffness(v.data(), kv.data());
+    const double asym = std::abs(dot(v, ku) - dot(u, kv)) / (norm(v) * norm(ku));
+    // Rigid modes: translations and the infinitesimal rotation (−z, x). Scale: ||K r|| for a random r of the
+    // same norm.
+    double worst_rigid = 0.0;
+    for (int mode = 0; mode < 3; ++mode) {
+      std::vector<double> r(op.n_dofs()), kr(op.n_dofs());
+      for (int g = 0; g < op.n_points(); ++g) {
+        r[2 * g] = mode == 0 ? 1.0 : (mode == 1 ? 0.0 : -sm.z()[g]);
+        r[2 * g + 1] = mode == 0 ? 0.0 : (mode == 1 ? 1.0 : sm.x()[g]);
+      }
+      op.apply_stiffness(r.data(), kr.data());
+      worst_rigid = std::max(worst_rigid, norm(kr) / (norm(ku) * norm(r) / norm(u)));
+    }
+    std::printf("N=%d: |v.Ku - u.Kv|/(|v||Ku|) = %.2e; rigid-body ||Kr||/||K rand|| = %.2e\n", n, asym, worst_rigid);
+    // Round-off of sums of O(n_dofs) terms: ~1e-16 × sqrt(n); 1e-13 required.
+    CHECK(asym < 1e-13);
+    // The rotation is exactly represented (bilinear map) and GLL integrates it to zero strain: round-off only.
+    CHECK(worst_rigid < 1e-12);
+    // A non-rigid field is not in the null space (the check above can fail).
+    CHECK(norm(ku) > 0.0);
+  }
+}
+
+TEST_CASE("Patch test: a linear field has zero interior residual and the exact boundary traction", "[unit]") {
+  const double lx = 3.0, lz = 3.0;
+  QuadMesh q = make_rectangle_mesh(0.0, lx, 0.0, lz, 3, 3, centre_hole_3x3());
+  distort(q, 0.15, 1.0, 4);
+  for (const int n : {1, 3, 6}) {
+    const SpectralMesh sm(q, n);
+    const ElasticOperator op(sm, kRock);
+    // Plane-strain uniaxial stress σxx = s (σzz = σxz = 0): εxx = e, εzz = −λ/(λ+2μ) e, plus a rigid offset.
+    const double e = 1e-4;
+    const double lam = kRock.lambda, mu = kRock.mu;
+    const double ezz = -lam / (lam + 2 * mu) * e;
+    const double sxx = (lam + 2 * mu) * e + lam * ezz;
+    std::vector<double> u(op.n_dofs()), ku(op.n_dofs());
+    for (int g = 0; g < op.n_points(); ++g) {
+      u[2 * g] = e * sm.x()[g] + 0.3;
+      u[2 * g + 1] = ezz * sm.z()[g] - 0.1;
+    }
+    op.apply_stiffness(u.data(), ku.data());
+    const auto bnd = boundary_points(sm);
+    double interior = 0.0, boundary = 0.0, right = 0.0, left = 0.0, total_x = 0.0, total_z = 0.0;
+    for (int g = 0; g < op.n_points(); ++g) {
+      const double r = std::hypot(ku[2 * g], ku[2 * g + 1]);
+      (bnd.count(g) ? boundary : interior) = std::max(bnd.count(g) ? boundary : interior, r);
+      if (std::abs(sm.x()[g] - lx) < 1e-12) right += ku[2 * g];
+      if (std::abs(sm.x()[g]) < 1e-12) left += ku[2 * g];
+      total_x += ku[2 * g];
+      total_z += ku[2 * g + 1];
+    }
+    std::printf("patch N=%d: max interior |Ku|/max boundary |Ku| = %.2e; right-edge force %.12e vs sxx*H %.12e "
+                "(rel %.1e); left %.3e; net (%.1e, %.1e)\n",
+                n, interior / boundary, right, sxx * lz, std::abs(right - sxx * lz) / (sxx * lz), left, total_x,
+                total_z);
+    // GLL integrates σ:∇φ J exactly for a constant σ on bilinear quads (degree N per direction ≤ 2N−1):
+    // the interior residual is round-off (~1e-15 relative), the bound 1e-12 is the specification.
+    CHECK(interior / boundary < 1e-12);
+    CHECK(std::abs(right - sxx * lz) < 1e-12 * sxx * lz);
+    CHECK(std::abs(left + sxx * lz) < 1e-12 * sxx * lz);
+    CHECK(std::abs(total_x) < 1e-12 * sxx * lz);
+    CHECK(std::abs(total_z) < 1e-12 * sxx * lz);
+  }
+}
+
+TEST_CASE("Lumped mass integrates density (and alpha-weighted density) exactly", "[unit]") {
+  QuadMesh q = make_rectangle_mesh(0.0, 3.0, 0.0, 3.0, 3, 3, centre_hole_3x3());
+  distort(q, 0.15, 1.0, 9);
+  // Reference integrals over the bilinear quads with 3-point Gauss–Legendre (exact for the degree-2-per-direction
+  // integrands ρ J and α ρ J with α linear), independent of the GLL machinery.
+  const double gp[3] = {-std::sqrt(0.6), 0.0, std::sqrt(0.6)};
+  const double gw[3] = {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0};
+  auto alpha = [](double x, double z) { return 0.3 + 0.2 * x + 0.1 * z; };
+  double area = 0.0, alpha_area = 0.0;
+  for (const auto& el : q.elements) {
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        const double xi = gp[a], eta = gp[b];
+        const double sh[4] = {(1 - xi) * (1 - eta) / 4, (1 + xi) * (1 - eta) / 4, (1 + xi) * (1 + eta) / 4,
+                              (1 - xi) * (1 + eta) / 4};
+        const double dnx[4] = {-(1 - eta) / 4, (1 - eta) / 4, (1 + eta) / 4, -(1 + eta) / 4};
+        const double dne[4] = {-(1 - xi) / 4, -(1 + xi) / 4, (1 + xi) / 4, (1 - xi) / 4};
+        double x = 0, z = 0, xa = 0, xb = 0, za = 0, zb = 0;
+        for (int c = 0; c < 4; ++c) {
+          const auto& v = q.vertices[el[c]];
+          x += sh[c] * v[0];
+          z += sh[c] * v[1];
+          xa += dnx[c] * v[0];
+          xb += dne[c] * v[0];
+          za += dnx[c] * v[1];
+          zb += dne[c] * v[1];
+        }
+        const double jw = (xa * zb - xb * za) * gw[a] * gw[b];
+        area += jw;
+        alpha_area += alpha(x, z) * jw;
+      }
+    }
+  }
+  for (const int n : {1, 2, 5, 10}) {
+    const SpectralMesh sm(q, n);
+    const ElasticOperator op(sm, kRock);
+    OperatorOptions opt;
+    opt.weight = alpha;
+    const ElasticOperator opw(sm, kRock, opt);
+    double m = 0.0, mw = 0.0;
+    for (double v : op.mass()) m += v;
+    for (double v : opw.mass()) mw += v;
+    std::printf("mass N=%2d: sum M = %.15e vs rho*area = %.15e (rel %.1e); alpha-weighted rel %.1e\n", n, m,
+                kRock.density * area, std::abs(m / (kRock.density * area) - 1), std::abs(mw / (kRock.density * alpha_area) - 1));
+    // Exact quadrature of degree ≤ 2 integrands: round-off of ~n_points additions, 1e-13.
+    CHECK(std::abs(m / (kRock.density * area) - 1) < 1e-13);
+    CHECK(std::abs(mw / (kRock.density * alpha_area) - 1) < 1e-13);
+    for (int g = 0; g < op.n_points(); ++g) REQUIRE(op.inverse_mass()[g] * op.mass()[g] == Approx(1.0).epsilon(1e-15));
+  }
+}
+
+TEST_CASE("Stacey damping integrates rho*vp and rho*vs over the absorbing edges", "[unit]") {
+  const double lx = 4.0, lz = 2.0;
+  const double rho = kRock.density, vp = kRock.p_wave_speed, vs = kRock.s_wave_speed;
+  for (const double angle : {0.0, 0.3}) {
+    QuadMesh q = make_rectangle_mesh(0.0, lx, -lz, 0.0, 8, 4);
+    const double c = std::cos(angle), s = std::sin(angle);
+    for (auto& v : q.vertices) v = {c * v[0] - s * v[1], s * v[0] + c * v[1]};  // rotate the whole box
+    const SpectralMesh sm(q, 4);
+    OperatorOptions opt;
+    opt.absorbing = {BoundaryTag::bottom};
+    const ElasticOperator bottom(sm, kRock, opt);
+    opt.absorbing = {BoundaryTag::left, BoundaryTag::right, BoundaryTag::bottom};
+    const ElasticOperator three(sm, kRock, opt);
+    double bx = 0, bz = 0, tx = 0, tz = 0;
+    for (int g = 0; g < sm.n_points(); ++g) {
+      bx += bottom.absorbing_damping()[2 * g];
+      bz += bottom.absorbing_damping()[2 * g + 1];
+      tx += three.absorbing_damping()[2 * g];
+      tz += three.absorbing_damping()[2 * g + 1];
+    }
+    // Bottom outward normal n = (sin θ, −cos θ): C_xx = ρ L (vp n_x² + vs n_z²), C_zz = ρ L (vp n_z² + vs n_x²).
+    const double nx = s, nz = -c;
+    const double bx_ref = rho * lx * (vp * nx * nx + vs * nz * nz);
+    const double bz_ref = rho * lx * (vp * nz * nz + vs * nx * nx);
+    std::printf("Stacey angle %.1f: bottom sum Cxx rel err %.1e, Czz %.1e\n", angle, std::abs(bx / bx_ref - 1),
+                std::abs(bz / bz_ref - 1));
+    CHECK(std::abs(bx / bx_ref - 1) < 1e-13);  // exact integration of a constant: round-off
+    CHECK(std::abs(bz / bz_ref - 1) < 1e-13);
+    if (angle == 0.0) {
+      const double tx_ref = rho * (vs * lx + 2 * vp * lz), tz_ref = rho * (vp * lx + 2 * vs * lz);
+      std::printf("Stacey 3 edges: sum Cxx rel err %.1e, Czz %.1e\n", std::abs(tx / tx_ref - 1),
+                  std::abs(tz / tz_ref - 1));
+      CHECK(std::abs(tx / tx_ref - 1) < 1e-13);
+      CHECK(std::abs(tz / tz_ref - 1) < 1e-13);
+      // Power: vᵀ C v for a uniform horizontal velocity 1 m/s = sum Cxx.
+      std::vector<double> v(three.n_dofs(), 0.0);
+      for (int g = 0; g < sm.n_points(); ++g) v[2 * g] = 1.0;
+      CHECK(three.absorbed_power(v.data()) == Approx(tx_ref).epsilon(1e-13));
+    }
+  }
+}
+
+TEST_CASE("Threaded and single-threaded stiffness agree bitwise", "[unit]") {
+#ifdef _OPENMP
+  QuadMesh q = make_rectangle_mesh(0.0, 40.0, 0.0, 40.0, 40, 40);
+  // Distort only the left half: the mesh mixes the axis-aligned and the general kernels.
+  for (auto& v : q.vertices) {
+    if (v[0] > 0.5 && v[0] < 19.5 && v[1] > 0.5 && v[1] < 39.5) v[0] += 0.15 * std::sin(3.0 * v[1]);
+  }
+  const SpectralMesh sm(q, 4);
+  OperatorOptions opt;
+  opt.block_size = 16;
+  const ElasticOperator op(sm, kRock, opt);
+  const auto u = random_vector(op.n_dofs(), 77);
+  std::vector<double> k1(op.n_dofs()), k2(op.n_dofs());
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  op.apply_stiffness(u.data(), k1.data());
+  omp_set_num_threads(std::max(2, saved));
+  op.apply_stiffness(u.data(), k2.data());
+  omp_set_num_threads(saved);
+  double diff = 0.0;
+  for (int d = 0; d < op.n_dofs(); ++d) diff = std::max(diff, std::abs(k1[d] - k2[d]));
+  std::printf("threads: %d blocks, %d colours, max |K1 u - K2 u| = %.3e (max |Ku| %.3e)\n", op.n_blocks(),
+              op.n_colours(), diff, norm(k1));
+  // The summation order does not depend on the thread count (block colouring, one thread per block).
+  CHECK(diff == 0.0);
+  CHECK(op.n_colours() >= 2);
+#else
+  WARN("built without OpenMP: nothing to compare");
+#endif
+}
+
+TEST_CASE("Interpolation weights reproduce polynomials of degree N; locate() rejects outside points", "[unit]") {
+  QuadMesh q = make_rectangle_mesh(0.0, 3.0, 0.0, 3.0, 3, 3, centre_hole_3x3());
+  distort(q, 0.15, 1.0, 13);
+  for (const int n : {1, 4, 7}) {
+    const SpectralMesh sm(q, n);
+    // Total degree N polynomial: in Q_N of (ξ, η) also on bilinear (non-affine) quads.
+    auto poly = [n](double x, double z) {
+      double s = 0.0;
+      for (int a = 0; a <= n; ++a) {
+        for (int b = 0; a + b <= n; ++b) s += (1.0 + 0.1 * a - 0.2 * b) * std::pow(x - 1.5, a) * std::pow(z - 1.2, b);
+      }
+      return s;
+    };
+    std::vector<double> f(sm.n_points());
+    for (int g = 0; g < sm.n_points(); ++g) f[g] = poly(sm.x()[g], sm.z()[g]);
+    std::mt19937 rng(n);
+    std::uniform_real_distribution<double> u(0.0, 3.0);
+    double worst = 0.0;
+    int tested = 0;
+    for (int t = 0; t < 400 && tested < 100; ++t) {
+      const double x = u(rng), z = u(rng);
+      std::vector<std::pair<int, double>> w;
+      try {
+        w = sm.interpolation_weights(x, z);
+      } catch (const cosim::Error&) {
+        continue;  // in the hole
+      }
+      double s = 0.0, sw = 0.0;
+      for (const auto& [g, wt] : w) {
+        s += wt * f[g];
+        sw += wt;
+      }
+      worst = std::max(worst, std::abs(s - poly(x, z)) / std::max(1.0, std::abs(poly(x, z))));
+      CHECK(std::abs(sw - 1.0) < 1e-12);
+      ++tested;
+    }
+    // A shared vertex resolves deterministically (lowest element index) and interpolates the nodal value.
+    const auto& v = q.vertices[q.elements[4][0]];
+    const auto loc = sm.locate(v[0], v[1]);
+    const auto wv = sm.interpolation_weights(v[0], v[1]);
+    double sv = 0.0;
+    for (const auto& [g, wt] : wv) sv += wt * f[g];
+    std::printf("interpolation N=%d: %d points, max rel error %.2e; vertex -> element %d, error %.1e\n", n, tested,
+                worst, loc.element, std::abs(sv - poly(v[0], v[1])));
+    // Lagrange interpolation is exact in Q_N; errors are round-off of the Newton inversion (1e-14) times the
+    // polynomial's gradient: 1e-11 relative.
+    CHECK(tested >= 50);
+    CHECK(worst < 1e-11);
+    CHECK(std::abs(sv - poly(v[0], v[1])) < 1e-11 * std::abs(poly(v[0], v[1])));
+  }
+  const SpectralMesh sm(q, 3);
+  CHECK_THROWS_AS(sm.locate(3.5, 1.0), cosim::Error);
+  CHECK_THROWS_WITH(sm.locate(-1.0, 7.25), Catch::Matchers::Contains("(-1, 7.25)") &&
+                                               Catch::Matchers::Contains("bounding box"));
+  CHECK_THROWS_WITH(sm.locate(1.5, 1.5), Catch::Matchers::Contains("hole"));  // the removed centre element
+  CHECK_NOTHROW(sm.locate(3.0, 3.0));  // corner of the box
+}
+
+TEST_CASE("Time-step estimates: CFL spacing and power-iteration eigenvalue", "[unit]") {
+  const SpectralMesh sm(make_rectangle_mesh(0.0, 4.0, 0.0, 2.0, 4, 2), 4);
+  const ElasticOperator op(sm, kRock);
+  const double xi1 = sm.basis().nodes[1] - sm.basis().nodes[0];
+  const double expected = 0.5 * xi1 / kRock.p_wave_speed;  // h = 1: spacing (h/2)(ξ1 − ξ0)
+  std::printf("CFL: min spacing/vp = %.6e s (expected %.6e)\n", op.min_gll_spacing_over_vp(), expected);
+  CHECK(op.min_gll_spacing_over_vp() == Approx(expected).epsilon(1e-12));
+  // λ_max of M⁻¹K from a dense symmetric eigen-solve of M^{-1/2} K M^{-1/2}.
+  const Eigen::MatrixXd k = assemble_dense(sm, [](double, double) { return kRock; }, {});
+  Eigen::VectorXd s(op.n_dofs());
+  for (int d = 0; d < op.n_dofs(); ++d) s[d] = 1.0 / std::sqrt(op.mass()[d / 2]);
+  const Eigen::MatrixXd a = s.asDiagonal() * k * s.asDiagonal();
+  const double lmax = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+  const double est = op.max_eigenvalue_estimate(2000);
+  std::printf("lambda_max: power iteration %.8e, dense %.8e (ratio %.6f)\n", est, lmax, est / lmax);
+  // The Rayleigh quotient is a lower bound; with 2000 iterations on this 450-dof problem it is within 2 %.
+  CHECK(est <= lmax * (1 + 1e-12));
+  CHECK(est >= 0.98 * lmax);
+}
+
+TEST_CASE("Operator rejects bad inputs", "[unit]") {
+  const SpectralMesh sm(make_rectangle_mesh(0.0, 1.0, 0.0, 1.0, 2, 2), 2);
+  OperatorOptions opt;
+  opt.weight = [](double x, double) { return x - 0.5; };  // ≤ 0 on half of the mesh
+  CHECK_THROWS_AS(ElasticOperator(sm, kRock, opt), cosim::Error);
+  CHECK_THROWS_AS(ElasticOperator(sm, std::vector<cosim::Material>(3, kRock)), cosim::Error);
+  CHECK_THROWS_AS(make_rectangle_mesh(0.0, 1.0, 0.0, 1.0, 0, 2), cosim::Error);
+  QuadMesh bad = make_rectangle_mesh(0.0, 1.0, 0.0, 1.0, 1, 1);
+  std::swap(bad.elements[0][1], bad.elements[0][3]);  // clockwise
+  CHECK_THROWS_AS(SpectralMesh(bad, 2), cosim::Error);
+}

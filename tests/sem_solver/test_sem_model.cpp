@@ -1,0 +1,204 @@
+// Time stepping of the SEM model: exact discrete energy conservation in a closed free box, the energy
+// balance with absorbing edges, and the Stacey reflection of a normally incident plane P wave.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "cosim/common/config.hpp"
+#include "cosim/sem/sem_model.hpp"
+#include "cosim/sem/sem_run.hpp"
+
+namespace {
+
+cosim::sem::SemConfig config_from(const std::string& text) {
+  return cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(text, "test.toml"));
+}
+
+// ½ vᵀMv + ½ uᵀKu − dt²/8 aᵀMa: for central differences on M ü = −K u this "shadow" energy is conserved
+// exactly (write the scheme as a one-step map; this quadratic form is its invariant), so in a closed box
+// it may only change by round-off.
+double shadow_energy(const cosim::sem::SemModel& model) {
+  const auto& op = model.elastic_operator();
+  const auto& a = model.integrator().acceleration();
+  const auto& m = op.mass();
+  double ama = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) ama += a[i] * a[i] * m[i / 2];
+  const double dt = model.time_step();
+  return model.energy().total_mechanical() - dt * dt / 8.0 * ama;
+}
+
+}  // namespace
+
+TEST_CASE("energy is conserved to round-off in a closed, free, undamped box", "[integration][sem][energy]") {
+  // A Ricker force inside a free 400 m x 300 m box (no absorbing edge). Once the force has died out
+  // (t > t0 + 0.2 s, F < 1e-50 A), nothing enters or leaves.
+  const cosim::sem::SemConfig config = config_from(R"(
+[material]
+density = 2200.0
+young_modulus = 18.8e9
+poisson_ratio = 0.25
+[mesh]
+xmin = 0.0
+xmax = 400.0
+zmin = -300.0
+zmax = 0.0
+element_size = 25.0
+degree = 4
+absorbing = []
+[source]
+x = 163.0
+z = -97.0
+direction = [0.6, -0.8]
+amplitude = 2.0e5
+central_frequency = 14.5
+delay = 0.08
+[time]
+duration = 1.0
+dt = "auto"
+courant_number = 0.5
+)");
+  cosim::sem::SemModel model(config);
+  const auto limits = model.time_step_limits();
+  const double dt = cosim::sem::choose_time_step(config.time, limits, "test.toml");
+  model.set_time_step(dt);
+  const long quiet_from = static_cast<long>(std::ceil(0.3 / dt));
+  const long n_steps = static_cast<long>(std::ceil(config.time.duration / dt));
+  double shadow_reference = 0.0, shadow_max_change = 0.0;
+  double plain_min = 1e300, plain_max = 0.0;
+  double first_quarter = 0.0, last_quarter = 0.0;
+  long n_first = 0, n_last = 0;
+  for (long n = 1; n <= n_steps; ++n) {
+    model.step();
+    if (n < quiet_from) continue;
+    const double shadow = shadow_energy(model);
+    const double plain = model.energy().total_mechanical();
+    if (n == quiet_from) shadow_reference = shadow;
+    shadow_max_change = std::max(shadow_max_change, std::abs(shadow - shadow_reference));
+    plain_min = std::min(plain_min, plain);
+    plain_max = std::max(plain_max, plain);
+    const long span = n_steps - quiet_from;
+    if (n - quiet_from < span / 4) { first_quarter += plain; ++n_first; }
+    if (n_steps - n < span / 4) { last_quarter += plain; ++n_last; }
+  }
+  const double shadow_relative = shadow_max_change / shadow_reference;
+  const double plain_oscillation = (plain_max - plain_min) / shadow_reference;
+  const double drift = std::abs(last_quarter / static_cast<double>(n_last) - first_quarter / static_cast<double>(n_first)) /
+                       shadow_reference;
+  const auto work = model.energy().source_work;
+  std::printf("closed box: dt = %.4g s, %ld quiet steps, energy %.6e J/m (source work %.6e J/m)\n", dt,
+              n_steps - quiet_from, shadow_reference, work);
+  std::printf("  shadow energy max relative change %.3e, plain energy oscillation %.3e, drift of the mean %.3e\n",
+              shadow_relative, plain_oscillation, drift);
+  // Round-off: ~1e4 steps of sums over ~1e4 dofs, each ~1e-16 relative.
+  CHECK(shadow_relative < 1e-10);
+  // The plain energy oscillates by O((ω dt)²) around the shadow energy but must not drift.
+  CHECK(plain_oscillation < 1e-2);
+  CHECK(drift < 1e-4);
+  // All the work done by the source is in the box.
+  CHECK(std::abs(model.energy().total_mechanical() - work) / work < 1e-2);
+}
+
+TEST_CASE("energy balance with absorbing edges and a source", "[integration][sem][energy]") {
+  const cosim::sem::SemConfig config = config_from(R"(
+[material]
+density = 2200.0
+young_modulus = 18.8e9
+poisson_ratio = 0.25
+[mesh]
+xmin = -500.0
+xmax = 500.0
+zmin = -500.0
+zmax = 0.0
+element_size = 25.0
+degree = 4
+absorbing = ["left", "right", "bottom"]
+[source]
+x = 0.0
+z = 0.0
+direction = [0.0, -1.0]
+amplitude = 2.0e5
+central_frequency = 14.5
+delay = 0.1
+[time]
+duration = 1.2
+dt = "auto"
+[output]
+energy_every = 1
+)");
+  cosim::sem::RunOptions options;
+  options.write_files = false;
+  const cosim::sem::RunResult result = cosim::sem::run_sem(config, options);
+  const auto& balance = result.energy.column("balance");
+  const auto& work = result.energy.column("source_work");
+  const auto& absorbed = result.energy.column("absorbed");
+  const auto& kinetic = result.energy.column("kinetic");
+  const auto& strain = result.energy.column("strain");
+  const double max_work = *std::max_element(work.begin(), work.end());
+  double worst = 0.0;
+  for (double b : balance) worst = std::max(worst, std::abs(b));
+  const double remaining = (kinetic.back() + strain.back()) / max_work;
+  std::printf("absorbing box: source work %.6e J/m, absorbed %.6e J/m, left in the box %.3e of it; "
+              "max |E_k + E_s + W_abs - W_src| / W_src = %.3e\n",
+              work.back(), absorbed.back(), remaining, worst / max_work);
+  // The balance holds to O(dt²) of the trapezoidal work sums (Courant 0.3): a few 1e-4 at most.
+  CHECK(worst / max_work < 2e-3);
+  // By t = 1.2 s the waves have had ~0.9 s to reach edges 500 m away: most energy has left.
+  CHECK(remaining < 0.05);
+}
+
+TEST_CASE("Stacey edge: a normally incident plane P wave reflects little", "[integration][sem][stacey]") {
+  // With ν = 0 (λ = 0) a plane P wave uz = g(z + vp t) in a column satisfies the free-surface condition on
+  // the vertical sides exactly (σxx = λ ∂z uz = 0, σxz = μ ∂x uz = 0), so the column carries the exact
+  // plane wave. A Gaussian pulse travels down to the absorbing bottom; the energy left in the column once
+  // the incident pulse has gone is the reflected energy. First-order Clayton–Engquist is exact at normal
+  // incidence in the continuum, so what comes back measures the discretisation only.
+  const cosim::sem::SemConfig config = config_from(R"(
+[material]
+density = 2000.0
+young_modulus = 20.0e9
+poisson_ratio = 0.0
+[mesh]
+xmin = 0.0
+xmax = 40.0
+zmin = -1600.0
+zmax = 0.0
+element_size = 10.0
+degree = 4
+absorbing = ["bottom"]
+[time]
+duration = 0.5
+dt = "auto"
+)");
+  cosim::sem::SemModel model(config);
+  const double vp = config.material.p_wave_speed;  // 3162 m/s
+  const auto limits = model.time_step_limits();
+  const double dt = cosim::sem::choose_time_step(config.time, limits, "test.toml");
+  model.set_time_step(dt);
+  const double centre = -800.0, width = 25.0;  // Gaussian half-width 25 m: ~12 GLL points per width
+  const auto& z = model.mesh().z();
+  std::vector<double> u(2 * z.size(), 0.0), v(2 * z.size(), 0.0);
+  for (std::size_t p = 0; p < z.size(); ++p) {
+    const double s = (z[p] - centre) / width;
+    const double g = std::exp(-s * s);
+    u[2 * p + 1] = g;                              // uz = g(z + vp t) at t = 0
+    v[2 * p + 1] = vp * (-2.0 * s / width) * g;    // ∂t uz = vp g'(z)
+  }
+  model.set_state(u, v);
+  const double incident = model.energy().total_mechanical();
+  // The pulse reaches the bottom (800 m away) at 0.25 s and has left by ~0.28 s; the reflection would
+  // reach the free top only after ~0.76 s. Measure at 0.40 s, when the reflection is mid-column.
+  const long n_steps = static_cast<long>(std::ceil(0.40 / dt));
+  for (long n = 0; n < n_steps; ++n) model.step();
+  const cosim::sem::SemEnergy e = model.energy();
+  const double reflected = e.total_mechanical() / incident;
+  std::printf("Stacey, normal incidence: incident %.6e J/m, absorbed %.6e J/m, reflected energy fraction %.3e\n",
+              incident, e.absorbed, reflected);
+  // Measured 8e-5 (1 % in amplitude) with this 25 m pulse at Courant 0.3: what remains comes from the
+  // discretisation, chiefly the half-step lag of v* in the explicit damping term. The bound leaves a factor
+  // 2.5 for platform differences; a broken edge (free, or with a wrong sign) reflects ~100 %.
+  CHECK(reflected < 2e-4);
+  CHECK(e.absorbed / incident == Approx(1.0).margin(1e-3));
+}
