@@ -13,7 +13,8 @@ function(cosim_add_test_folder folder)
   target_compile_definitions(${target} PRIVATE
     COSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" COSIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   # Test cases tagged [slow] are not registered with CTest: run them with `build/bin/test_<folder> "[slow]"`.
-  catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900)
+  # One OpenMP thread per test process: CTest runs several test processes at once.
+  catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
 cosim_add_test_folder(common cosim::common)

@@ -317,7 +317,7 @@ void ConfigTable::finish() const {
     const std::string name(key.str());
     if (read_keys_.count(name) == 0) {
       std::ostringstream message;
-      message << location(file(), value.source()) << ": unknown key '" << key_path(name)
+      message << location(file(), key.source()) << ": unknown key '" << key_path(name)
               << "' (a typo? it is not used by this program; remove it or check the spelling)";
       throw ConfigError(message.str());
     }

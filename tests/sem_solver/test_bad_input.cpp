@@ -97,9 +97,9 @@ TEST_CASE("sem_solver: Poisson's ratio of 0.5", "[integration][bad_input]") {
 }
 
 TEST_CASE("sem_solver: dt above the stable limit", "[integration][bad_input]") {
-  const ExecResult r = run_sem_solver(kBase + "dt = 1e-3\n", "dt_unstable");
+  const ExecResult r = run_sem_solver(kBase + "dt = 5e-3\n", "dt_unstable");
   CHECK(r.exit_code == 1);
-  CHECK(contains(r.output, "time step 0.001 s (time.dt) is above the stable limit"));
+  CHECK(contains(r.output, "time step 0.005 s (time.dt) is above the stable limit"));
   // The same through the library: the limit is 2/sqrt(λ_max), and a step just below it is accepted.
   const auto config = cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(kBase + "dt = 1e-3\n", "t.toml"));
   const cosim::sem::SemModel model(config);

@@ -73,7 +73,7 @@ cosim::Material varying_material(double x, double z) {
   return cosim::Material::from_young_poisson(2000.0 + 100.0 * x, 2.0e10 * (1.0 + 0.2 * std::sin(x + 2.0 * z)),
                                              0.22 + 0.02 * z);
 }
-double varying_alpha(double x, double z) { return 0.55 + 0.15 * x - 0.05 * z + 0.0 * x * z; }
+double varying_alpha(double x, double z) { return 0.55 + 0.15 * x - 0.05 * z; }  // in [0.4, 1] on [0, 3]²
 
 // Dense stiffness assembled element by element from BᵀDB at the GLL points (B from lagrange_derivatives and a
 // Jacobian recomputed here from the vertices: independent of the operator's precombined factors and kernel).
@@ -243,15 +243,16 @@ TEST_CASE("Patch test: a linear field has zero interior residual and the exact b
   for (const int n : {1, 3, 6}) {
     const SpectralMesh sm(q, n);
     const ElasticOperator op(sm, kRock);
-    // Plane-strain uniaxial stress σxx = s (σzz = σxz = 0): εxx = e, εzz = −λ/(λ+2μ) e, plus a rigid offset.
+    // Plane-strain uniaxial stress σxx = s (σzz = σxz = 0): εxx = e, εzz = −λ/(λ+2μ) e, plus a rigid offset
+    // of the same size as the strain part (a much larger offset only adds cancellation round-off in ∇u).
     const double e = 1e-4;
     const double lam = kRock.lambda, mu = kRock.mu;
     const double ezz = -lam / (lam + 2 * mu) * e;
     const double sxx = (lam + 2 * mu) * e + lam * ezz;
     std::vector<double> u(op.n_dofs()), ku(op.n_dofs());
     for (int g = 0; g < op.n_points(); ++g) {
-      u[2 * g] = e * sm.x()[g] + 0.3;
-      u[2 * g + 1] = ezz * sm.z()[g] - 0.1;
+      u[2 * g] = e * sm.x()[g] + 3e-4;
+      u[2 * g + 1] = ezz * sm.z()[g] - 1e-4;
     }
     op.apply_stiffness(u.data(), ku.data());
     const auto bnd = boundary_points(sm);
@@ -285,7 +286,7 @@ TEST_CASE("Lumped mass integrates density (and alpha-weighted density) exactly",
   // integrands ρ J and α ρ J with α linear), independent of the GLL machinery.
   const double gp[3] = {-std::sqrt(0.6), 0.0, std::sqrt(0.6)};
   const double gw[3] = {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0};
-  auto alpha = [](double x, double z) { return 0.3 + 0.2 * x + 0.1 * z; };
+  auto alpha = [](double x, double z) { return 0.3 + 0.15 * x + 0.05 * z; };  // in [0.3, 0.9]
   double area = 0.0, alpha_area = 0.0;
   for (const auto& el : q.elements) {
     for (int a = 0; a < 3; ++a) {
