@@ -323,9 +323,15 @@ TEST_CASE("Lumped mass integrates density (and alpha-weighted density) exactly",
     for (double v : opw.mass()) mw += v;
     std::printf("mass N=%2d: sum M = %.15e vs rho*area = %.15e (rel %.1e); alpha-weighted rel %.1e\n", n, m,
                 kRock.density * area, std::abs(m / (kRock.density * area) - 1), std::abs(mw / (kRock.density * alpha_area) - 1));
-    // Exact quadrature of degree ≤ 2 integrands: round-off of ~n_points additions, 1e-13.
+    // ρJ has degree 1 per direction, αρJ degree 2: GLL (exact to 2N−1) integrates the first exactly for all N and
+    // the second for N ≥ 2 (at N = 1 the α-weighted sum has a genuine quadrature error, printed above, ~1e-4).
+    // Exact cases: round-off of ~n_points additions, 1e-13.
     CHECK(std::abs(m / (kRock.density * area) - 1) < 1e-13);
-    CHECK(std::abs(mw / (kRock.density * alpha_area) - 1) < 1e-13);
+    if (n >= 2) {
+      CHECK(std::abs(mw / (kRock.density * alpha_area) - 1) < 1e-13);
+    } else {
+      CHECK(std::abs(mw / (kRock.density * alpha_area) - 1) > 1e-8);
+    }
     for (int g = 0; g < op.n_points(); ++g) REQUIRE(op.inverse_mass()[g] * op.mass()[g] == Approx(1.0).epsilon(1e-15));
   }
 }
