@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <set>
+#include <sstream>
 
 namespace cosim {
 
@@ -68,6 +69,58 @@ OutputConfig parse_output(std::optional<ConfigTable> table) {
   output.progress_interval = table->number_or("progress_interval", 5.0, Range::positive(), "s");
   table->finish();
   return output;
+}
+
+std::string to_toml(const Material& material) {
+  std::ostringstream out;
+  out << "[material]\n"
+      << "density = " << format_number(material.density) << "  # kg/m^3\n"
+      << "young_modulus = " << format_number(material.young_modulus) << "  # Pa\n"
+      << "poisson_ratio = " << format_number(material.poisson_ratio) << "\n"
+      << "# derived: lambda = " << format_number(material.lambda) << " Pa, mu = " << format_number(material.mu)
+      << " Pa, vp = " << format_number(material.p_wave_speed) << " m/s, vs = " << format_number(material.s_wave_speed)
+      << " m/s, cR = " << format_number(material.rayleigh_wave_speed) << " m/s\n";
+  return out.str();
+}
+
+std::string to_toml(const PointForceSource& source) {
+  std::ostringstream out;
+  out << "[source]\n"
+      << "type = \"ricker\"\n"
+      << "x = " << format_number(source.x) << "  # m\n"
+      << "z = " << format_number(source.z) << "  # m\n"
+      << "direction = [" << format_number(source.direction[0]) << ", " << format_number(source.direction[1]) << "]\n"
+      << "amplitude = " << format_number(source.time_function.amplitude) << "  # N/m\n"
+      << "central_frequency = " << format_number(source.time_function.central_frequency) << "  # Hz\n"
+      << "delay = " << format_number(source.time_function.delay) << "  # s\n";
+  return out.str();
+}
+
+std::string to_toml(const std::vector<Receiver>& receivers) {
+  std::ostringstream out;
+  for (const Receiver& receiver : receivers) {
+    out << "[[receivers]]\nname = \"" << receiver.name << "\"\nx = " << format_number(receiver.x)
+        << "\nz = " << format_number(receiver.z) << "\n";
+  }
+  return out.str();
+}
+
+std::string to_toml(const TimeConfig& time, double time_step) {
+  std::ostringstream out;
+  out << "[time]\n"
+      << "duration = " << format_number(time.duration) << "  # s\n"
+      << "dt = " << format_number(time_step) << "  # s" << (time.time_step ? "" : " (resolved from \"auto\")") << "\n"
+      << "courant_number = " << format_number(time.courant_number) << "\n";
+  return out.str();
+}
+
+std::string to_toml(const OutputConfig& output) {
+  std::ostringstream out;
+  out << "[output]\n"
+      << "seismogram_every = " << output.seismogram_every << "\n"
+      << "energy_every = " << output.energy_every << "\n"
+      << "progress_interval = " << format_number(output.progress_interval) << "  # s\n";
+  return out.str();
 }
 
 }  // namespace cosim

@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <random>
 #include <string>
+#include <unordered_map>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -50,11 +53,11 @@ KernelFn select_kernel(int degree) {
 }
 
 void check_material(const Material& m, int element) {
-  require(m.density > 0.0 && m.mu > 0.0 && m.lambda + m.mu > 0.0 && std::isfinite(m.lambda) &&
-              std::isfinite(m.p_wave_speed) && m.p_wave_speed > 0.0,
-          "ElasticOperator: invalid material in element " + std::to_string(element) +
-              " (density " + std::to_string(m.density) + ", lambda " + std::to_string(m.lambda) + ", mu " +
-              std::to_string(m.mu) + "); build it with Material::from_young_poisson");
+  // `if` first: this runs for every GLL point, the message is only formatted on failure.
+  if (m.density > 0.0 && m.mu > 0.0 && m.lambda + m.mu > 0.0 && std::isfinite(m.lambda) && std::isfinite(m.mu)) return;
+  throw Error("ElasticOperator: invalid material in element " + std::to_string(element) + " (density " +
+              std::to_string(m.density) + ", lambda " + std::to_string(m.lambda) + ", mu " + std::to_string(m.mu) +
+              "); build it with Material::from_young_poisson");
 }
 
 }  // namespace
@@ -101,9 +104,10 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
   if (options.weight) {
     for (int g = 0; g < n_points_; ++g) {
       const double a = options.weight(mesh.x()[g], mesh.z()[g]);
-      require(a > 0.0 && a <= 1.0, "ElasticOperator: the weight alpha(" + std::to_string(mesh.x()[g]) + ", " +
-                                       std::to_string(mesh.z()[g]) + ") = " + std::to_string(a) +
-                                       " is outside (0, 1]");
+      if (!(a > 0.0 && a <= 1.0)) {
+        throw Error("ElasticOperator: the weight alpha(" + std::to_string(mesh.x()[g]) + ", " +
+                    std::to_string(mesh.z()[g]) + ") = " + std::to_string(a) + " is outside (0, 1]");
+      }
       alpha_[g] = a;
     }
   }
@@ -145,7 +149,7 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
   }
   inverse_mass_.resize(n_points_);
   for (int g = 0; g < n_points_; ++g) {
-    require(mass_[g] > 0.0, "ElasticOperator: non-positive lumped mass at point " + std::to_string(g));
+    if (!(mass_[g] > 0.0)) throw Error("ElasticOperator: non-positive lumped mass at point " + std::to_string(g));
     inverse_mass_[g] = 1.0 / mass_[g];
   }
 
@@ -216,6 +220,7 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
   const auto& etax = mesh.deta_dx();
   const auto& etaz = mesh.deta_dz();
   const auto& jw = mesh.jacobian_weight();
+  std::unordered_map<std::size_t, std::vector<std::size_t>> dedup;
   auto add_batch = [&](const int* elems, int lanes, bool general) {
     Batch bt;
     bt.n_lanes = lanes;
@@ -249,6 +254,35 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
       push([&](int e) { return scale(e) * lam[at(e)]; });
       push([&](int e) { return scale(e) * mu[at(e)]; });
     }
+    // Coefficient blocks equal to a stored one within 1e-12 relative per entry (equal rectangles of one material
+    // whose sizes differ only by the round-off of the vertex coordinates, e.g. the whole Lamb box) are stored once:
+    // this cuts the memory traffic of the kernel. The hash uses the values rounded to 36 mantissa bits, so
+    // near-equal blocks usually (not always: then they are just not shared) land in the same bucket.
+    const std::size_t len = coef_.size() - bt.coef_offset;
+    std::size_t hash = len;
+    for (std::size_t k = bt.coef_offset; k < coef_.size(); ++k) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &coef_[k], sizeof(bits));
+      bits = (bits + (std::uint64_t{1} << 15)) & ~((std::uint64_t{1} << 16) - 1);
+      hash = hash * 1000003u ^ std::hash<std::uint64_t>{}(bits);
+    }
+    auto& candidates = dedup[hash];
+    bool shared = false;
+    for (const std::size_t off : candidates) {
+      bool same = true;
+      for (std::size_t k = 0; k < len && same; ++k) {
+        const double a = coef_[off + k];
+        const double b = coef_[bt.coef_offset + k];
+        same = std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b));
+      }
+      if (same) {
+        coef_.resize(bt.coef_offset);
+        bt.coef_offset = off;
+        shared = true;
+        break;
+      }
+    }
+    if (!shared) candidates.push_back(bt.coef_offset);
     batches_.push_back(bt);
   };
   std::vector<int> rect, general;

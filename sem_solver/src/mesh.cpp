@@ -53,9 +53,9 @@ void QuadMesh::validate() const {
   const int nv = n_vertices();
   for (int e = 0; e < n_elements(); ++e) {
     for (int a = 0; a < 4; ++a) {
-      require(elements[e][a] >= 0 && elements[e][a] < nv,
-              "QuadMesh: element " + std::to_string(e) + " refers to vertex " + std::to_string(elements[e][a]) +
-                  " but the mesh has " + std::to_string(nv) + " vertices");
+      if (!(elements[e][a] >= 0 && elements[e][a] < nv))
+        throw Error("QuadMesh: element " + std::to_string(e) + " refers to vertex " + std::to_string(elements[e][a]) +
+                    " but the mesh has " + std::to_string(nv) + " vertices");
     }
     // For a bilinear map J(ξ,η) is bilinear, so positivity at the 4 corners implies positivity inside.
     for (int a = 0; a < 4; ++a) {
@@ -63,14 +63,15 @@ void QuadMesh::validate() const {
       const auto& q = vertices[elements[e][(a + 1) % 4]];
       const auto& r = vertices[elements[e][(a + 3) % 4]];
       const double cross = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
-      require(cross > 0.0, "QuadMesh: element " + std::to_string(e) +
+      if (!(cross > 0.0))
+        throw Error("QuadMesh: element " + std::to_string(e) +
                                " is not strictly convex and counter-clockwise (non-positive Jacobian at its corner " +
                                std::to_string(a) + ", vertex (" + fmt(p[0]) + ", " + fmt(p[1]) + "))");
     }
   }
   for (const auto& edge : boundary_edges) {
-    require(edge.element >= 0 && edge.element < n_elements() && edge.local_edge >= 0 && edge.local_edge < 4,
-            "QuadMesh: boundary edge (element " + std::to_string(edge.element) + ", local edge " +
+    if (!(edge.element >= 0 && edge.element < n_elements() && edge.local_edge >= 0 && edge.local_edge < 4))
+      throw Error("QuadMesh: boundary edge (element " + std::to_string(edge.element) + ", local edge " +
                 std::to_string(edge.local_edge) + ") is out of range");
   }
 }
@@ -325,7 +326,7 @@ SpectralMesh::Location SpectralMesh::locate(double x, double z) const {
                 ? "; the point is inside the bounding box but in no element, e.g. in a hole)"
                 : ")");
   };
-  require(std::isfinite(x) && std::isfinite(z), outside_message());
+  if (!(std::isfinite(x) && std::isfinite(z))) throw Error(outside_message());
   for (int e = 0; e < n_elements(); ++e) {
     const auto& eb = element_bbox_[e];
     if (x < eb[0] - tol || x > eb[1] + tol || z < eb[2] - tol || z > eb[3] + tol) continue;

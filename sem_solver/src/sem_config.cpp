@@ -1,6 +1,7 @@
 #include "cosim/sem/sem_config.hpp"
 
 #include <cmath>
+#include <sstream>
 
 namespace cosim::sem {
 
@@ -53,5 +54,22 @@ SemConfig parse_sem_config(const ConfigDocument& document) {
 }
 
 SemConfig load_sem_config(const std::string& file) { return parse_sem_config(*ConfigDocument::parse_file(file)); }
+
+std::string to_toml(const SemConfig& config, double time_step) {
+  std::ostringstream out;
+  const RectangleMeshConfig& m = config.mesh;
+  out << "# resolved configuration of " << config.source_file << "\n"
+      << to_toml(config.material) << "\n[mesh]\n"
+      << "xmin = " << format_number(m.xmin) << "\nxmax = " << format_number(m.xmax) << "\nzmin = "
+      << format_number(m.zmin) << "\nzmax = " << format_number(m.zmax) << "\n"
+      << "element_size = " << format_number((m.xmax - m.xmin) / m.n_elements_x) << "  # m: " << m.n_elements_x
+      << " x " << m.n_elements_z << " elements\n"
+      << "degree = " << m.degree << "\nabsorbing = [";
+  for (std::size_t i = 0; i < m.absorbing.size(); ++i) out << (i > 0 ? ", " : "") << '"' << m.absorbing[i] << '"';
+  out << "]\n\n";
+  if (config.source) out << to_toml(*config.source) << "\n";
+  out << to_toml(config.time, time_step) << "\n" << to_toml(config.output) << "\n" << to_toml(config.receivers);
+  return out.str();
+}
 
 }  // namespace cosim::sem

@@ -150,16 +150,10 @@ void SemModel::compute_free_acceleration() {
     acc[2 * p] = -ku[2 * p] * inv_m[p];
     acc[2 * p + 1] = -ku[2 * p + 1] * inv_m[p];
   }
-  // Stacey damping, only on its dofs, and its work with the trapezoidal rule.
-  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
-    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
-    const double damping_force = damping[dof] * v_star[dof];
-    acc[dof] -= damping_force * inv_m[dof / 2];
-    absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * absorbing_increment_[k];
-    absorbing_force_previous_[k] = damping_force;
-  }
+  // Point force at t⁺.
+  double amplitude = 0.0;
   if (source_) {
-    const double amplitude = source_->time_function(time_next);
+    amplitude = source_->time_function(time_next);
     for (const auto& [point, w] : source_weights_.weights) {
       for (int c = 0; c < 2; ++c) {
         acc[2 * point + c] += w * amplitude * source_->direction[c] * inv_m[point];
@@ -169,6 +163,20 @@ void SemModel::compute_free_acceleration() {
       source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
     }
     source_force_previous_ = amplitude;
+  }
+  // Stacey damping, implicit in v⁺ as in SPECFEM2D: with v⁺ = v* + dt/2 a⁺, the equation
+  // M a⁺ = R − C v⁺ (R = F − K u⁺) gives (M + dt/2 C) a⁺ = R − C v*, diagonal per dof. Unlike the explicit
+  // −C v* form, this never lowers the stability limit of the undamped scheme (the explicit form is unstable
+  // near it on coarse meshes, where dt·C/M at edge points exceeds 2). Work done: trapezoidal rule on C v⁺.
+  const double half_dt = 0.5 * integrator_->time_step();
+  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+    const double mass = 1.0 / inv_m[dof / 2];
+    const double residual = acc[dof] * mass - damping[dof] * v_star[dof];
+    acc[dof] = residual / (mass + half_dt * damping[dof]);
+    const double damping_force = damping[dof] * (v_star[dof] + half_dt * acc[dof]);
+    absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * absorbing_increment_[k];
+    absorbing_force_previous_[k] = damping_force;
   }
 }
 

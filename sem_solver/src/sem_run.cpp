@@ -62,6 +62,7 @@ RunResult run_sem(const SemConfig& config, const RunOptions& options) {
         << format_number(static_cast<double>(result.n_steps) * dt) << " s";
     logger.info(out.str());
   }
+  logger.debug("resolved configuration:\n" + to_toml(config, dt));
   if (options.check_only) return result;
 
   model.set_time_step(dt);
@@ -102,6 +103,7 @@ RunResult run_sem(const SemConfig& config, const RunOptions& options) {
     const Attributes attributes{{"program", "sem_solver"},
                                 {"configuration", config.text},
                                 {"configuration_file", config.source_file},
+                                {"resolved_configuration", to_toml(config, dt)},
                                 {"time_step_s", format_number(dt)}};
     write_seismograms(options.output_directory, result.seismograms, attributes);
     write_time_series(options.output_directory, "energy", result.energy, attributes);

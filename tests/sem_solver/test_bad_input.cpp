@@ -3,6 +3,8 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -144,4 +146,49 @@ TEST_CASE("sem_solver --help documents every option", "[integration][bad_input]"
   for (const char* option : {"CONFIG", "--output", "--threads", "--check", "--quiet"}) {
     CHECK(contains(output, option));
   }
+}
+
+TEST_CASE("a run that goes unstable stops with the step, time and place", "[integration][bad_input]") {
+  // Bypass choose_time_step() and step just above and just below the stability limit with the driver's
+  // rule (stop when the mechanical energy exceeds 10x the largest work the source has done): above, the
+  // run must stop with a message, not run on into inf/NaN; below, the same rule must not fire.
+  const auto config = cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(
+      kBase + "dt = \"auto\"\n[source]\nx = 100.0\nz = -50.0\ndirection = [0.0, -1.0]\namplitude = 1.0e5\n"
+              "central_frequency = 20.0\ndelay = 0.06\n",
+      "t.toml"));
+  cosim::sem::SemModel model(config);
+  const double limit = model.time_step_limits().stability;
+  auto run = [&](double factor, long n_steps) {
+    model.set_time_step(factor * limit);
+    double max_work = 0.0;
+    for (long n = 1; n <= n_steps; ++n) {
+      model.step();
+      max_work = std::max(max_work, std::abs(model.energy().source_work));
+      if (n % 10 == 0) model.check_state(10.0 * max_work + 1e-300);
+    }
+  };
+  CHECK_NOTHROW(run(0.95, 4000));
+  std::string message;
+  try {
+    run(1.02, 100000);
+  } catch (const cosim::Error& error) {
+    message = error.what();
+  }
+  std::printf("at 1.02x the limit: %s\n", message.c_str());
+  CHECK(contains(message, "SEM run unstable at step"));
+  CHECK(contains(message, "(x, z) = ("));
+}
+
+TEST_CASE("the resolved configuration reads back as the same run", "[unit][config]") {
+  const auto config = cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(
+      kBase + "dt = \"auto\"\n[[receivers]]\nname = \"r1\"\nx = 50.0\nz = 0.0\n", "t.toml"));
+  const std::string resolved = cosim::sem::to_toml(config, 1.25e-4);
+  std::printf("%s", resolved.c_str());
+  const auto again = cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(resolved, "resolved.toml"));
+  CHECK(again.material.lambda == config.material.lambda);
+  CHECK(again.mesh.n_elements_x == config.mesh.n_elements_x);
+  CHECK(again.mesh.absorbing == config.mesh.absorbing);
+  CHECK(*again.time.time_step == 1.25e-4);
+  CHECK(again.receivers.size() == 1);
+  CHECK(again.receivers[0].x == 50.0);
 }

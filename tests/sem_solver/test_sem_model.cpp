@@ -196,9 +196,10 @@ dt = "auto"
   const double reflected = e.total_mechanical() / incident;
   std::printf("Stacey, normal incidence: incident %.6e J/m, absorbed %.6e J/m, reflected energy fraction %.3e\n",
               incident, e.absorbed, reflected);
-  // Measured 8e-5 (1 % in amplitude) with this 25 m pulse at Courant 0.3: what remains comes from the
-  // discretisation, chiefly the half-step lag of v* in the explicit damping term. The bound leaves a factor
-  // 2.5 for platform differences; a broken edge (free, or with a wrong sign) reflects ~100 %.
-  CHECK(reflected < 2e-4);
+  // Measured 2.2e-8 (1.5e-4 in amplitude) with this 25 m pulse at Courant 0.3 and the damping implicit in
+  // v⁺; the explicit −C v* form gave 8e-5 here, from its half-step lag. The bound 1e-6 (0.1 % in
+  // amplitude) leaves a factor 45 for platform differences and still fails that explicit form; a broken
+  // edge (free, or with a wrong sign) reflects ~100 %.
+  CHECK(reflected < 1e-6);
   CHECK(e.absorbed / incident == Approx(1.0).margin(1e-3));
 }

@@ -56,4 +56,12 @@ std::vector<Receiver> parse_receivers(std::vector<ConfigTable> tables);
 TimeConfig parse_time(ConfigTable table);
 OutputConfig parse_output(std::optional<ConfigTable> table);
 
+/// The resolved configuration as TOML text (every value, defaults filled in, derived quantities as
+/// comments), for the log and the result files. `time_step` is the step actually used (s).
+std::string to_toml(const Material& material);
+std::string to_toml(const PointForceSource& source);
+std::string to_toml(const std::vector<Receiver>& receivers);
+std::string to_toml(const TimeConfig& time, double time_step);
+std::string to_toml(const OutputConfig& output);
+
 }  // namespace cosim

@@ -45,4 +45,8 @@ struct SemConfig {
 SemConfig parse_sem_config(const ConfigDocument& document);
 SemConfig load_sem_config(const std::string& file);
 
+/// The resolved configuration as TOML (defaults filled in, the time step actually used, derived values as
+/// comments); parse_sem_config() of it gives the same run.
+std::string to_toml(const SemConfig& config, double time_step);
+
 }  // namespace cosim::sem

@@ -4,7 +4,8 @@
 //
 // One time step, split where a coupler inserts the multiplier correction (DESIGN §2–3):
 //   predict()                      u⁺ = u + dt v + dt²/2 a,  v* = v + dt/2 a
-//   compute_free_acceleration()    ã = M⁻¹(F(t⁺) − K u⁺ − C_abs v*)
+//   compute_free_acceleration()    ã = M⁻¹(F(t⁺) − K u⁺), and on the Stacey dofs
+//                                  ã = (F − K u⁺ − C_abs v*) / (M + dt/2 C_abs)  (damping implicit in v⁺)
 //   (a coupler subtracts M⁻¹ C1ᵀ Λ here)
 //   correct()                      v⁺ = v* + dt/2 a⁺, t ← t + dt
 // step() runs the three in order. Work terms for the energy balance are accumulated every step on the few
