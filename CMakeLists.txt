@@ -29,6 +29,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(cppzmq REQUIRED)  # target cppzmq (pulls in libzmq; needs pkg-config)
+find_package(msgpack QUIET)    # Debian 12 (msgpack-cxx 4.1): package msgpack, target msgpackc-cxx
+if(NOT msgpack_FOUND)
+  find_package(msgpack-cxx REQUIRED)  # newer upstream releases: package and target msgpack-cxx
+endif()
 if(COSIM_OPENMP)
   find_package(OpenMP REQUIRED)
 endif()
@@ -60,6 +65,8 @@ endif()
 
 add_subdirectory(common)
 add_subdirectory(sem_solver)
+add_subdirectory(dem_solver)
+add_subdirectory(coupler)
 
 if(COSIM_BUILD_TESTS)
   enable_testing()

@@ -19,3 +19,5 @@ endfunction()
 
 cosim_add_test_folder(common cosim::common)
 cosim_add_test_folder(sem_solver cosim::sem)
+cosim_add_test_folder(coupler cosim::coupler)
+cosim_add_test_folder(dem_solver cosim::dem)

@@ -11,7 +11,6 @@
 // of the file belong to the solvers and are not read here.
 
 #include <CLI/CLI.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -23,27 +22,26 @@
 #include "cosim/common/problem_config.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "Exact 2-D Lamb solution (vertical line force on the surface of an elastic half-space, plane strain)\n"
-      "for the surface receivers of CONFIG, convolved with its Ricker source. Writes DIR/seismograms.h5 and\n"
-      "DIR/receivers/NAME.csv (t,ux,uz in s and m, z up)."};
-  std::string config_file;
-  std::string output_directory = "results/analytic";
-  double sample_interval = 0.0;
-  app.add_option("CONFIG", config_file, "TOML configuration (reads [material], [source], [time], [[receivers]])")
-      ->required();
-  app.add_option("-o,--output", output_directory, "output directory (created if needed)")
-      ->capture_default_str();
-  app.add_option("--sample-interval", sample_interval,
-                 "sampling interval in s (default: the configuration's dt if it is a number, else 1e-4 s)")
-      ->check(CLI::PositiveNumber);
-  bool quiet = false;
-  app.add_flag("-q,--quiet", quiet, "print warnings and errors only");
-  CLI11_PARSE(app, argc, argv);
-  if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
-
-  const cosim::Logger logger("lamb_analytic");
   try {
+    CLI::App app{
+        "Exact 2-D Lamb solution (vertical line force on the surface of an elastic half-space, plane strain)\n"
+        "for the surface receivers of CONFIG, convolved with its Ricker source. Writes DIR/seismograms.h5 and\n"
+        "DIR/receivers/NAME.csv (t,ux,uz in s and m, z up)."};
+    std::string config_file;
+    std::string output_directory = "results/analytic";
+    double sample_interval = 0.0;
+    app.add_option("CONFIG", config_file, "TOML configuration (reads [material], [source], [time], [[receivers]])")
+        ->required();
+    app.add_option("-o,--output", output_directory, "output directory (created if needed)")->capture_default_str();
+    app.add_option("--sample-interval", sample_interval,
+                   "sampling interval in s (default: the configuration's dt if it is a number, else 1e-4 s)")
+        ->check(CLI::PositiveNumber);
+    bool quiet = false;
+    app.add_flag("-q,--quiet", quiet, "print warnings and errors only");
+    CLI11_PARSE(app, argc, argv);
+    if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
+
+    const cosim::Logger logger("lamb_analytic");
     auto document = cosim::ConfigDocument::parse_file(config_file);
     cosim::ConfigTable root = document->root();
     const cosim::Material material = cosim::parse_material(root.table("material"));
@@ -52,8 +50,9 @@ int main(int argc, char** argv) {
     const std::vector<cosim::Receiver> receivers = cosim::parse_receivers(root.table_array("receivers", true));
 
     if (std::abs(source.z) > 1e-9 || std::abs(source.direction[0]) > 1e-12) {
-      throw root.error("source", "the analytic solution is for a vertical force on the surface (z = 0, "
-                                 "direction = [0, ±1])");
+      throw root.error("source",
+                       "the analytic solution is for a vertical force on the surface (z = 0, "
+                       "direction = [0, ±1])");
     }
     const double dt = sample_interval > 0.0 ? sample_interval : time.time_step.value_or(1e-4);
     const auto n_samples = static_cast<std::size_t>(std::floor(time.duration / dt + 1e-9)) + 1;
@@ -62,13 +61,12 @@ int main(int argc, char** argv) {
 
     // The solution is for f = -F e_z; a force along +e_z flips the sign of the response.
     const double orientation = -source.direction[1];
-    const cosim::analytic::ElasticHalfSpace half_space{material.density, material.p_wave_speed,
-                                                       material.s_wave_speed};
+    const cosim::analytic::ElasticHalfSpace half_space{material.density, material.p_wave_speed, material.s_wave_speed};
     std::vector<cosim::Seismogram> seismograms;
     for (const cosim::Receiver& receiver : receivers) {
       if (std::abs(receiver.z) > 1e-9) {
-        throw cosim::Error(config_file + ": receiver '" + receiver.name + "' is at z = " +
-                           cosim::format_number(receiver.z) +
+        throw cosim::Error(config_file + ": receiver '" + receiver.name +
+                           "' is at z = " + cosim::format_number(receiver.z) +
                            " m; the analytic solution is implemented for surface receivers (z = 0) only");
       }
       const double offset = receiver.x - source.x;

@@ -201,7 +201,7 @@ std::string ConfigTable::choice(const std::string& key, const std::vector<std::s
   const std::string expected = "one of " + join(choices);
   if (found == nullptr) throw error("", "missing required key '" + key_path(key) + "': expected " + expected);
   if (!found->is_string()) throw error(key, "wrong type: expected " + expected);
-  const std::string value = *found->value<std::string>();
+  std::string value = *found->value<std::string>();
   for (const auto& allowed : choices) {
     if (value == allowed) return value;
   }

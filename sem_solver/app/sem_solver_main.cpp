@@ -7,7 +7,6 @@
 //   build/bin/sem_solver configs/lamb_sem.toml --output results/lamb_sem
 
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 
 #include "cosim/common/log.hpp"
@@ -15,27 +14,27 @@
 #include "cosim/sem/sem_run.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "2-D P-SV spectral-element solver (GLL degree 1-10, lumped mass, Stacey absorbing edges,\n"
-      "central-difference time stepping). Reads a TOML configuration (see configs/lamb_sem.toml),\n"
-      "writes seismograms (HDF5 + CSV) and the energy time series to the output directory."};
-  std::string config_file;
-  std::string output_directory = "results/sem";
-  bool quiet = false;
-  bool check_only = false;
-  int threads = 0;
-  app.add_option("CONFIG", config_file, "TOML configuration file")->required();
-  app.add_option("-o,--output", output_directory, "output directory (created if needed)")->capture_default_str();
-  app.add_option("--threads", threads, "OpenMP threads (0: the OpenMP default, e.g. OMP_NUM_THREADS)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app.add_flag("--check", check_only,
-               "parse the configuration, build the model, print the time step and stop (no time stepping)");
-  app.add_flag("-q,--quiet", quiet, "print warnings and errors only");
-  CLI11_PARSE(app, argc, argv);
-  if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
-
   try {
+    CLI::App app{
+        "2-D P-SV spectral-element solver (GLL degree 1-10, lumped mass, Stacey absorbing edges,\n"
+        "central-difference time stepping). Reads a TOML configuration (see configs/lamb_sem.toml),\n"
+        "writes seismograms (HDF5 + CSV) and the energy time series to the output directory."};
+    std::string config_file;
+    std::string output_directory = "results/sem";
+    bool quiet = false;
+    bool check_only = false;
+    int threads = 0;
+    app.add_option("CONFIG", config_file, "TOML configuration file")->required();
+    app.add_option("-o,--output", output_directory, "output directory (created if needed)")->capture_default_str();
+    app.add_option("--threads", threads, "OpenMP threads (0: the OpenMP default, e.g. OMP_NUM_THREADS)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    app.add_flag("--check", check_only,
+                 "parse the configuration, build the model, print the time step and stop (no time stepping)");
+    app.add_flag("-q,--quiet", quiet, "print warnings and errors only");
+    CLI11_PARSE(app, argc, argv);
+    if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
+
     const cosim::sem::SemConfig config = cosim::sem::load_sem_config(config_file);
     cosim::sem::RunOptions options;
     options.output_directory = output_directory;

@@ -106,7 +106,7 @@ Timing run(const cosim::sem::ElasticOperator& op, int reps, int calls, double dt
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
   CLI::App app{"sem_bench: matrix-free SEM stiffness and central-difference step timings on the Lamb box"};
   int degree = 4;
   std::vector<double> sizes{40.0, 20.0, 10.0};
@@ -152,9 +152,12 @@ int main(int argc, char** argv) {
                   t1.apply_ns / tn.apply_ns, t1.step_ns / tn.step_ns, bytes_all, bytes_op);
     }
     std::printf("B/point: all (mesh + operator + 5 state vectors); in parentheses the operator alone.\n");
-  } catch (const cosim::Error& e) {
+  } catch (const std::exception& e) {  // cosim::Error (bad input) or allocation failure
     std::cerr << "sem_bench: " << e.what() << "\n";
     return 1;
   }
   return 0;
+} catch (const std::exception& e) {
+  std::cerr << "sem_bench: " << e.what() << "\n";
+  return 1;
 }

@@ -44,7 +44,6 @@ void distort(QuadMesh& m, double amp, double h, unsigned seed) {
     const bool on_z = std::abs(v[1] - zmin) < eps || std::abs(v[1] - zmax) < eps;
     if (!on_x) v[0] += u(rng);
     if (!on_z) v[1] += u(rng);
-    if (on_x && !on_z) v[1] += 0.0;
   }
 }
 

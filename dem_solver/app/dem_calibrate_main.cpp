@@ -1,0 +1,87 @@
+// dem_calibrate: measures the effective plane-strain E and ν of a packing by quasi-static tests (uniaxial
+// stress along x, pure shear; docs/DEM.md "Calibration") and prints them against the target material.
+//
+// For a Voronoi configuration it first runs the configured calibration ([packing.calibration]) on its sample,
+// then measures the calibrated link law on an independent sample (another random seed, or --size/--seed).
+// For a triangular lattice it measures a lattice sample (the lattice needs no calibration: k = 4μ/√3).
+//
+//   build/bin/dem_calibrate configs/lamb_dem_voronoi.toml
+//   build/bin/dem_calibrate configs/lamb_dem_voronoi.toml --shear-ratio 0.1 --factor 1.1   # measure given values
+
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <cstdio>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/log.hpp"
+#include "cosim/dem/calibration.hpp"
+#include "cosim/dem/dem_config.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Measure the effective plane-strain E and nu of a DEM packing by quasi-static uniaxial and shear tests."};
+  std::string config_file;
+  double size = 40.0;
+  long long seed_offset = 1;
+  double shear_ratio = -1.0;
+  double factor = -1.0;
+  app.add_option("CONFIG", config_file, "TOML configuration file of a DEM run (its [material] and [packing])")->required();
+  app.add_option("--size", size, "side of the square test sample, in spacings")->check(CLI::Range(8.0, 400.0))->capture_default_str();
+  app.add_option("--seed-offset", seed_offset, "the test sample uses packing.seed + this (0: the calibration sample itself)")
+      ->capture_default_str();
+  app.add_option("--shear-ratio", shear_ratio, "measure this alpha = ks/kn instead of calibrating (Voronoi)");
+  app.add_option("--factor", factor, "with --shear-ratio: c_n = factor x 4 mu (default 1)");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const cosim::dem::DemConfig config = cosim::dem::load_dem_config(config_file);
+    const cosim::Material& target = config.material;
+    const cosim::dem::PackingConfig& pc = config.packing;
+    std::printf("target: E = %.6g Pa, nu = %.6g, mu = %.6g Pa (plane strain)\n", target.young_modulus,
+                target.poisson_ratio, target.mu);
+    cosim::dem::ElasticMeasurement m;
+    std::size_t n_particles = 0;
+    if (pc.type == cosim::dem::PackingType::triangular_lattice) {
+      const double h = 0.5 * std::sqrt(3.0) * pc.spacing;
+      const int n_rows = static_cast<int>(std::lround(size / (0.5 * std::sqrt(3.0))));
+      const auto region = cosim::dem::ConvexRegion::rectangle(0.0, size * pc.spacing, -(n_rows - 0.5) * h, 0.5 * h);
+      const auto packing = cosim::dem::make_triangular_lattice(region, pc.spacing, {0.0, 0.0}, target);
+      n_particles = packing.n_particles();
+      m = cosim::dem::measure_elastic_constants(packing);
+    } else {
+      cosim::dem::VoronoiLinkParameters links;
+      if (shear_ratio >= 0.0) {
+        links = {(factor > 0.0 ? factor : 1.0) * 4.0 * target.mu, shear_ratio};
+      } else {
+        const cosim::dem::CalibrationConfig& cc = pc.calibration;
+        const cosim::dem::CalibrationResult calibration =
+            cc.mode == cosim::dem::CalibrationMode::automatic
+                ? cosim::dem::calibrate_voronoi(pc.seeds, cc.sample_size, target, cc.tolerance)
+                : cosim::dem::verify_voronoi(pc.seeds, cc.sample_size, target,
+                                             {cc.normal_modulus_factor * 4.0 * target.mu, cc.shear_ratio}, cc.tolerance);
+        std::printf("calibration (%s): %s\n", calibration.success ? "ok" : "FAILED", calibration.message.c_str());
+        if (!calibration.success) return 1;
+        links = calibration.links;
+      }
+      cosim::dem::SeedParameters seeds = pc.seeds;
+      seeds.seed += static_cast<std::uint64_t>(seed_offset);
+      const auto packing = cosim::dem::make_calibration_sample(seeds, size, target, links);
+      n_particles = packing.n_particles();
+      std::printf("link law: c_n = %.6g x 4 mu, alpha = ks/kn = %.6g\n", links.normal_modulus / (4.0 * target.mu),
+                  links.shear_ratio);
+      m = cosim::dem::measure_elastic_constants(packing);
+    }
+    std::printf("measured on a %g x %g spacing sample (%zu particles, %d CG iterations):\n", size, size, n_particles,
+                m.iterations);
+    std::printf("  E  = %.6g Pa   (error %+.3f %%)\n", m.young_modulus,
+                100.0 * (m.young_modulus / target.young_modulus - 1.0));
+    std::printf("  nu = %.6g      (error %+.3f %%)\n", m.poisson_ratio,
+                100.0 * (m.poisson_ratio / target.poisson_ratio - 1.0));
+    std::printf("  mu = %.6g Pa   (shear test; isotropic value E/(2(1+nu)) = %.6g Pa, target %.6g Pa)\n",
+                m.shear_modulus, m.young_modulus / (2.0 * (1.0 + m.poisson_ratio)), target.mu);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "dem_calibrate: error: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}

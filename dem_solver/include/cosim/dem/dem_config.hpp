@@ -1,0 +1,90 @@
+#pragma once
+// Configuration of a standalone DEM run, parsed once from TOML into an immutable struct.
+//
+//   [packing]
+//   type = "triangular_lattice"     # or "voronoi"
+//   spacing = 5.0                   # a, m
+//   origin = [0.0, 0.0]             # lattice: a particle sits here (default: the region's top-left corner)
+//   seeding = "perturbed_lattice"   # voronoi: or "poisson_disk"
+//   perturbation = 0.25             # voronoi, perturbed lattice: displacement radius / a, [0, 0.5)
+//   min_distance = 0.85             # voronoi, Poisson disk: minimum distance / a, (0, 1]
+//   seed = 2026                     # voronoi: random seed (same seed, same packing)
+//   [packing.region]                # a rectangle ...
+//   type = "rectangle"
+//   xmin = -820.0                   # m
+//   xmax = 1820.0
+//   zmin = -1200.0
+//   zmax = 0.0
+//   #   ... or any convex polygon:  type = "polygon" and [[packing.region.vertices]] x = .., z = .. (m)
+//   [packing.calibration]           # voronoi only (see docs/DEM.md)
+//   mode = "auto"                   # "auto": find c_n and α by measurement; "given": use and verify them
+//   normal_modulus_factor = 1.0     # given: c_n = factor · 4μ
+//   shear_ratio = 0.1               # given: α = ks / kn
+//   tolerance = 0.03                # relative tolerance on E and ν
+//   sample_size = 30.0              # side of the square calibration sample, in spacings
+//
+//   [breaking]                      # optional; without it links never break
+//   normal_strain = 1.0e-3          # critical tensile strain δn / l, > 0
+//   shear_strain = 3.0e-3           # critical shear strain |δs| / l, > 0 (normal-shear law; optional)
+//
+//   [snapshots]                     # optional: particle snapshots (HDF5 + XDMF) every this many steps
+//   every = 200
+//
+// plus the shared [material], [source] (optional), [time], [[receivers]], [output] tables
+// (common/include/cosim/common/problem_config.hpp).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/problem_config.hpp"
+#include "cosim/dem/geometry.hpp"
+#include "cosim/dem/link_operator.hpp"
+#include "cosim/dem/packing.hpp"
+
+namespace cosim::dem {
+
+enum class PackingType { triangular_lattice, voronoi };
+
+enum class CalibrationMode { automatic, given };
+
+struct CalibrationConfig {
+  CalibrationMode mode = CalibrationMode::automatic;
+  double normal_modulus_factor = 1.0;  ///< given: c_n / (4μ)
+  double shear_ratio = 0.0;            ///< given: α = ks / kn
+  double tolerance = 0.03;             ///< relative, on E and on ν
+  double sample_size = 30.0;           ///< calibration sample side, in spacings
+};
+
+struct PackingConfig {
+  PackingType type = PackingType::triangular_lattice;
+  double spacing = 0.0;            ///< m
+  std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m
+  std::optional<Vec2> origin;      ///< lattice: a particle position
+  SeedParameters seeds;            ///< voronoi
+  CalibrationConfig calibration;   ///< voronoi
+};
+
+struct SnapshotConfig {
+  int every = 0;  ///< steps between snapshots; 0: none
+};
+
+struct DemConfig {
+  std::string source_file;  ///< where it was read from (for messages and provenance)
+  std::string text;         ///< the configuration text as read
+  Material material;
+  PackingConfig packing;
+  BreakingThresholds breaking;
+  std::optional<PointForceSource> source;
+  std::vector<Receiver> receivers;
+  TimeConfig time;
+  OutputConfig output;
+  SnapshotConfig snapshots;
+};
+
+/// Parses and validates a whole DEM configuration; unknown tables or keys are errors.
+DemConfig parse_dem_config(const ConfigDocument& document);
+DemConfig load_dem_config(const std::string& file);
+
+}  // namespace cosim::dem

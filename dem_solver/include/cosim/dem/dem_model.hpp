@@ -1,0 +1,128 @@
+#pragma once
+// The DEM physics of one run: packing, link operator, point source and receivers, and the central-difference
+// state (translations, and rotations for the normal–shear law). No I/O: the driver (dem_run.hpp) or a
+// coupler calls it and decides what to record.
+//
+// One time step, split where a coupler inserts the multiplier correction (DESIGN §2–3):
+//   predict()                      u⁺ = u + dt v + dt²/2 a,  v* = v + dt/2 a   (and θ, ω likewise)
+//   compute_free_acceleration()    links break (if past their threshold at u⁺), then ã = M⁻¹(F(t⁺) − K u⁺)
+//   (a coupler subtracts M⁻¹ C2ᵀ Λ here)
+//   correct()                      v⁺ = v* + dt/2 a⁺, t ← t + dt
+// The energy balance kinetic + strain + released − source_work stays at its initial value up to the O(dt²)
+// oscillation of central differences; `released` is the strain energy of links at the instant they broke.
+//
+// Source spreading and receivers: linear (barycentric) interpolation on the Delaunay triangle of particles
+// containing the point (triangulation.hpp); the point force f is applied as weight_k·f on the triangle's three
+// particles, the transpose of the receiver interpolation (a force on a particle goes to that particle only).
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cosim/common/central_difference.hpp"
+#include "cosim/common/material.hpp"
+#include "cosim/common/problem_config.hpp"
+#include "cosim/dem/link_operator.hpp"
+#include "cosim/dem/packing.hpp"
+#include "cosim/dem/triangulation.hpp"
+
+namespace cosim::dem {
+
+/// Energies per metre of thickness (J/m).
+struct DemEnergy {
+  double kinetic = 0.0;      ///< ½ vᵀ M v + ½ ωᵀ I ω
+  double strain = 0.0;       ///< ½ Σ kn δn² + ks δs² over intact links
+  double released = 0.0;     ///< strain energy of the links when they broke
+  double source_work = 0.0;  ///< ∫ f·v dt of the point force (trapezoidal rule on the displacement increments)
+  [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
+  [[nodiscard]] double balance() const { return kinetic + strain + released - source_work; }
+};
+
+/// Time-step limits, seconds.
+struct DemTimeStepLimits {
+  double cfl_reference = 0.0;  ///< shortest link / vp (the step at Courant number 1)
+  double stability = 0.0;      ///< 2 / sqrt(λ_max(M⁻¹K)), λ_max by power iteration from the links
+  double guaranteed = 0.0;     ///< 2 / sqrt(Gershgorin bound of λ_max): always stable below this
+};
+
+struct BreakEvent {
+  std::size_t link = 0;
+  std::int32_t first = 0, second = 0;
+  double x = 0.0, z = 0.0;  ///< link midpoint, m
+  double time = 0.0;        ///< s
+  long step = 0;
+};
+
+class DemModel {
+ public:
+  /// Builds the operator and the source/receiver weights. Throws cosim::Error for a source or receiver
+  /// outside the packing (`config_file` names the configuration in messages).
+  DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
+           std::optional<PointForceSource> source, std::vector<Receiver> receivers, const std::string& config_file = "");
+
+  [[nodiscard]] DemTimeStepLimits time_step_limits() const;
+  /// Sets dt (s) and resets the state to rest at t = 0.
+  void set_time_step(double time_step);
+  [[nodiscard]] double time_step() const;
+  /// Sets displacement/velocity (2 per particle) and, with rotations, θ and ω (1 per particle; may be empty
+  /// for zero); recomputes a = M⁻¹(F − K u) without breaking. Call after set_time_step().
+  void set_state(const std::vector<double>& displacement, const std::vector<double>& velocity,
+                 const std::vector<double>& rotation = {}, const std::vector<double>& angular_velocity = {});
+
+  void predict();
+  void compute_free_acceleration();
+  void correct();
+  void step();
+
+  void set_thread_count(int n_threads) { operator_.set_thread_count(n_threads); }
+  [[nodiscard]] int thread_count() const { return operator_.thread_count(); }
+
+  [[nodiscard]] double time() const { return time_; }
+  [[nodiscard]] long step_index() const { return step_index_; }
+  [[nodiscard]] DemEnergy energy() const;
+  [[nodiscard]] std::array<double, 2> receiver_displacement(std::size_t receiver) const;
+  [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
+  [[nodiscard]] const std::vector<BreakEvent>& break_events() const { return break_events_; }
+  [[nodiscard]] std::size_t n_broken() const { return operator_.n_broken(); }
+
+  /// Throws cosim::Error naming step, time, particle and position when the state is not finite or the
+  /// mechanical energy exceeds `energy_bound` (J/m).
+  void check_state(double energy_bound) const;
+
+  [[nodiscard]] const Packing& packing() const { return packing_; }
+  [[nodiscard]] const LinkOperator& link_operator() const { return operator_; }
+  [[nodiscard]] const CentralDifference& integrator() const { return *integrator_; }
+  [[nodiscard]] const CentralDifference* rotation_integrator() const { return rotations_.get(); }
+  [[nodiscard]] const std::vector<double>& inverse_mass() const { return inverse_mass_; }
+  [[nodiscard]] const std::vector<double>& internal_force() const { return force_; }
+  /// The source weights (particles and barycentric weights); empty without a source.
+  [[nodiscard]] const std::optional<TriangleWeights>& source_weights() const { return source_weights_; }
+  [[nodiscard]] std::size_t memory_bytes() const;
+
+ private:
+  void accelerations_from_forces(double time);
+
+  Packing packing_;
+  Material material_;
+  LinkOperator operator_;
+  std::unique_ptr<CentralDifference> integrator_;
+  std::unique_ptr<CentralDifference> rotations_;  ///< θ, ω, α for the normal–shear law
+  std::vector<double> inverse_mass_, inverse_inertia_;
+  std::vector<double> force_, moment_;
+  std::optional<PointForceSource> source_;
+  std::optional<TriangleWeights> source_weights_;
+  std::vector<Receiver> receivers_;
+  std::vector<TriangleWeights> receiver_weights_;
+  std::vector<BreakEvent> break_events_;
+
+  std::array<double, 2> source_increment_{};
+  double source_force_previous_ = 0.0;
+  double source_work_ = 0.0;
+  double released_ = 0.0;
+  double time_ = 0.0;
+  long step_index_ = 0;
+};
+
+}  // namespace cosim::dem

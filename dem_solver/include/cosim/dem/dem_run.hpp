@@ -1,0 +1,51 @@
+#pragma once
+// The standalone DEM driver: builds (and for Voronoi, calibrates) the packing, chooses and checks the time
+// step, steps the model, records receivers, energies and broken links, reports progress and writes the result
+// files (common/include/cosim/common/output.hpp; snapshots: snapshot.hpp).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cosim/common/output.hpp"
+#include "cosim/dem/calibration.hpp"
+#include "cosim/dem/dem_config.hpp"
+#include "cosim/dem/dem_model.hpp"
+
+namespace cosim::dem {
+
+struct PackingReport {
+  std::string summary;                         ///< one line: type, particles, links, spacing, masses
+  std::optional<CalibrationResult> calibration;  ///< Voronoi only
+};
+
+/// The packing a configuration describes. For a Voronoi packing the link law is calibrated on a sample
+/// ([packing.calibration]); a failed calibration is a cosim::Error with the measured values.
+Packing build_packing(const DemConfig& config, PackingReport* report = nullptr);
+
+struct RunOptions {
+  std::string output_directory = "results/dem";
+  int threads = 0;          ///< OpenMP threads; 0 keeps the OpenMP default
+  bool check_only = false;  ///< build the model and report the time step, do not step
+  bool write_files = true;
+};
+
+struct RunResult {
+  double time_step = 0.0;  ///< s
+  DemTimeStepLimits limits;
+  long n_steps = 0;
+  std::size_t n_particles = 0, n_links = 0;
+  std::vector<Seismogram> seismograms;
+  TimeSeriesTable energy{{"t", "kinetic", "strain", "released", "source_work", "balance", "n_broken"}};
+  std::vector<BreakEvent> break_events;
+  double wall_seconds = 0.0;
+  double step_seconds = 0.0;  ///< wall time of the time loop alone
+};
+
+/// "auto" gives courant_number × cfl_reference; a step above 0.98 × the stability limit (power iteration;
+/// 2 % margin for its under-estimate of λ_max) is a cosim::Error stating both values.
+double choose_time_step(const TimeConfig& time, const DemTimeStepLimits& limits, const std::string& config_file);
+
+RunResult run_dem(const DemConfig& config, const RunOptions& options);
+
+}  // namespace cosim::dem

@@ -1,0 +1,153 @@
+#pragma once
+// Link kernels of the discrete-element model: pure functions over contiguous arrays (no I/O, no allocation).
+//
+// Small-displacement link law (u: particle displacements, θ: rotations, n = (nx, nz) the unit vector from the
+// first particle i to the second j in the reference configuration, t = (−nz, nx), h = l/2):
+//   normal elongation   δn = (u_j − u_i)·n
+//   shear displacement  δs = (u_j − u_i)·t − h (θ_i + θ_j)   (relative displacement at the link midpoint;
+//                                                          zero for a rigid rotation)
+//   energy  ½ kn δn² + ½ ks δs²
+//   force on i  f = kn δn n + ks δs t  (and −f on j);  moment on i and on j  h ks δs.
+// Brittle failure: a link whose δn exceeds its critical elongation (tension only) or whose |δs| exceeds its
+// critical shear displacement breaks: its stiffnesses are set to zero, its critical values to +∞ (it never
+// acts again), its state to kNewlyBroken, and its strain energy at that instant is returned as released.
+//
+// Accumulation without atomics: the caller gives each thread a contiguous block of particles
+// [.., own_end) and the links whose first particle is in it (links are sorted by first particle). A link's
+// second particle j ≥ own_end belongs to the next block: its contribution goes to `halo` at j − own_end, and
+// the caller adds the halos after a barrier. The returned arrays hold the internal force −K u (N/m).
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+namespace cosim::dem {
+
+enum LinkState : std::uint8_t { kIntact = 0, kNewlyBroken = 1, kBroken = 2 };
+
+/// Structure-of-arrays view of the links (sorted by `first`, first < second).
+struct LinkArrays {
+  const std::int32_t* first = nullptr;
+  const std::int32_t* second = nullptr;
+  const double* nx = nullptr;
+  const double* nz = nullptr;
+  const double* half_length = nullptr;  ///< h = l/2, m (normal–shear law only)
+  double* kn = nullptr;                 ///< normal stiffness, Pa (N/m per m of thickness)
+  double* ks = nullptr;                 ///< shear stiffness, Pa (normal–shear law only)
+  double* critical_normal = nullptr;    ///< critical elongation, m (+∞: unbreakable)
+  double* critical_shear = nullptr;     ///< critical |shear displacement|, m (normal–shear law only)
+  std::uint8_t* state = nullptr;        ///< LinkState
+};
+
+struct BreakTally {
+  double released_energy = 0.0;  ///< J/m
+  std::int64_t n_broken = 0;
+};
+
+/// Central springs: adds the internal forces of links [begin, end) to `force` (2 per particle, interleaved)
+/// or, for second particles ≥ own_end, to `halo`. With kBreakable, checks δn against the critical elongation.
+template <bool kBreakable>
+inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
+                                     double* force, std::int32_t own_end, double* halo) {
+  BreakTally tally;
+  const std::int32_t* first = links.first;
+  const std::int32_t* second = links.second;
+  const double* nx = links.nx;
+  const double* nz = links.nz;
+  double* kn = links.kn;
+  for (std::size_t l = begin; l < end; ++l) {
+    const std::int32_t i = first[l];
+    const std::int32_t j = second[l];
+    const double dn = (u[2 * j] - u[2 * i]) * nx[l] + (u[2 * j + 1] - u[2 * i + 1]) * nz[l];
+    if constexpr (kBreakable) {
+      if (dn > links.critical_normal[l]) {
+        tally.released_energy += 0.5 * kn[l] * dn * dn;
+        ++tally.n_broken;
+        kn[l] = 0.0;
+        links.critical_normal[l] = std::numeric_limits<double>::infinity();
+        links.state[l] = kNewlyBroken;
+      }
+    }
+    const double f = kn[l] * dn;
+    const double fx = f * nx[l];
+    const double fz = f * nz[l];
+    force[2 * i] += fx;
+    force[2 * i + 1] += fz;
+    double* target = j < own_end ? force + 2 * static_cast<std::ptrdiff_t>(j)
+                                 : halo + 2 * static_cast<std::ptrdiff_t>(j - own_end);
+    target[0] -= fx;
+    target[1] -= fz;
+  }
+  return tally;
+}
+
+/// Normal and shear springs with rotations: forces (2 per particle) and moments (1 per particle).
+template <bool kBreakable>
+inline BreakTally accumulate_normal_shear(const LinkArrays& links, std::size_t begin, std::size_t end,
+                                          const double* u, const double* theta, double* force, double* moment,
+                                          std::int32_t own_end, double* halo_force, double* halo_moment) {
+  BreakTally tally;
+  for (std::size_t l = begin; l < end; ++l) {
+    const std::int32_t i = links.first[l];
+    const std::int32_t j = links.second[l];
+    const double n_x = links.nx[l];
+    const double n_z = links.nz[l];
+    const double h = links.half_length[l];
+    const double dux = u[2 * j] - u[2 * i];
+    const double duz = u[2 * j + 1] - u[2 * i + 1];
+    const double dn = dux * n_x + duz * n_z;
+    const double ds = -dux * n_z + duz * n_x - h * (theta[i] + theta[j]);
+    if constexpr (kBreakable) {
+      if (dn > links.critical_normal[l] || std::abs(ds) > links.critical_shear[l]) {
+        tally.released_energy += 0.5 * (links.kn[l] * dn * dn + links.ks[l] * ds * ds);
+        ++tally.n_broken;
+        links.kn[l] = 0.0;
+        links.ks[l] = 0.0;
+        links.critical_normal[l] = std::numeric_limits<double>::infinity();
+        links.critical_shear[l] = std::numeric_limits<double>::infinity();
+        links.state[l] = kNewlyBroken;
+      }
+    }
+    const double fn = links.kn[l] * dn;
+    const double fs = links.ks[l] * ds;
+    const double fx = fn * n_x - fs * n_z;
+    const double fz = fn * n_z + fs * n_x;
+    const double m = h * fs;
+    force[2 * i] += fx;
+    force[2 * i + 1] += fz;
+    moment[i] += m;
+    if (j < own_end) {
+      force[2 * j] -= fx;
+      force[2 * j + 1] -= fz;
+      moment[j] += m;
+    } else {
+      const std::ptrdiff_t k = j - own_end;
+      halo_force[2 * k] -= fx;
+      halo_force[2 * k + 1] -= fz;
+      halo_moment[k] += m;
+    }
+  }
+  return tally;
+}
+
+/// Strain energy ½ Σ (kn δn² + ks δs²) of links [begin, end), J/m. `theta` may be null (central law).
+inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
+                                 const double* theta) {
+  double energy = 0.0;
+  for (std::size_t l = begin; l < end; ++l) {
+    const std::int32_t i = links.first[l];
+    const std::int32_t j = links.second[l];
+    const double dux = u[2 * j] - u[2 * i];
+    const double duz = u[2 * j + 1] - u[2 * i + 1];
+    const double dn = dux * links.nx[l] + duz * links.nz[l];
+    energy += links.kn[l] * dn * dn;
+    if (theta != nullptr) {
+      const double ds = -dux * links.nz[l] + duz * links.nx[l] - links.half_length[l] * (theta[i] + theta[j]);
+      energy += links.ks[l] * ds * ds;
+    }
+  }
+  return 0.5 * energy;
+}
+
+}  // namespace cosim::dem

@@ -1,0 +1,85 @@
+#pragma once
+// The internal-force operator of a packing: owns the link arrays (structure of arrays, sorted by first
+// particle), the thread partition, and applies −K u with optional brittle breaking (link_kernels.hpp).
+//
+// Parallel accumulation without atomics: the links are split into one contiguous chunk per thread at particle
+// boundaries (chunks balanced by link count); a thread owns the particles of its chunk and writes forces of
+// second particles beyond its block into a small private halo (about two rows of particles), added to the
+// next block after the chunk loop. The result is deterministic for a given thread count.
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "cosim/dem/link_kernels.hpp"
+#include "cosim/dem/packing.hpp"
+
+namespace cosim::dem {
+
+struct BreakingThresholds {
+  double normal_strain = std::numeric_limits<double>::infinity();  ///< critical δn / l (tension), > 0
+  double shear_strain = std::numeric_limits<double>::infinity();   ///< critical |δs| / l, > 0
+  [[nodiscard]] bool enabled() const {
+    return normal_strain < std::numeric_limits<double>::infinity() ||
+           shear_strain < std::numeric_limits<double>::infinity();
+  }
+};
+
+class LinkOperator {
+ public:
+  LinkOperator(const Packing& packing, const BreakingThresholds& thresholds);
+
+  /// Threads used by apply(); 0 means the OpenMP maximum. Tiny problems (< 20000 links per thread) use fewer.
+  void set_thread_count(int n_threads);
+  [[nodiscard]] int thread_count() const { return n_threads_; }
+
+  /// force = −K u (2 per particle, interleaved) and, with rotations, moment (1 per particle). With
+  /// `check_breaking`, links past their threshold break first (see link_kernels.hpp). `theta`/`moment` are
+  /// ignored for the central law.
+  BreakTally apply(const double* u, const double* theta, double* force, double* moment, bool check_breaking);
+
+  /// ½ Σ kn δn² + ks δs², J/m.
+  [[nodiscard]] double strain_energy(const double* u, const double* theta) const;
+  /// Diagonal of K (2 per particle) and of its rotational block (1 per particle): for Jacobi preconditioning
+  /// and the Gershgorin bound.
+  void diagonal(std::vector<double>& translation, std::vector<double>& rotation) const;
+  /// Gershgorin bound on λ_max(M⁻¹K) from the link stiffnesses (rad²/s²), given 1/m and 1/I.
+  [[nodiscard]] double gershgorin_bound(const std::vector<double>& inverse_mass,
+                                        const std::vector<double>& inverse_inertia) const;
+
+  /// Links broken since the previous call (state kNewlyBroken), marked kBroken.
+  std::vector<std::size_t> collect_new_breaks();
+  [[nodiscard]] std::size_t n_broken() const { return n_broken_; }
+
+  [[nodiscard]] bool has_rotations() const { return has_rotations_; }
+  [[nodiscard]] bool breakable() const { return thresholds_.enabled(); }
+  [[nodiscard]] std::size_t n_links() const { return first_.size(); }
+  [[nodiscard]] std::size_t n_particles() const { return n_particles_; }
+  [[nodiscard]] const std::vector<std::int32_t>& first() const { return first_; }
+  [[nodiscard]] const std::vector<std::int32_t>& second() const { return second_; }
+  [[nodiscard]] const std::vector<std::uint8_t>& state() const { return state_; }
+  [[nodiscard]] const std::vector<double>& normal_stiffness() const { return kn_; }
+  [[nodiscard]] std::size_t memory_bytes() const;
+
+ private:
+  [[nodiscard]] LinkArrays view() const;
+  void partition(int n_threads);
+
+  std::size_t n_particles_ = 0;
+  bool has_rotations_ = false;
+  BreakingThresholds thresholds_;
+  std::vector<std::int32_t> first_, second_;
+  std::vector<double> nx_, nz_, half_length_;
+  mutable std::vector<double> kn_, ks_, critical_normal_, critical_shear_;
+  mutable std::vector<std::uint8_t> state_;
+  std::size_t n_broken_ = 0;
+
+  int n_threads_ = 1;
+  std::vector<std::int32_t> particle_begin_;  ///< n_threads + 1 block boundaries
+  std::vector<std::size_t> link_begin_;       ///< n_threads + 1 chunk boundaries
+  std::vector<std::int32_t> halo_size_;       ///< particles past the block touched by each chunk
+  std::vector<std::vector<double>> halo_force_, halo_moment_;
+  std::vector<BreakTally> tallies_;
+};
+
+}  // namespace cosim::dem

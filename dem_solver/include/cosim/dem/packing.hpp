@@ -1,0 +1,102 @@
+#pragma once
+// Particle packings of the discrete-element model (DESIGN §5): particles with lumped masses and cohesive links.
+//
+// Two packings:
+//  * the regular triangular lattice of spacing a with central springs k = 4μ/√3 (N/m per metre of thickness):
+//    it reproduces λ = μ exactly (ν = 1/4 in plane strain);
+//  * the random Voronoi packing (Delaplace 2003): seeds from a perturbed triangular lattice or a Poisson-disk
+//    process (fixed random seed), neighbours from the Delaunay triangulation (CGAL), a normal stiffness
+//    kn = c_n·s/l and a shear stiffness ks = α·kn per link, s the shared Voronoi edge (the link's section) and
+//    l the link length; the shear spring acts at the link midpoint and involves the particles' rotations.
+// Each particle's mass is ρ times the area of its Voronoi cell clipped to the region, its moment of inertia ρ
+// times the cell's polar moment about the particle centre (lattice: the regular hexagon, clipped likewise;
+// particles on the region's boundary get their partial cells). Nothing is fixed: boundaries are free.
+//
+// Links are stored as a structure of arrays sorted by (first, second) with first < second, and particles in
+// row-major order (rows from the top, x increasing), so the force loop streams through memory and the
+// partner `second` of a link is at most about two rows ahead of `first`.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "cosim/common/material.hpp"
+#include "cosim/dem/geometry.hpp"
+
+namespace cosim::dem {
+
+enum class LinkLaw {
+  central,       ///< normal spring only; translations only (the triangular lattice)
+  normal_shear,  ///< normal and shear springs at the link midpoint; translations and rotations
+};
+
+struct Packing {
+  LinkLaw law = LinkLaw::central;
+  double spacing = 0.0;           ///< nominal particle spacing a, m
+  std::vector<double> x, z;       ///< reference positions, m
+  std::vector<double> area;       ///< clipped Voronoi cell area, m²
+  std::vector<double> mass;       ///< kg per metre of thickness
+  std::vector<double> inertia;    ///< moment of inertia about the particle centre, kg·m (per metre)
+  std::vector<std::uint8_t> on_boundary;  ///< 1 when the cell touches the region's boundary
+
+  std::vector<std::int32_t> first, second;  ///< link ends, first < second, sorted
+  std::vector<double> nx, nz;               ///< unit vector from first to second
+  std::vector<double> length;               ///< l, m
+  std::vector<double> section;              ///< shared Voronoi edge s, m
+  std::vector<double> normal_stiffness;     ///< kn, N/m per metre of thickness (Pa)
+  std::vector<double> shear_stiffness;      ///< ks, Pa (zero for the central law)
+
+  [[nodiscard]] std::size_t n_particles() const { return x.size(); }
+  [[nodiscard]] std::size_t n_links() const { return first.size(); }
+  [[nodiscard]] double total_area() const;
+  [[nodiscard]] double total_mass() const;
+  /// Minimum and mean link length, m.
+  [[nodiscard]] double min_link_length() const;
+  [[nodiscard]] double mean_link_length() const;
+};
+
+/// The link law of a Voronoi packing: kn = normal_modulus · s / l, ks = shear_ratio · kn.
+struct VoronoiLinkParameters {
+  double normal_modulus = 0.0;  ///< c_n, Pa (the affine estimate is 4μ, see docs/DEM.md)
+  double shear_ratio = 0.0;     ///< α = ks / kn, dimensionless, ≥ 0
+};
+
+/// Triangular lattice of spacing a (m) inside `region`, with a lattice point at `origin` (rows horizontal).
+/// Central springs k = 4μ/√3. Throws cosim::Error when the region holds fewer than 3 particles.
+Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2 origin, const Material& material);
+
+/// Periodic triangular lattice of n_columns × n_rows particles (n_rows even), box n_columns·a × n_rows·(√3/2)a
+/// with its lower-left particle at the origin; links wrap around (for plane-wave tests). Every particle has
+/// the full hexagonal cell.
+Packing make_periodic_triangular_lattice(int n_columns, int n_rows, double spacing, const Material& material);
+
+enum class SeedProcess { perturbed_lattice, poisson_disk };
+
+struct SeedParameters {
+  SeedProcess process = SeedProcess::perturbed_lattice;
+  double spacing = 0.0;        ///< a, m
+  double perturbation = 0.25;  ///< perturbed lattice: displacement radius / a, in [0, 0.5)
+  double min_distance = 0.85;  ///< Poisson disk: minimum distance / a, in (0, 1]
+  std::uint64_t seed = 1;      ///< random seed; same seed, same packing
+};
+
+/// Seeds filling `region`: one seed at every region vertex and seeds every ≈ a along its edges (so the
+/// boundary is flat), and the interior filled by the chosen process, at least a/2 from the boundary.
+std::vector<Vec2> make_seeds(const ConvexRegion& region, const SeedParameters& parameters);
+
+/// Voronoi packing of the given seeds (any order; re-ordered by rows): Delaunay links with a non-empty shared
+/// Voronoi edge inside the region, masses from the clipped cells. Throws cosim::Error naming the two
+/// particles when two seeds are closer than 1e-3 × spacing (overlapping particles) or coincide, and when
+/// fewer than 3 seeds lie in the region.
+Packing make_voronoi_packing(const ConvexRegion& region, const std::vector<Vec2>& seeds, double spacing,
+                             const Material& material, const VoronoiLinkParameters& links);
+
+/// Sets kn = c_n·s/l and ks = α·kn on every link of a Voronoi packing (after calibration).
+void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links);
+
+/// The energy-partition hook of the coupling (DESIGN §3): multiplies each particle's mass and inertia by
+/// weight(x_particle) and each link's stiffnesses by weight(x_link midpoint). weight must be > 0.
+void apply_energy_weight(Packing& packing, const std::function<double(double x, double z)>& weight);
+
+}  // namespace cosim::dem

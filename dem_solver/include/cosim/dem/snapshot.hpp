@@ -1,0 +1,45 @@
+#pragma once
+// Particle snapshots: DIR/snapshots.h5 and its XDMF companion DIR/snapshots.xdmf (ParaView: open the .xdmf
+// with the XDMF reader; two temporal collections, "particles" and "links").
+//
+//   /mesh/vertices        int32 [n]        0..n−1 (polyvertex connectivity)
+//   /mesh/links           int32 [L × 2]    the link ends (polyline connectivity)
+//   /mesh/reference       float64 [n × 2]  reference positions (x, z), m
+//   /step_NNNNNNNN/       attributes time (s), step
+//     position            float64 [n × 2]  current positions x + u (x, z), m (drawn as X, Y)
+//     displacement        float64 [n × 3]  (ux, uz, 0), m
+//     velocity            float64 [n × 3]  (vx, vz, 0), m/s
+//     broken              uint8 [L]        1 for a broken link
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cosim/common/output.hpp"
+#include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/packing.hpp"
+
+namespace cosim::dem {
+
+class SnapshotWriter {
+ public:
+  SnapshotWriter(const std::string& directory, const Packing& packing, const Attributes& attributes);
+  ~SnapshotWriter();
+  SnapshotWriter(const SnapshotWriter&) = delete;
+  SnapshotWriter& operator=(const SnapshotWriter&) = delete;
+
+  /// Writes one snapshot and rewrites the XDMF file (so a run that stops early stays readable).
+  void write(long step, double time, const std::vector<double>& displacement, const std::vector<double>& velocity,
+             const std::vector<std::uint8_t>& link_state);
+  [[nodiscard]] std::size_t n_snapshots() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Writes DIR/broken_links.h5 (datasets link, first, second (int64), x, z, time (float64), step (int64)) and
+/// DIR/broken_links.csv with the same columns.
+void write_broken_links(const std::string& directory, const std::vector<BreakEvent>& events, const Attributes& attributes);
+
+}  // namespace cosim::dem

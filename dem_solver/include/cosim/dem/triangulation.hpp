@@ -1,0 +1,44 @@
+#pragma once
+// Delaunay triangulation of particle centres (CGAL, exact predicates), behind a small interface so that no
+// other file includes CGAL: neighbour links and point location with barycentric weights.
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "cosim/dem/geometry.hpp"
+
+namespace cosim::dem {
+
+/// Edges {i, j} (i < j, sorted) of the Delaunay triangulation of `points`. Throws cosim::Error naming the two
+/// indices when two points coincide.
+std::vector<std::array<int, 2>> delaunay_edges(const std::vector<Vec2>& points);
+
+/// Linear interpolation over the triangle of particles containing a point: value = Σ weight[k]·f(particle[k]).
+/// Weights are barycentric coordinates (≥ 0 up to round-off, sum 1). The same weights spread a point force:
+/// particle[k] receives weight[k]·f (the transpose of interpolation, so force and receiver are consistent).
+struct TriangleWeights {
+  std::array<int, 3> particle{};
+  std::array<double, 3> weight{};
+};
+
+class TriangleLocator {
+ public:
+  explicit TriangleLocator(const std::vector<Vec2>& points);
+  ~TriangleLocator();
+  TriangleLocator(const TriangleLocator&) = delete;
+  TriangleLocator& operator=(const TriangleLocator&) = delete;
+  TriangleLocator(TriangleLocator&&) noexcept;
+  TriangleLocator& operator=(TriangleLocator&&) noexcept;
+
+  /// The triangle containing p (on an edge or vertex: a finite triangle touching it); nullopt when p is
+  /// outside the convex hull of the particles.
+  [[nodiscard]] std::optional<TriangleWeights> locate(Vec2 p) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cosim::dem

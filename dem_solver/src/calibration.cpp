@@ -1,0 +1,288 @@
+#include "cosim/dem/calibration.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/error.hpp"
+#include "cosim/dem/link_operator.hpp"
+
+namespace cosim::dem {
+
+namespace {
+
+/// Static equilibrium K x = 0 on the free dofs, x prescribed elsewhere. dofs: 2 translations per particle,
+/// then one rotation per particle (normal–shear law). `x` holds the prescribed values and the initial guess.
+struct StaticSolve {
+  int iterations = 0;
+};
+
+StaticSolve solve_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed) {
+  const std::size_t n = op.n_particles();
+  const std::size_t n_dofs = x.size();
+  std::vector<double> diag_u, diag_r;
+  op.diagonal(diag_u, diag_r);
+  std::vector<double> diag(n_dofs, 0.0);
+  std::copy(diag_u.begin(), diag_u.end(), diag.begin());
+  std::copy(diag_r.begin(), diag_r.end(), diag.begin() + static_cast<std::ptrdiff_t>(2 * n));
+  std::vector<std::uint8_t> fixed = prescribed;
+  for (std::size_t d = 0; d < n_dofs; ++d) {
+    if (!(diag[d] > 0.0)) fixed[d] = 1;  // a dof no link acts on (e.g. rotations without shear springs)
+  }
+  std::vector<double> force(2 * n), moment(op.has_rotations() ? n : 0);
+  // −K v for a full dof vector v.
+  auto minus_k = [&](const std::vector<double>& v, std::vector<double>& out) {
+    op.apply(v.data(), op.has_rotations() ? v.data() + 2 * n : nullptr, force.data(), moment.data(), false);
+    std::copy(force.begin(), force.end(), out.begin());
+    std::copy(moment.begin(), moment.end(), out.begin() + static_cast<std::ptrdiff_t>(2 * n));
+  };
+  std::vector<double> r(n_dofs), z(n_dofs), p(n_dofs, 0.0), q(n_dofs);
+  // Reference residual: that of the prescribed values alone (free dofs at zero).
+  std::vector<double> reference_x(n_dofs, 0.0);
+  for (std::size_t d = 0; d < n_dofs; ++d) reference_x[d] = fixed[d] ? x[d] : 0.0;
+  minus_k(reference_x, r);
+  double reference = 0.0;
+  for (std::size_t d = 0; d < n_dofs; ++d) reference += fixed[d] ? 0.0 : r[d] * r[d];
+  reference = std::sqrt(reference);
+  minus_k(x, r);
+  double rz = 0.0;
+  for (std::size_t d = 0; d < n_dofs; ++d) {
+    if (fixed[d]) {
+      r[d] = 0.0;
+      z[d] = 0.0;
+    } else {
+      z[d] = r[d] / diag[d];
+    }
+    p[d] = z[d];
+    rz += r[d] * z[d];
+  }
+  const double tolerance = 1e-11 * std::max(reference, std::numeric_limits<double>::min());
+  const int max_iterations = 20 * static_cast<int>(std::sqrt(static_cast<double>(n_dofs))) + 2000;
+  StaticSolve result;
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    double r_norm = 0.0;
+    for (const double v : r) r_norm += v * v;
+    if (std::sqrt(r_norm) <= tolerance) return result;
+    minus_k(p, q);
+    double pq = 0.0;
+    for (std::size_t d = 0; d < n_dofs; ++d) {
+      q[d] = fixed[d] ? 0.0 : -q[d];  // K p
+      pq += p[d] * q[d];
+    }
+    if (!(pq > 0.0)) break;
+    const double alpha = rz / pq;
+    double rz_new = 0.0;
+    for (std::size_t d = 0; d < n_dofs; ++d) {
+      if (fixed[d]) continue;
+      x[d] += alpha * p[d];
+      r[d] -= alpha * q[d];
+      z[d] = r[d] / diag[d];
+      rz_new += r[d] * z[d];
+    }
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    for (std::size_t d = 0; d < n_dofs; ++d) p[d] = fixed[d] ? 0.0 : z[d] + beta * p[d];
+    ++result.iterations;
+  }
+  double r_norm = 0.0;
+  for (const double v : r) r_norm += v * v;
+  if (std::sqrt(r_norm) <= 1e3 * tolerance) return result;
+  std::ostringstream message;
+  message << "quasi-static test: conjugate gradients did not converge in " << result.iterations
+          << " iterations (residual " << std::sqrt(r_norm) / reference << " of the initial one); is the packing "
+          << "connected (a mechanism, a loose particle)?";
+  throw Error(message.str());
+}
+
+}  // namespace
+
+ElasticMeasurement measure_elastic_constants(const Packing& packing, double strain) {
+  require(packing.n_particles() >= 3 && strain > 0.0, "measure_elastic_constants: needs >= 3 particles and a strain > 0");
+  const std::size_t n = packing.n_particles();
+  const bool rotations = packing.law == LinkLaw::normal_shear;
+  const std::size_t n_dofs = (rotations ? 3 : 2) * n;
+  LinkOperator op(packing, BreakingThresholds{});
+  op.set_thread_count(1);
+  const double xmin = *std::min_element(packing.x.begin(), packing.x.end());
+  const double xmax = *std::max_element(packing.x.begin(), packing.x.end());
+  const double zmin = *std::min_element(packing.z.begin(), packing.z.end());
+  const double zmax = *std::max_element(packing.z.begin(), packing.z.end());
+  const double xc = 0.5 * (xmin + xmax);
+  const double zc = 0.5 * (zmin + zmax);
+  const double grip = 0.51 * packing.spacing;
+  const double edge = 1e-6 * packing.spacing;
+  const double area = packing.total_area();
+  ElasticMeasurement result;
+
+  // ---- uniaxial stress along x ----
+  {
+    std::vector<double> x(n_dofs, 0.0);
+    std::vector<std::uint8_t> fixed(n_dofs, 0);
+    std::size_t anchor = n;
+    for (std::size_t i = 0; i < n; ++i) {
+      x[2 * i] = strain * (packing.x[i] - xc);  // affine initial guess everywhere
+      x[2 * i + 1] = 0.0;
+      if (packing.x[i] < xmin + grip || packing.x[i] > xmax - grip) {
+        fixed[2 * i] = 1;
+        if (anchor == n || packing.z[i] < packing.z[anchor]) anchor = i;
+      }
+    }
+    fixed[2 * anchor + 1] = 1;
+    result.iterations += solve_static(op, x, fixed).iterations;
+    std::vector<double> force(2 * n), moment(rotations ? n : 0);
+    op.apply(x.data(), rotations ? x.data() + 2 * n : nullptr, force.data(), moment.data(), false);
+    double reaction = 0.0;
+    double top = 0.0, bottom = 0.0;
+    int n_top = 0, n_bottom = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (packing.x[i] > xmax - grip) reaction -= force[2 * i];
+      if (packing.z[i] > zmax - edge) {
+        top += x[2 * i + 1];
+        ++n_top;
+      }
+      if (packing.z[i] < zmin + edge) {
+        bottom += x[2 * i + 1];
+        ++n_bottom;
+      }
+    }
+    require(n_top > 0 && n_bottom > 0, "measure_elastic_constants: no particles on the top or bottom boundary");
+    const double width = xmax - xmin;
+    const double height = area / width;
+    const double lateral = (top / n_top - bottom / n_bottom) / (zmax - zmin);
+    result.plane_strain_modulus = reaction / height / strain;
+    result.lateral_ratio = -lateral / strain;
+    result.poisson_ratio = result.lateral_ratio / (1.0 + result.lateral_ratio);
+    result.young_modulus = result.plane_strain_modulus * (1.0 - result.poisson_ratio * result.poisson_ratio);
+  }
+  // ---- pure shear, kinematic boundary conditions ----
+  {
+    std::vector<double> x(n_dofs, 0.0);
+    std::vector<std::uint8_t> fixed(n_dofs, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      x[2 * i] = 0.5 * strain * (packing.z[i] - zc);
+      x[2 * i + 1] = 0.5 * strain * (packing.x[i] - xc);
+      if (packing.on_boundary[i]) {
+        fixed[2 * i] = 1;
+        fixed[2 * i + 1] = 1;
+      }
+    }
+    result.iterations += solve_static(op, x, fixed).iterations;
+    const double energy = op.strain_energy(x.data(), rotations ? x.data() + 2 * n : nullptr);
+    result.shear_modulus = 2.0 * energy / (area * strain * strain);
+  }
+  return result;
+}
+
+Packing make_calibration_sample(const SeedParameters& seeds, double sample_size, const Material& material,
+                                const VoronoiLinkParameters& links) {
+  const double side = sample_size * seeds.spacing;
+  const ConvexRegion region = ConvexRegion::rectangle(0.0, side, -side, 0.0);
+  return make_voronoi_packing(region, make_seeds(region, seeds), seeds.spacing, material, links);
+}
+
+namespace {
+
+CalibrationResult finish(CalibrationResult result, const Material& target, double tolerance) {
+  result.young_error = (result.measured.young_modulus - target.young_modulus) / target.young_modulus;
+  result.poisson_error = (result.measured.poisson_ratio - target.poisson_ratio) / target.poisson_ratio;
+  result.success = std::abs(result.young_error) <= tolerance && std::abs(result.poisson_error) <= tolerance;
+  std::ostringstream message;
+  message << "c_n = " << format_number(result.links.normal_modulus / (4.0 * target.mu)) << " x 4 mu, alpha = ks/kn = "
+          << format_number(result.links.shear_ratio) << ": E = " << result.measured.young_modulus
+          << " Pa (target " << target.young_modulus << ", error " << 100.0 * result.young_error
+          << " %), nu = " << result.measured.poisson_ratio << " (target " << target.poisson_ratio << ", error "
+          << 100.0 * result.poisson_error << " %), mu (shear test) = " << result.measured.shear_modulus
+          << " Pa (isotropic value E/(2(1+nu)) = "
+          << result.measured.young_modulus / (2.0 * (1.0 + result.measured.poisson_ratio)) << ")";
+  if (!result.message.empty()) message << "; " << result.message;
+  result.message = message.str();
+  return result;
+}
+
+}  // namespace
+
+CalibrationResult calibrate_voronoi(const SeedParameters& seeds, double sample_size, const Material& target,
+                                    double tolerance) {
+  VoronoiLinkParameters links{4.0 * target.mu, 0.0};
+  Packing sample = make_calibration_sample(seeds, sample_size, target, links);
+  CalibrationResult result;
+  auto measure = [&](double alpha) {
+    links.shear_ratio = alpha;
+    set_voronoi_link_stiffness(sample, links);
+    ++result.n_evaluations;
+    return measure_elastic_constants(sample);
+  };
+  const double nu_target = target.poisson_ratio;
+  double low = 0.0, high = 1.0;
+  const ElasticMeasurement at_low = measure(low);
+  const ElasticMeasurement at_high = measure(high);
+  if (!(at_low.poisson_ratio >= nu_target && at_high.poisson_ratio <= nu_target)) {
+    result.links = links;
+    result.measured = nu_target > at_low.poisson_ratio ? at_low : at_high;
+    result.links.shear_ratio = nu_target > at_low.poisson_ratio ? 0.0 : 1.0;
+    std::ostringstream message;
+    message << "calibration failed: the target Poisson ratio " << format_number(nu_target)
+            << " is outside the range this link law reaches on the packing, nu in ["
+            << at_high.poisson_ratio << ", " << at_low.poisson_ratio << "] for alpha = ks/kn in [1, 0]";
+    result.message = message.str();
+    result = finish(result, target, tolerance);
+    result.success = false;
+    return result;
+  }
+  // Bisection with a secant step (ν(α) is smooth and decreasing).
+  double nu_low = at_low.poisson_ratio, nu_high = at_high.poisson_ratio;
+  ElasticMeasurement best = std::abs(nu_low - nu_target) < std::abs(nu_high - nu_target) ? at_low : at_high;
+  double best_alpha = std::abs(nu_low - nu_target) < std::abs(nu_high - nu_target) ? low : high;
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    double alpha = low + (nu_low - nu_target) / (nu_low - nu_high) * (high - low);
+    alpha = std::clamp(alpha, low + 0.05 * (high - low), high - 0.05 * (high - low));
+    const ElasticMeasurement m = measure(alpha);
+    if (std::abs(m.poisson_ratio - nu_target) < std::abs(best.poisson_ratio - nu_target)) {
+      best = m;
+      best_alpha = alpha;
+    }
+    if (std::abs(m.poisson_ratio - nu_target) < 1e-4 * nu_target) break;
+    if (m.poisson_ratio > nu_target) {
+      low = alpha;
+      nu_low = m.poisson_ratio;
+    } else {
+      high = alpha;
+      nu_high = m.poisson_ratio;
+    }
+  }
+  // E scales linearly with c_n at fixed α (ν does not change).
+  links.shear_ratio = best_alpha;
+  links.normal_modulus = 4.0 * target.mu * target.young_modulus / best.young_modulus;
+  set_voronoi_link_stiffness(sample, links);
+  result.measured = measure_elastic_constants(sample);
+  ++result.n_evaluations;
+  result.links = links;
+  result.message = "calibrated in " + std::to_string(result.n_evaluations) + " quasi-static measurements on a " +
+                   format_number(sample_size) + " x " + format_number(sample_size) + " spacing sample of " +
+                   std::to_string(sample.n_particles()) + " particles";
+  result = finish(result, target, tolerance);
+  if (!result.success) result.message = "calibration failed: " + result.message;
+  return result;
+}
+
+CalibrationResult verify_voronoi(const SeedParameters& seeds, double sample_size, const Material& target,
+                                 const VoronoiLinkParameters& links, double tolerance) {
+  const Packing sample = make_calibration_sample(seeds, sample_size, target, links);
+  CalibrationResult result;
+  result.links = links;
+  result.measured = measure_elastic_constants(sample);
+  result.n_evaluations = 1;
+  result.message = "given parameters measured on a " + format_number(sample_size) + " x " +
+                   format_number(sample_size) + " spacing sample of " + std::to_string(sample.n_particles()) +
+                   " particles";
+  result = finish(result, target, tolerance);
+  if (!result.success) {
+    result.message = "calibration failed: the given parameters miss the target by more than " +
+                     format_number(100.0 * tolerance) + " %: " + result.message;
+  }
+  return result;
+}
+
+}  // namespace cosim::dem

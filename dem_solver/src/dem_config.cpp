@@ -1,0 +1,119 @@
+#include "cosim/dem/dem_config.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace cosim::dem {
+
+namespace {
+
+std::vector<Vec2> parse_region(ConfigTable table) {
+  const std::string type = table.choice("type", {"rectangle", "polygon"});
+  std::vector<Vec2> vertices;
+  if (type == "rectangle") {
+    const double xmin = table.number("xmin", Range::any(), "m");
+    const double xmax = table.number("xmax", Range::any(), "m");
+    const double zmin = table.number("zmin", Range::any(), "m");
+    const double zmax = table.number("zmax", Range::any(), "m");
+    if (!(xmax > xmin)) throw table.error("xmax", "expected xmax > xmin = " + format_number(xmin));
+    if (!(zmax > zmin)) throw table.error("zmax", "expected zmax > zmin = " + format_number(zmin));
+    vertices = {{xmin, zmin}, {xmax, zmin}, {xmax, zmax}, {xmin, zmax}};
+  } else {
+    for (ConfigTable& vertex : table.table_array("vertices", true)) {
+      vertices.push_back({vertex.number("x", Range::any(), "m"), vertex.number("z", Range::any(), "m")});
+      vertex.finish();
+    }
+    try {
+      const ConvexRegion check(vertices);
+      vertices = check.vertices();
+    } catch (const Error& error) {
+      throw table.error("vertices", error.what());
+    }
+  }
+  table.finish();
+  return vertices;
+}
+
+CalibrationConfig parse_calibration(std::optional<ConfigTable> table) {
+  CalibrationConfig calibration;
+  if (!table) return calibration;
+  const std::string mode = table->choice_or("mode", "auto", {"auto", "given"});
+  calibration.mode = mode == "auto" ? CalibrationMode::automatic : CalibrationMode::given;
+  if (calibration.mode == CalibrationMode::given) {
+    calibration.normal_modulus_factor = table->number("normal_modulus_factor", Range::positive());
+    calibration.shear_ratio = table->number("shear_ratio", Range::closed(0.0, 1.0));
+  }
+  calibration.tolerance = table->number_or("tolerance", 0.03, Range{0.0, 0.5, false, true});
+  calibration.sample_size = table->number_or("sample_size", 30.0, Range::closed(8.0, 400.0), "spacings");
+  table->finish();
+  return calibration;
+}
+
+PackingConfig parse_packing(ConfigTable table) {
+  PackingConfig packing;
+  const std::string type = table.choice("type", {"triangular_lattice", "voronoi"});
+  packing.type = type == "voronoi" ? PackingType::voronoi : PackingType::triangular_lattice;
+  packing.spacing = table.number("spacing", Range::positive(), "m");
+  packing.region = parse_region(table.table("region"));
+  if (packing.type == PackingType::triangular_lattice) {
+    if (table.has("origin")) {
+      const std::vector<double> origin = table.number_array("origin", 2, Range::any());
+      packing.origin = Vec2{origin[0], origin[1]};
+    }
+  } else {
+    const std::string seeding = table.choice_or("seeding", "perturbed_lattice", {"perturbed_lattice", "poisson_disk"});
+    packing.seeds.process = seeding == "poisson_disk" ? SeedProcess::poisson_disk : SeedProcess::perturbed_lattice;
+    packing.seeds.spacing = packing.spacing;
+    if (packing.seeds.process == SeedProcess::perturbed_lattice) {
+      packing.seeds.perturbation = table.number_or("perturbation", 0.25, Range{0.0, 0.5, true, false});
+    } else {
+      packing.seeds.min_distance = table.number_or("min_distance", 0.85, Range{0.0, 1.0, false, true});
+    }
+    packing.seeds.seed = static_cast<std::uint64_t>(table.integer_or("seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
+    packing.calibration = parse_calibration(table.optional_table("calibration"));
+  }
+  table.finish();
+  return packing;
+}
+
+BreakingThresholds parse_breaking(std::optional<ConfigTable> table, PackingType type) {
+  BreakingThresholds breaking;
+  if (!table) return breaking;
+  breaking.normal_strain = table->number("normal_strain", Range::positive());
+  if (type == PackingType::voronoi) {
+    breaking.shear_strain = table->number_or("shear_strain", std::numeric_limits<double>::infinity(), Range::positive());
+  }
+  table->finish();
+  return breaking;
+}
+
+SnapshotConfig parse_snapshots(std::optional<ConfigTable> table) {
+  SnapshotConfig snapshots;
+  if (!table) return snapshots;
+  snapshots.every = static_cast<int>(table->integer("every", 0, 100000000));
+  table->finish();
+  return snapshots;
+}
+
+}  // namespace
+
+DemConfig parse_dem_config(const ConfigDocument& document) {
+  ConfigTable root = document.root();
+  DemConfig config;
+  config.source_file = document.file();
+  config.text = document.text();
+  config.material = parse_material(root.table("material"));
+  config.packing = parse_packing(root.table("packing"));
+  config.breaking = parse_breaking(root.optional_table("breaking"), config.packing.type);
+  if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
+  config.receivers = parse_receivers(root.table_array("receivers", false));
+  config.time = parse_time(root.table("time"));
+  config.output = parse_output(root.optional_table("output"));
+  config.snapshots = parse_snapshots(root.optional_table("snapshots"));
+  root.finish();
+  return config;
+}
+
+DemConfig load_dem_config(const std::string& file) { return parse_dem_config(*ConfigDocument::parse_file(file)); }
+
+}  // namespace cosim::dem

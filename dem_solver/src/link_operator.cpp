@@ -1,0 +1,253 @@
+#include "cosim/dem/link_operator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#ifdef COSIM_HAVE_OPENMP
+#include <omp.h>
+#endif
+
+#include "cosim/common/error.hpp"
+
+namespace cosim::dem {
+
+namespace {
+
+constexpr std::size_t kMinLinksPerThread = 20000;
+
+int max_threads() {
+#ifdef COSIM_HAVE_OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
+}  // namespace
+
+LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thresholds)
+    : n_particles_(packing.n_particles()),
+      has_rotations_(packing.law == LinkLaw::normal_shear),
+      thresholds_(thresholds),
+      first_(packing.first),
+      second_(packing.second),
+      nx_(packing.nx),
+      nz_(packing.nz),
+      kn_(packing.normal_stiffness),
+      ks_(packing.shear_stiffness) {
+  require(thresholds.normal_strain > 0.0 && thresholds.shear_strain > 0.0,
+          "link breaking: the critical strains must be > 0");
+  const std::size_t n = first_.size();
+  for (std::size_t l = 0; l < n; ++l) {
+    require(first_[l] < second_[l] && (l == 0 || first_[l - 1] <= first_[l]),
+            "LinkOperator: links must be sorted by first particle with first < second");
+  }
+  half_length_.resize(n);
+  critical_normal_.resize(n);
+  critical_shear_.resize(n);
+  for (std::size_t l = 0; l < n; ++l) {
+    half_length_[l] = 0.5 * packing.length[l];
+    critical_normal_[l] = thresholds.normal_strain * packing.length[l];
+    critical_shear_[l] = thresholds.shear_strain * packing.length[l];
+  }
+  state_.assign(n, kIntact);
+  partition(0);
+}
+
+LinkArrays LinkOperator::view() const {
+  LinkArrays v;
+  v.first = first_.data();
+  v.second = second_.data();
+  v.nx = nx_.data();
+  v.nz = nz_.data();
+  v.half_length = half_length_.data();
+  v.kn = kn_.data();
+  v.ks = ks_.data();
+  v.critical_normal = critical_normal_.data();
+  v.critical_shear = critical_shear_.data();
+  v.state = state_.data();
+  return v;
+}
+
+void LinkOperator::set_thread_count(int n_threads) { partition(n_threads); }
+
+void LinkOperator::partition(int requested) {
+  const std::size_t n_links = first_.size();
+  int n_threads = requested > 0 ? requested : max_threads();
+  n_threads = static_cast<int>(std::clamp<std::size_t>(n_links / kMinLinksPerThread, 1, static_cast<std::size_t>(n_threads)));
+  for (; n_threads > 1; --n_threads) {
+    // Chunks balanced by link count, cut at particle boundaries.
+    particle_begin_.assign(static_cast<std::size_t>(n_threads) + 1, 0);
+    link_begin_.assign(static_cast<std::size_t>(n_threads) + 1, 0);
+    particle_begin_.back() = static_cast<std::int32_t>(n_particles_);
+    link_begin_.back() = n_links;
+    for (int t = 1; t < n_threads; ++t) {
+      const std::int32_t p = first_[n_links * static_cast<std::size_t>(t) / static_cast<std::size_t>(n_threads)];
+      particle_begin_[static_cast<std::size_t>(t)] = p;
+      link_begin_[static_cast<std::size_t>(t)] =
+          static_cast<std::size_t>(std::lower_bound(first_.begin(), first_.end(), p) - first_.begin());
+    }
+    halo_size_.assign(static_cast<std::size_t>(n_threads), 0);
+    bool valid = true;
+    for (int t = 0; t < n_threads; ++t) {
+      const auto ut = static_cast<std::size_t>(t);
+      std::int32_t max_second = particle_begin_[ut + 1] - 1;
+      for (std::size_t l = link_begin_[ut]; l < link_begin_[ut + 1]; ++l) max_second = std::max(max_second, second_[l]);
+      halo_size_[ut] = max_second + 1 - particle_begin_[ut + 1];
+      // A halo must land inside the next block (so that merging halos needs no synchronisation).
+      if (t + 1 < n_threads && halo_size_[ut] > particle_begin_[ut + 2] - particle_begin_[ut + 1]) valid = false;
+      if (particle_begin_[ut + 1] <= particle_begin_[ut]) valid = false;
+    }
+    if (valid) break;
+  }
+  if (n_threads <= 1) {
+    n_threads = 1;
+    particle_begin_ = {0, static_cast<std::int32_t>(n_particles_)};
+    link_begin_ = {0, n_links};
+    halo_size_ = {0};
+  }
+  n_threads_ = n_threads;
+  halo_force_.assign(static_cast<std::size_t>(n_threads), {});
+  halo_moment_.assign(static_cast<std::size_t>(n_threads), {});
+  for (int t = 0; t < n_threads; ++t) {
+    halo_force_[static_cast<std::size_t>(t)].assign(2 * static_cast<std::size_t>(halo_size_[static_cast<std::size_t>(t)]) + 2, 0.0);
+    halo_moment_[static_cast<std::size_t>(t)].assign(static_cast<std::size_t>(halo_size_[static_cast<std::size_t>(t)]) + 1, 0.0);
+  }
+  tallies_.assign(static_cast<std::size_t>(n_threads), {});
+}
+
+BreakTally LinkOperator::apply(const double* u, const double* theta, double* force, double* moment,
+                               bool check_breaking) {
+  const LinkArrays links = view();
+  const bool breaking = check_breaking && thresholds_.enabled();
+  const bool rotations = has_rotations_;
+  const int n_threads = n_threads_;
+  auto run_chunk = [&](int t) {
+    const auto ut = static_cast<std::size_t>(t);
+    const std::int32_t p0 = particle_begin_[ut];
+    const std::int32_t p1 = particle_begin_[ut + 1];
+    std::fill(force + 2 * static_cast<std::ptrdiff_t>(p0), force + 2 * static_cast<std::ptrdiff_t>(p1), 0.0);
+    std::vector<double>& hf = halo_force_[ut];
+    std::vector<double>& hm = halo_moment_[ut];
+    std::fill(hf.begin(), hf.end(), 0.0);
+    const std::size_t l0 = link_begin_[ut];
+    const std::size_t l1 = link_begin_[ut + 1];
+    if (rotations) {
+      std::fill(moment + p0, moment + p1, 0.0);
+      std::fill(hm.begin(), hm.end(), 0.0);
+      tallies_[ut] = breaking ? accumulate_normal_shear<true>(links, l0, l1, u, theta, force, moment, p1, hf.data(), hm.data())
+                              : accumulate_normal_shear<false>(links, l0, l1, u, theta, force, moment, p1, hf.data(), hm.data());
+    } else {
+      tallies_[ut] = breaking ? accumulate_central<true>(links, l0, l1, u, force, p1, hf.data())
+                              : accumulate_central<false>(links, l0, l1, u, force, p1, hf.data());
+    }
+  };
+  if (n_threads == 1) {
+    run_chunk(0);
+  } else {
+#pragma omp parallel for schedule(static, 1) num_threads(n_threads)
+    for (int t = 0; t < n_threads; ++t) run_chunk(t);
+#pragma omp parallel for schedule(static, 1) num_threads(n_threads)
+    for (int t = 1; t < n_threads; ++t) {
+      const auto ut = static_cast<std::size_t>(t);
+      const std::int32_t p0 = particle_begin_[ut];
+      const std::int32_t h = halo_size_[ut - 1];
+      const double* hf = halo_force_[ut - 1].data();
+      double* f = force + 2 * static_cast<std::ptrdiff_t>(p0);
+      for (std::int32_t k = 0; k < 2 * h; ++k) f[k] += hf[k];
+      if (rotations) {
+        const double* hm = halo_moment_[ut - 1].data();
+        for (std::int32_t k = 0; k < h; ++k) moment[p0 + k] += hm[k];
+      }
+    }
+  }
+  BreakTally total;
+  for (const BreakTally& tally : tallies_) {
+    total.released_energy += tally.released_energy;
+    total.n_broken += tally.n_broken;
+  }
+  n_broken_ += static_cast<std::size_t>(total.n_broken);
+  return total;
+}
+
+double LinkOperator::strain_energy(const double* u, const double* theta) const {
+  const LinkArrays links = view();
+  double energy = 0.0;
+  const int n_threads = n_threads_;
+  std::vector<double> partial(static_cast<std::size_t>(n_threads), 0.0);
+#pragma omp parallel for schedule(static, 1) num_threads(n_threads) if (n_threads > 1)
+  for (int t = 0; t < n_threads; ++t) {
+    const auto ut = static_cast<std::size_t>(t);
+    partial[ut] = link_strain_energy(links, link_begin_[ut], link_begin_[ut + 1], u, has_rotations_ ? theta : nullptr);
+  }
+  for (const double p : partial) energy += p;
+  return energy;
+}
+
+void LinkOperator::diagonal(std::vector<double>& translation, std::vector<double>& rotation) const {
+  translation.assign(2 * n_particles_, 0.0);
+  rotation.assign(has_rotations_ ? n_particles_ : 0, 0.0);
+  for (std::size_t l = 0; l < first_.size(); ++l) {
+    const auto i = static_cast<std::size_t>(first_[l]);
+    const auto j = static_cast<std::size_t>(second_[l]);
+    const double xx = kn_[l] * nx_[l] * nx_[l] + ks_[l] * nz_[l] * nz_[l];
+    const double zz = kn_[l] * nz_[l] * nz_[l] + ks_[l] * nx_[l] * nx_[l];
+    translation[2 * i] += xx;
+    translation[2 * i + 1] += zz;
+    translation[2 * j] += xx;
+    translation[2 * j + 1] += zz;
+    if (has_rotations_) {
+      const double rr = ks_[l] * half_length_[l] * half_length_[l];
+      rotation[i] += rr;
+      rotation[j] += rr;
+    }
+  }
+}
+
+double LinkOperator::gershgorin_bound(const std::vector<double>& inverse_mass,
+                                      const std::vector<double>& inverse_inertia) const {
+  // Row sums of |M^{-1/2} K M^{-1/2}|: each link couples the dofs (u_i, u_j, θ_i, θ_j) through the 6×6
+  // matrix k_n b_n b_nᵀ + k_s b_s b_sᵀ with b_n = (−n, n, 0, 0), b_s = (−t, t, −h, −h).
+  std::vector<double> row(3 * n_particles_, 0.0);
+  for (std::size_t l = 0; l < first_.size(); ++l) {
+    const auto i = static_cast<std::size_t>(first_[l]);
+    const auto j = static_cast<std::size_t>(second_[l]);
+    const double h = half_length_[l];
+    const double bn[6] = {-nx_[l], -nz_[l], nx_[l], nz_[l], 0.0, 0.0};
+    const double bs[6] = {nz_[l], -nx_[l], -nz_[l], nx_[l], -h, -h};
+    const std::size_t dof[6] = {2 * i, 2 * i + 1, 2 * j, 2 * j + 1, 2 * n_particles_ + i, 2 * n_particles_ + j};
+    double scale[6];
+    for (int a = 0; a < 6; ++a) {
+      const std::size_t d = dof[a];
+      const double inv = d < 2 * n_particles_ ? inverse_mass[d / 2]
+                                              : (has_rotations_ ? inverse_inertia[d - 2 * n_particles_] : 0.0);
+      scale[a] = std::sqrt(inv);
+    }
+    for (int a = 0; a < 6; ++a) {
+      double sum = 0.0;
+      for (int b = 0; b < 6; ++b) sum += std::abs(kn_[l] * bn[a] * bn[b] + ks_[l] * bs[a] * bs[b]) * scale[b];
+      row[dof[a]] += scale[a] * sum;
+    }
+  }
+  return row.empty() ? 0.0 : *std::max_element(row.begin(), row.end());
+}
+
+std::vector<std::size_t> LinkOperator::collect_new_breaks() {
+  std::vector<std::size_t> links;
+  for (std::size_t l = 0; l < state_.size(); ++l) {
+    if (state_[l] == kNewlyBroken) {
+      state_[l] = kBroken;
+      links.push_back(l);
+    }
+  }
+  return links;
+}
+
+std::size_t LinkOperator::memory_bytes() const {
+  return first_.capacity() * 8 + (nx_.capacity() + nz_.capacity() + half_length_.capacity() + kn_.capacity() +
+                                  ks_.capacity() + critical_normal_.capacity() + critical_shear_.capacity()) *
+                                     sizeof(double) +
+         state_.capacity();
+}
+
+}  // namespace cosim::dem

@@ -1,0 +1,400 @@
+#include "cosim/dem/packing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/error.hpp"
+#include "cosim/dem/triangulation.hpp"
+
+namespace cosim::dem {
+
+namespace {
+
+constexpr double kSqrt3 = 1.7320508075688772;
+
+/// Uniform double in [0, 1) from the standard-defined mt19937_64 sequence (std::uniform_real_distribution is
+/// implementation-defined: this keeps packings identical across standard libraries).
+double uniform(std::mt19937_64& generator) { return static_cast<double>(generator() >> 11) * 0x1.0p-53; }
+
+/// Per-particle adjacency from a sorted link list.
+std::vector<std::vector<int>> adjacency(std::size_t n, const std::vector<std::array<int, 2>>& links) {
+  std::vector<std::vector<int>> neighbours(n);
+  for (const auto& [i, j] : links) {
+    neighbours[static_cast<std::size_t>(i)].push_back(j);
+    neighbours[static_cast<std::size_t>(j)].push_back(i);
+  }
+  return neighbours;
+}
+
+/// Fills areas, masses, inertias and link geometry from the clipped Voronoi cells; drops links whose shared
+/// Voronoi edge inside the region is empty (shorter than 1e-9·a). `links` must be sorted, first < second.
+void build_cells_and_links(Packing& packing, const ConvexRegion& region, const std::vector<Vec2>& points,
+                           const std::vector<std::array<int, 2>>& links, double density) {
+  const std::size_t n = points.size();
+  const std::vector<std::vector<int>> neighbours = adjacency(n, links);
+  packing.x.resize(n);
+  packing.z.resize(n);
+  packing.area.resize(n);
+  packing.mass.resize(n);
+  packing.inertia.resize(n);
+  packing.on_boundary.assign(n, 0);
+  // Section of link (i, j) as seen from cell i, per adjacency entry.
+  std::vector<std::vector<double>> section_from(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    packing.x[i] = points[i].x;
+    packing.z[i] = points[i].z;
+    const LabelledPolygon cell = clipped_voronoi_cell(region, points, static_cast<int>(i), neighbours[i]);
+    packing.area[i] = cell.vertices.size() >= 3 ? polygon_area(cell.vertices) : 0.0;
+    packing.mass[i] = density * packing.area[i];
+    packing.inertia[i] = cell.vertices.size() >= 3 ? density * polygon_polar_moment(cell.vertices, points[i]) : 0.0;
+    section_from[i].assign(neighbours[i].size(), 0.0);
+    const std::size_t m = cell.vertices.size();
+    for (std::size_t k = 0; k < m; ++k) {
+      const Vec2 a = cell.vertices[k];
+      const Vec2 b = cell.vertices[(k + 1) % m];
+      const double length = std::hypot(b.x - a.x, b.z - a.z);
+      if (cell.labels[k] == kBoundaryLabel) {
+        if (length > 1e-9 * packing.spacing) packing.on_boundary[i] = 1;
+        continue;
+      }
+      const auto where = std::find(neighbours[i].begin(), neighbours[i].end(), cell.labels[k]);
+      section_from[i][static_cast<std::size_t>(where - neighbours[i].begin())] += length;
+    }
+    if (!(packing.area[i] > 0.0)) {
+      std::ostringstream message;
+      message << "particle " << i << " at (x, z) = (" << format_number(points[i].x) << ", "
+              << format_number(points[i].z) << ") m has an empty Voronoi cell inside the region (is it outside "
+              << "the region?)";
+      throw Error(message.str());
+    }
+  }
+  for (const auto& [i, j] : links) {
+    const auto& ni = neighbours[static_cast<std::size_t>(i)];
+    const auto k = static_cast<std::size_t>(std::find(ni.begin(), ni.end(), j) - ni.begin());
+    const double section = section_from[static_cast<std::size_t>(i)][k];
+    if (section <= 1e-9 * packing.spacing) continue;
+    const Vec2 p = points[static_cast<std::size_t>(i)];
+    const Vec2 q = points[static_cast<std::size_t>(j)];
+    const double length = std::hypot(q.x - p.x, q.z - p.z);
+    packing.first.push_back(i);
+    packing.second.push_back(j);
+    packing.nx.push_back((q.x - p.x) / length);
+    packing.nz.push_back((q.z - p.z) / length);
+    packing.length.push_back(length);
+    packing.section.push_back(section);
+  }
+  packing.normal_stiffness.assign(packing.first.size(), 0.0);
+  packing.shear_stiffness.assign(packing.first.size(), 0.0);
+}
+
+/// Re-orders points by rows of height `row_height` from the top, then by x (streaming order).
+std::vector<Vec2> row_major_order(std::vector<Vec2> points, double row_height) {
+  double ztop = -std::numeric_limits<double>::infinity();
+  for (const Vec2& p : points) ztop = std::max(ztop, p.z);
+  auto row = [&](const Vec2& p) { return static_cast<long>(std::floor((ztop - p.z) / row_height + 0.5)); };
+  std::stable_sort(points.begin(), points.end(), [&](const Vec2& a, const Vec2& b) {
+    const long ra = row(a), rb = row(b);
+    return ra < rb || (ra == rb && (a.x < b.x || (a.x == b.x && a.z > b.z)));
+  });
+  return points;
+}
+
+void require_particles(std::size_t n, const ConvexRegion& region, double spacing) {
+  if (n >= 3) return;
+  std::ostringstream message;
+  message << "the packing region " << region.describe() << " (area " << format_number(region.area())
+          << " m^2) holds " << n << " particle(s) at spacing " << format_number(spacing)
+          << " m: a packing needs at least 3; enlarge the region or reduce packing.spacing";
+  throw Error(message.str());
+}
+
+}  // namespace
+
+double Packing::total_area() const { return std::accumulate(area.begin(), area.end(), 0.0); }
+double Packing::total_mass() const { return std::accumulate(mass.begin(), mass.end(), 0.0); }
+
+double Packing::min_link_length() const {
+  return length.empty() ? 0.0 : *std::min_element(length.begin(), length.end());
+}
+
+double Packing::mean_link_length() const {
+  return length.empty() ? 0.0 : std::accumulate(length.begin(), length.end(), 0.0) / static_cast<double>(length.size());
+}
+
+Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2 origin, const Material& material) {
+  require(spacing > 0.0, "triangular lattice: the spacing must be > 0");
+  const double row_height = 0.5 * kSqrt3 * spacing;
+  const auto box = region.bounding_box();
+  const double tolerance = 1e-9 * spacing;
+  // Rows r (z = origin.z − r·h, r increasing downwards), columns c (x = origin.x + (c + ½·(r mod 2))·a).
+  const long r_min = static_cast<long>(std::floor((origin.z - box[3]) / row_height)) - 1;
+  const long r_max = static_cast<long>(std::ceil((origin.z - box[2]) / row_height)) + 1;
+  const long c_min = static_cast<long>(std::floor((box[0] - origin.x) / spacing)) - 1;
+  const long c_max = static_cast<long>(std::ceil((box[1] - origin.x) / spacing)) + 1;
+  const long n_rows = r_max - r_min + 1;
+  const long n_columns = c_max - c_min + 1;
+  require(static_cast<double>(n_rows) * static_cast<double>(n_columns) < 2.0e9,
+          "triangular lattice: more than 2e9 lattice sites in the bounding box; increase the spacing");
+  std::vector<std::int32_t> index(static_cast<std::size_t>(n_rows * n_columns), -1);
+  std::vector<Vec2> points;
+  for (long r = r_min; r <= r_max; ++r) {
+    const double shift = ((r % 2) + 2) % 2 == 1 ? 0.5 : 0.0;
+    for (long c = c_min; c <= c_max; ++c) {
+      const Vec2 p{origin.x + (static_cast<double>(c) + shift) * spacing, origin.z - static_cast<double>(r) * row_height};
+      if (!region.contains(p, tolerance)) continue;
+      index[static_cast<std::size_t>((r - r_min) * n_columns + (c - c_min))] = static_cast<std::int32_t>(points.size());
+      points.push_back(p);
+    }
+  }
+  require_particles(points.size(), region, spacing);
+  auto site = [&](long r, long c) -> int {
+    if (r < r_min || r > r_max || c < c_min || c > c_max) return -1;
+    return index[static_cast<std::size_t>((r - r_min) * n_columns + (c - c_min))];
+  };
+  // Nearest-neighbour links: right, and the two below (row r + 1).
+  std::vector<std::array<int, 2>> links;
+  for (long r = r_min; r <= r_max; ++r) {
+    const bool odd = ((r % 2) + 2) % 2 == 1;
+    for (long c = c_min; c <= c_max; ++c) {
+      const int i = site(r, c);
+      if (i < 0) continue;
+      for (const int j : {site(r, c + 1), site(r + 1, odd ? c : c - 1), site(r + 1, odd ? c + 1 : c)}) {
+        if (j >= 0) links.push_back({std::min(i, j), std::max(i, j)});
+      }
+    }
+  }
+  std::sort(links.begin(), links.end());
+  Packing packing;
+  packing.law = LinkLaw::central;
+  packing.spacing = spacing;
+  build_cells_and_links(packing, region, points, links, material.density);
+  // Central springs k = 4μ/√3 on every link (also on the boundary: see docs/DEM.md).
+  packing.normal_stiffness.assign(packing.n_links(), 4.0 * material.mu / kSqrt3);
+  return packing;
+}
+
+Packing make_periodic_triangular_lattice(int n_columns, int n_rows, double spacing, const Material& material) {
+  require(n_columns >= 3 && n_rows >= 4 && n_rows % 2 == 0,
+          "periodic triangular lattice: needs n_columns >= 3 and an even n_rows >= 4");
+  const double row_height = 0.5 * kSqrt3 * spacing;
+  Packing packing;
+  packing.law = LinkLaw::central;
+  packing.spacing = spacing;
+  const auto n = static_cast<std::size_t>(n_columns) * static_cast<std::size_t>(n_rows);
+  auto id = [&](int r, int c) {
+    return static_cast<std::int32_t>(((r % n_rows + n_rows) % n_rows) * n_columns + (c % n_columns + n_columns) % n_columns);
+  };
+  for (int r = 0; r < n_rows; ++r) {
+    for (int c = 0; c < n_columns; ++c) {
+      packing.x.push_back((c + (r % 2 == 1 ? 0.5 : 0.0)) * spacing);
+      packing.z.push_back(r * row_height);
+    }
+  }
+  const double cell_area = 0.5 * kSqrt3 * spacing * spacing;
+  packing.area.assign(n, cell_area);
+  packing.mass.assign(n, material.density * cell_area);
+  packing.inertia.assign(n, material.density * cell_area * 5.0 * spacing * spacing / 36.0);  // regular hexagon
+  packing.on_boundary.assign(n, 0);
+  struct Entry {
+    std::int32_t i, j;
+    double nx, nz;
+  };
+  std::vector<Entry> entries;
+  for (int r = 0; r < n_rows; ++r) {
+    const bool odd = r % 2 == 1;
+    for (int c = 0; c < n_columns; ++c) {
+      const std::int32_t i = id(r, c);
+      // right (0°), upper-right (60°) and upper-left (120°) neighbours (row r + 1 is above: z = r·h).
+      const std::int32_t right = id(r, c + 1);
+      const std::int32_t up_right = id(r + 1, odd ? c + 1 : c);
+      const std::int32_t up_left = id(r + 1, odd ? c : c - 1);
+      const double half = 0.5, s = 0.5 * kSqrt3;
+      for (const auto& [j, ex, ez] : {std::tuple{right, 1.0, 0.0}, std::tuple{up_right, half, s},
+                                      std::tuple{up_left, -half, s}}) {
+        if (i < j) {
+          entries.push_back({i, j, ex, ez});
+        } else {
+          entries.push_back({j, i, -ex, -ez});
+        }
+      }
+    }
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return a.i < b.i || (a.i == b.i && a.j < b.j);
+  });
+  for (const Entry& e : entries) {
+    packing.first.push_back(e.i);
+    packing.second.push_back(e.j);
+    packing.nx.push_back(e.nx);
+    packing.nz.push_back(e.nz);
+    packing.length.push_back(spacing);
+    packing.section.push_back(spacing / kSqrt3);
+  }
+  packing.normal_stiffness.assign(packing.n_links(), 4.0 * material.mu / kSqrt3);
+  packing.shear_stiffness.assign(packing.n_links(), 0.0);
+  return packing;
+}
+
+std::vector<Vec2> make_seeds(const ConvexRegion& region, const SeedParameters& parameters) {
+  const double a = parameters.spacing;
+  require(a > 0.0, "seeds: the spacing must be > 0");
+  std::vector<Vec2> seeds;
+  // Boundary: vertices and evenly spaced points on every edge.
+  const auto& vertices = region.vertices();
+  for (std::size_t k = 0; k < vertices.size(); ++k) {
+    const Vec2 p = vertices[k];
+    const Vec2 q = vertices[(k + 1) % vertices.size()];
+    const double length = std::hypot(q.x - p.x, q.z - p.z);
+    const long n_segments = std::max(1L, std::lround(length / a));
+    for (long s = 0; s < n_segments; ++s) {
+      const double t = static_cast<double>(s) / static_cast<double>(n_segments);
+      seeds.push_back({p.x + t * (q.x - p.x), p.z + t * (q.z - p.z)});
+    }
+  }
+  const double margin = 0.5 * a;
+  std::mt19937_64 generator(parameters.seed);
+  const auto box = region.bounding_box();
+  if (parameters.process == SeedProcess::perturbed_lattice) {
+    require(parameters.perturbation >= 0.0 && parameters.perturbation < 0.5,
+            "seeds: the lattice perturbation must be in [0, 0.5) of the spacing");
+    const double row_height = 0.5 * kSqrt3 * a;
+    const long n_rows = static_cast<long>(std::ceil((box[3] - box[2]) / row_height)) + 1;
+    const long n_columns = static_cast<long>(std::ceil((box[1] - box[0]) / a)) + 1;
+    for (long r = 0; r < n_rows; ++r) {
+      for (long c = 0; c < n_columns; ++c) {
+        const double radius = parameters.perturbation * a * std::sqrt(uniform(generator));
+        const double angle = 2.0 * M_PI * uniform(generator);
+        const Vec2 p{box[0] + (static_cast<double>(c) + (r % 2 == 1 ? 0.5 : 0.0)) * a + radius * std::cos(angle),
+                     box[3] - static_cast<double>(r) * row_height + radius * std::sin(angle)};
+        if (region.signed_distance(p) >= margin) seeds.push_back(p);
+      }
+    }
+  } else {
+    // Bridson's Poisson-disk sampling: candidates in the annulus [r, 2r) around active seeds, background grid.
+    const double r = parameters.min_distance * a;
+    require(r > 0.0 && parameters.min_distance <= 1.0, "seeds: the Poisson-disk distance must be in (0, 1] x spacing");
+    const double cell = r / std::sqrt(2.0);
+    const long gx = static_cast<long>(std::ceil((box[1] - box[0]) / cell)) + 1;
+    const long gz = static_cast<long>(std::ceil((box[3] - box[2]) / cell)) + 1;
+    std::vector<std::int32_t> grid(static_cast<std::size_t>(gx * gz), -1);
+    auto grid_index = [&](Vec2 p) {
+      const long ix = std::clamp(static_cast<long>((p.x - box[0]) / cell), 0L, gx - 1);
+      const long iz = std::clamp(static_cast<long>((p.z - box[2]) / cell), 0L, gz - 1);
+      return std::pair<long, long>{ix, iz};
+    };
+    auto far_enough = [&](Vec2 p) {
+      const auto [ix, iz] = grid_index(p);
+      for (long jz = std::max(0L, iz - 2); jz <= std::min(gz - 1, iz + 2); ++jz) {
+        for (long jx = std::max(0L, ix - 2); jx <= std::min(gx - 1, ix + 2); ++jx) {
+          const std::int32_t s = grid[static_cast<std::size_t>(jz * gx + jx)];
+          if (s >= 0 && std::hypot(seeds[static_cast<std::size_t>(s)].x - p.x, seeds[static_cast<std::size_t>(s)].z - p.z) < r) {
+            return false;
+          }
+        }
+      }
+      return true;
+    };
+    auto insert = [&](Vec2 p) {
+      const auto [ix, iz] = grid_index(p);
+      grid[static_cast<std::size_t>(iz * gx + ix)] = static_cast<std::int32_t>(seeds.size());
+      seeds.push_back(p);
+    };
+    // The boundary seeds (spacing ≈ a ≥ r) enter the grid first and are the initial active set.
+    std::vector<Vec2> boundary = seeds;
+    seeds.clear();
+    for (const Vec2& p : boundary) insert(p);
+    std::vector<std::size_t> active(seeds.size());
+    std::iota(active.begin(), active.end(), 0);
+    constexpr int kAttempts = 30;
+    while (!active.empty()) {
+      const auto pick = static_cast<std::size_t>(uniform(generator) * static_cast<double>(active.size()));
+      const Vec2 centre = seeds[active[pick]];
+      bool placed = false;
+      for (int attempt = 0; attempt < kAttempts; ++attempt) {
+        const double radius = r * std::sqrt(1.0 + 3.0 * uniform(generator));
+        const double angle = 2.0 * M_PI * uniform(generator);
+        const Vec2 p{centre.x + radius * std::cos(angle), centre.z + radius * std::sin(angle)};
+        if (region.signed_distance(p) < margin || !far_enough(p)) continue;
+        active.push_back(seeds.size());
+        insert(p);
+        placed = true;
+        break;
+      }
+      if (!placed) {
+        active[pick] = active.back();
+        active.pop_back();
+      }
+    }
+  }
+  return seeds;
+}
+
+Packing make_voronoi_packing(const ConvexRegion& region, const std::vector<Vec2>& seeds, double spacing,
+                             const Material& material, const VoronoiLinkParameters& links) {
+  const double tolerance = 1e-9 * spacing;
+  std::vector<Vec2> inside;
+  for (std::size_t i = 0; i < seeds.size(); ++i) {
+    if (!region.contains(seeds[i], tolerance)) {
+      std::ostringstream message;
+      message << "particle " << i << " at (x, z) = (" << format_number(seeds[i].x) << ", "
+              << format_number(seeds[i].z) << ") m lies outside the packing region " << region.describe();
+      throw Error(message.str());
+    }
+    inside.push_back(seeds[i]);
+  }
+  require_particles(inside.size(), region, spacing);
+  const std::vector<Vec2> points = row_major_order(inside, 0.5 * kSqrt3 * spacing);
+  const std::vector<std::array<int, 2>> edges = delaunay_edges(points);
+  for (const auto& [i, j] : edges) {
+    const Vec2 p = points[static_cast<std::size_t>(i)];
+    const Vec2 q = points[static_cast<std::size_t>(j)];
+    const double distance = std::hypot(q.x - p.x, q.z - p.z);
+    if (distance < 1e-3 * spacing) {
+      std::ostringstream message;
+      message << "overlapping particles: particles at (x, z) = (" << format_number(p.x) << ", " << format_number(p.z)
+              << ") m and (" << format_number(q.x) << ", " << format_number(q.z) << ") m are "
+              << format_number(distance) << " m apart, less than 1e-3 x spacing = " << format_number(1e-3 * spacing)
+              << " m; remove one of them or move it";
+      throw Error(message.str());
+    }
+  }
+  Packing packing;
+  packing.law = LinkLaw::normal_shear;
+  packing.spacing = spacing;
+  build_cells_and_links(packing, region, points, edges, material.density);
+  set_voronoi_link_stiffness(packing, links);
+  return packing;
+}
+
+void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links) {
+  require(links.normal_modulus > 0.0 && links.shear_ratio >= 0.0,
+          "Voronoi link law: expected normal_modulus > 0 and shear_ratio >= 0");
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    packing.normal_stiffness[l] = links.normal_modulus * packing.section[l] / packing.length[l];
+    packing.shear_stiffness[l] = links.shear_ratio * packing.normal_stiffness[l];
+  }
+}
+
+void apply_energy_weight(Packing& packing, const std::function<double(double x, double z)>& weight) {
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) {
+    const double w = weight(packing.x[i], packing.z[i]);
+    require(w > 0.0 && std::isfinite(w), "energy weight: expected a finite weight > 0 at every particle");
+    packing.mass[i] *= w;
+    packing.inertia[i] *= w;
+  }
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const auto i = static_cast<std::size_t>(packing.first[l]);
+    const auto j = static_cast<std::size_t>(packing.second[l]);
+    const double w = weight(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
+    require(w > 0.0 && std::isfinite(w), "energy weight: expected a finite weight > 0 at every link midpoint");
+    packing.normal_stiffness[l] *= w;
+    packing.shear_stiffness[l] *= w;
+  }
+}
+
+}  // namespace cosim::dem

@@ -1,0 +1,192 @@
+#include "cosim/dem/snapshot.hpp"
+
+#include <H5Cpp.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+
+#include "cosim/common/error.hpp"
+#include "cosim/common/xdmf.hpp"
+#include "cosim/dem/dem_model.hpp"
+
+namespace cosim::dem {
+
+namespace {
+
+template <class T>
+void write_dataset(H5::Group& group, const std::string& name, const std::vector<T>& data,
+                   const std::vector<hsize_t>& dims, const H5::PredType& type) {
+  const H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
+  H5::DataSet dataset = group.createDataSet(name, type, space);
+  if (!data.empty()) dataset.write(data.data(), type);
+}
+
+void write_string_attribute(H5::H5Object& object, const std::string& name, const std::string& value) {
+  const H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+  H5::Attribute attribute = object.createAttribute(name, type, H5::DataSpace(H5S_SCALAR));
+  attribute.write(type, value);
+}
+
+std::string step_name(long step) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "step_%08ld", step);
+  return buffer;
+}
+
+}  // namespace
+
+struct SnapshotWriter::Impl {
+  std::string directory;
+  std::string h5_path;
+  H5::H5File file;
+  std::size_t n_particles = 0;
+  std::size_t n_links = 0;
+  std::vector<double> reference;  // n × 2
+  std::vector<xdmf::Grid> particle_grids, link_grids;
+};
+
+SnapshotWriter::SnapshotWriter(const std::string& directory, const Packing& packing, const Attributes& attributes)
+    : impl_(std::make_unique<Impl>()) {
+  make_directory(directory);
+  impl_->directory = directory;
+  impl_->h5_path = directory + "/snapshots.h5";
+  impl_->n_particles = packing.n_particles();
+  impl_->n_links = packing.n_links();
+  try {
+    H5::Exception::dontPrint();
+    impl_->file = H5::H5File(impl_->h5_path, H5F_ACC_TRUNC);
+    H5::Group root = impl_->file.openGroup("/");
+    for (const auto& [name, value] : attributes) write_string_attribute(root, name, value);
+    write_string_attribute(root, "units", "positions and displacements in m (x, z; z up), velocities in m/s, time in s");
+    H5::Group mesh = impl_->file.createGroup("/mesh");
+    const std::size_t n = impl_->n_particles;
+    const std::size_t nl = impl_->n_links;
+    std::vector<std::int32_t> vertices(n);
+    for (std::size_t i = 0; i < n; ++i) vertices[i] = static_cast<std::int32_t>(i);
+    write_dataset(mesh, "vertices", vertices, {n}, H5::PredType::NATIVE_INT32);
+    std::vector<std::int32_t> links(2 * nl);
+    for (std::size_t l = 0; l < nl; ++l) {
+      links[2 * l] = packing.first[l];
+      links[2 * l + 1] = packing.second[l];
+    }
+    write_dataset(mesh, "links", links, {nl, 2}, H5::PredType::NATIVE_INT32);
+    impl_->reference.resize(2 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+      impl_->reference[2 * i] = packing.x[i];
+      impl_->reference[2 * i + 1] = packing.z[i];
+    }
+    write_dataset(mesh, "reference", impl_->reference, {n, 2}, H5::PredType::NATIVE_DOUBLE);
+    write_dataset(mesh, "mass", packing.mass, {n}, H5::PredType::NATIVE_DOUBLE);
+  } catch (const H5::Exception& error) {
+    throw Error("cannot write '" + impl_->h5_path + "': " + error.getDetailMsg());
+  }
+}
+
+SnapshotWriter::~SnapshotWriter() = default;
+
+std::size_t SnapshotWriter::n_snapshots() const { return impl_->particle_grids.size(); }
+
+void SnapshotWriter::write(long step, double time, const std::vector<double>& displacement,
+                           const std::vector<double>& velocity, const std::vector<std::uint8_t>& link_state) {
+  const std::size_t n = impl_->n_particles;
+  const std::size_t nl = impl_->n_links;
+  const std::string name = step_name(step);
+  try {
+    H5::Group group = impl_->file.createGroup("/" + name);
+    const H5::DataSpace scalar(H5S_SCALAR);
+    group.createAttribute("time", H5::PredType::NATIVE_DOUBLE, scalar).write(H5::PredType::NATIVE_DOUBLE, &time);
+    const std::int64_t step64 = step;
+    group.createAttribute("step", H5::PredType::NATIVE_INT64, scalar).write(H5::PredType::NATIVE_INT64, &step64);
+    std::vector<double> position(2 * n), u3(3 * n), v3(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+      position[2 * i] = impl_->reference[2 * i] + displacement[2 * i];
+      position[2 * i + 1] = impl_->reference[2 * i + 1] + displacement[2 * i + 1];
+      u3[3 * i] = displacement[2 * i];
+      u3[3 * i + 1] = displacement[2 * i + 1];
+      u3[3 * i + 2] = 0.0;
+      v3[3 * i] = velocity[2 * i];
+      v3[3 * i + 1] = velocity[2 * i + 1];
+      v3[3 * i + 2] = 0.0;
+    }
+    write_dataset(group, "position", position, {n, 2}, H5::PredType::NATIVE_DOUBLE);
+    write_dataset(group, "displacement", u3, {n, 3}, H5::PredType::NATIVE_DOUBLE);
+    write_dataset(group, "velocity", v3, {n, 3}, H5::PredType::NATIVE_DOUBLE);
+    std::vector<std::uint8_t> broken(nl);
+    for (std::size_t l = 0; l < nl; ++l) broken[l] = link_state[l] == 0 ? 0 : 1;
+    write_dataset(group, "broken", broken, {nl}, H5::PredType::NATIVE_UINT8);
+    impl_->file.flush(H5F_SCOPE_GLOBAL);
+  } catch (const H5::Exception& error) {
+    throw Error("cannot write '" + impl_->h5_path + "': " + error.getDetailMsg());
+  }
+  const std::string h5 = "snapshots.h5:/";
+  xdmf::Grid particles;
+  particles.name = "particles_" + name;
+  particles.time = time;
+  particles.topology = xdmf::Topology::polyvertex;
+  particles.n_elements = n;
+  particles.nodes_per_element = 1;
+  particles.connectivity = {h5 + "mesh/vertices", {n}, xdmf::NumberType::int32};
+  particles.geometry = {h5 + name + "/position", {n, 2}, xdmf::NumberType::float64};
+  particles.attributes.push_back({"displacement", xdmf::Center::node, {h5 + name + "/displacement", {n, 3}}});
+  particles.attributes.push_back({"velocity", xdmf::Center::node, {h5 + name + "/velocity", {n, 3}}});
+  particles.attributes.push_back({"mass", xdmf::Center::node, {h5 + "mesh/mass", {n}}});
+  impl_->particle_grids.push_back(particles);
+  xdmf::Grid links;
+  links.name = "links_" + name;
+  links.time = time;
+  links.topology = xdmf::Topology::polyline;
+  links.n_elements = nl;
+  links.nodes_per_element = 2;
+  links.connectivity = {h5 + "mesh/links", {nl, 2}, xdmf::NumberType::int32};
+  links.geometry = particles.geometry;
+  links.attributes.push_back({"broken", xdmf::Center::cell, {h5 + name + "/broken", {nl}, xdmf::NumberType::uint8}});
+  impl_->link_grids.push_back(links);
+  xdmf::write(impl_->directory + "/snapshots.xdmf",
+              {xdmf::Collection{"particles", impl_->particle_grids}, xdmf::Collection{"links", impl_->link_grids}});
+}
+
+void write_broken_links(const std::string& directory, const std::vector<BreakEvent>& events,
+                        const Attributes& attributes) {
+  make_directory(directory);
+  const std::string h5_path = directory + "/broken_links.h5";
+  const std::size_t n = events.size();
+  std::vector<std::int64_t> link(n), first(n), second(n), step(n);
+  std::vector<double> x(n), z(n), time(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    link[k] = static_cast<std::int64_t>(events[k].link);
+    first[k] = events[k].first;
+    second[k] = events[k].second;
+    step[k] = events[k].step;
+    x[k] = events[k].x;
+    z[k] = events[k].z;
+    time[k] = events[k].time;
+  }
+  try {
+    H5::Exception::dontPrint();
+    H5::H5File file(h5_path, H5F_ACC_TRUNC);
+    H5::Group root = file.openGroup("/");
+    for (const auto& [name, value] : attributes) write_string_attribute(root, name, value);
+    write_string_attribute(root, "units", "x, z: link midpoint in m; time in s");
+    write_dataset(root, "link", link, {n}, H5::PredType::NATIVE_INT64);
+    write_dataset(root, "first", first, {n}, H5::PredType::NATIVE_INT64);
+    write_dataset(root, "second", second, {n}, H5::PredType::NATIVE_INT64);
+    write_dataset(root, "x", x, {n}, H5::PredType::NATIVE_DOUBLE);
+    write_dataset(root, "z", z, {n}, H5::PredType::NATIVE_DOUBLE);
+    write_dataset(root, "time", time, {n}, H5::PredType::NATIVE_DOUBLE);
+    write_dataset(root, "step", step, {n}, H5::PredType::NATIVE_INT64);
+  } catch (const H5::Exception& error) {
+    throw Error("cannot write '" + h5_path + "': " + error.getDetailMsg());
+  }
+  std::ofstream csv(directory + "/broken_links.csv");
+  require(static_cast<bool>(csv), "cannot write '" + directory + "/broken_links.csv'");
+  csv << std::setprecision(std::numeric_limits<double>::max_digits10);
+  csv << "link,first,second,x,z,time,step\n";
+  for (std::size_t k = 0; k < n; ++k) {
+    csv << link[k] << ',' << first[k] << ',' << second[k] << ',' << x[k] << ',' << z[k] << ',' << time[k] << ','
+        << step[k] << '\n';
+  }
+}
+
+}  // namespace cosim::dem

@@ -1,0 +1,123 @@
+#include "cosim/dem/triangulation.hpp"
+
+#include <CGAL/Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+#include <algorithm>
+#include <sstream>
+#include <utility>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/error.hpp"
+
+namespace cosim::dem {
+
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel>;
+using DataStructure = CGAL::Triangulation_data_structure_2<VertexBase>;
+using Delaunay = CGAL::Delaunay_triangulation_2<Kernel, DataStructure>;
+using Point = Kernel::Point_2;
+
+Delaunay triangulate(const std::vector<Vec2>& points) {
+  std::vector<std::pair<Point, int>> input;
+  input.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) input.emplace_back(Point(points[i].x, points[i].z), static_cast<int>(i));
+  Delaunay triangulation(input.begin(), input.end());
+  if (triangulation.number_of_vertices() != points.size()) {
+    // Coincident points were merged: find one pair to name it.
+    std::vector<int> order(points.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      const Vec2 pa = points[static_cast<std::size_t>(a)];
+      const Vec2 pb = points[static_cast<std::size_t>(b)];
+      return pa.x < pb.x || (pa.x == pb.x && (pa.z < pb.z || (pa.z == pb.z && a < b)));
+    });
+    for (std::size_t k = 1; k < order.size(); ++k) {
+      const Vec2 pa = points[static_cast<std::size_t>(order[k - 1])];
+      const Vec2 pb = points[static_cast<std::size_t>(order[k])];
+      if (pa.x == pb.x && pa.z == pb.z) {
+        std::ostringstream message;
+        message << "overlapping particles: particles " << order[k - 1] << " and " << order[k]
+                << " coincide at (x, z) = (" << format_number(pa.x) << ", " << format_number(pa.z)
+                << ") m; every particle needs its own position";
+        throw Error(message.str());
+      }
+    }
+    throw Error("overlapping particles: the triangulation merged coincident points");
+  }
+  return triangulation;
+}
+
+}  // namespace
+
+std::vector<std::array<int, 2>> delaunay_edges(const std::vector<Vec2>& points) {
+  const Delaunay triangulation = triangulate(points);
+  std::vector<std::array<int, 2>> edges;
+  edges.reserve(3 * points.size());
+  for (auto edge = triangulation.finite_edges_begin(); edge != triangulation.finite_edges_end(); ++edge) {
+    const auto face = edge->first;
+    const int k = edge->second;
+    int i = face->vertex(Delaunay::cw(k))->info();
+    int j = face->vertex(Delaunay::ccw(k))->info();
+    if (i > j) std::swap(i, j);
+    edges.push_back({i, j});
+  }
+  std::sort(edges.begin(), edges.end());
+  return edges;
+}
+
+struct TriangleLocator::Impl {
+  Delaunay triangulation;
+};
+
+TriangleLocator::TriangleLocator(const std::vector<Vec2>& points)
+    : impl_(std::make_unique<Impl>(Impl{triangulate(points)})) {}
+TriangleLocator::~TriangleLocator() = default;
+TriangleLocator::TriangleLocator(TriangleLocator&&) noexcept = default;
+TriangleLocator& TriangleLocator::operator=(TriangleLocator&&) noexcept = default;
+
+std::optional<TriangleWeights> TriangleLocator::locate(Vec2 p) const {
+  const Delaunay& t = impl_->triangulation;
+  if (t.dimension() < 2) return std::nullopt;
+  Delaunay::Locate_type type{};
+  int index = 0;
+  const Point query(p.x, p.z);
+  Delaunay::Face_handle face = t.locate(query, type, index);
+  if (type == Delaunay::OUTSIDE_CONVEX_HULL || type == Delaunay::OUTSIDE_AFFINE_HULL) return std::nullopt;
+  if (t.is_infinite(face)) {
+    if (type == Delaunay::EDGE) {
+      face = face->neighbor(index);
+    } else if (type == Delaunay::VERTEX) {
+      const auto vertex = face->vertex(index);
+      auto circulator = t.incident_faces(vertex);
+      while (t.is_infinite(circulator)) ++circulator;
+      face = circulator;
+    }
+    if (t.is_infinite(face)) return std::nullopt;
+  }
+  TriangleWeights result;
+  std::array<Point, 3> corner;
+  for (int k = 0; k < 3; ++k) {
+    result.particle[static_cast<std::size_t>(k)] = face->vertex(k)->info();
+    corner[static_cast<std::size_t>(k)] = face->vertex(k)->point();
+  }
+  const double x0 = corner[0].x(), z0 = corner[0].y();
+  const double x1 = corner[1].x(), z1 = corner[1].y();
+  const double x2 = corner[2].x(), z2 = corner[2].y();
+  const double det = (x1 - x0) * (z2 - z0) - (x2 - x0) * (z1 - z0);
+  const double w1 = ((p.x - x0) * (z2 - z0) - (x2 - x0) * (p.z - z0)) / det;
+  const double w2 = ((x1 - x0) * (p.z - z0) - (p.x - x0) * (z1 - z0)) / det;
+  result.weight = {1.0 - w1 - w2, w1, w2};
+  // Snap round-off: a point on an edge or a vertex gets exact zeros.
+  for (double& w : result.weight) {
+    if (std::abs(w) < 1e-12) w = 0.0;
+  }
+  const double sum = result.weight[0] + result.weight[1] + result.weight[2];
+  for (double& w : result.weight) w /= sum;
+  return result;
+}
+
+}  // namespace cosim::dem

@@ -1,0 +1,87 @@
+// The condensed interface system H Λ = S: assembly from participants' triplets, checks, CHOLMOD solve.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "cosim/common/error.hpp"
+#include "cosim/coupler/condensed_system.hpp"
+
+namespace {
+
+using cosim::coupler::OperatorContribution;
+using cosim::coupler::Triplet;
+
+// A symmetric positive definite "interface mass operator" like the SEM's: a banded Gram matrix
+// H(i,j) = Σ_g φ_g(x_i) φ_g(x_j) / m_g, built here from random positive weights.
+OperatorContribution banded_spd(const std::string& name, int n, unsigned seed) {
+  std::mt19937 generator(seed);
+  std::uniform_real_distribution<double> weight(0.1, 1.0);
+  OperatorContribution contribution{name, {}};
+  // H = B Bᵀ / m with B lower bidiagonal: SPD, tridiagonal.
+  std::vector<double> diagonal(n), lower(n);
+  for (int i = 0; i < n; ++i) {
+    diagonal[i] = weight(generator);
+    lower[i] = 0.5 * weight(generator);
+  }
+  for (int i = 0; i < n; ++i) {
+    double hii = diagonal[i] * diagonal[i] + (i > 0 ? lower[i] * lower[i] : 0.0);
+    contribution.triplets.push_back({i, i, 1e-3 * hii});
+    if (i + 1 < n) {
+      const double hij = 1e-3 * diagonal[i] * lower[i + 1];
+      contribution.triplets.push_back({i, i + 1, hij});
+      contribution.triplets.push_back({i + 1, i, hij});
+    }
+  }
+  return contribution;
+}
+
+}  // namespace
+
+TEST_CASE("condensed system: H = H1 + H2 solved by CHOLMOD to round-off", "[unit][coupler]") {
+  const int n = 400;
+  OperatorContribution sem = banded_spd("sem", n, 1);
+  // The DEM's C2 M2⁻¹ C2ᵀ is diagonal: 1/m per particle dof.
+  OperatorContribution dem{"dem", {}};
+  for (int i = 0; i < n; ++i) dem.triplets.push_back({i, i, 1.0 / (1000.0 + i)});
+  cosim::coupler::CondensedSystem system(n, {sem, dem});
+  std::vector<double> rhs(n), solution(n);
+  for (int i = 0; i < n; ++i) rhs[i] = std::sin(0.1 * i);
+  system.solve(rhs.data(), solution.data());
+  const double residual = system.relative_residual(rhs.data(), solution.data());
+  std::printf("CHOLMOD: n = %lld, nnz = %lld, rcond estimate %.3e, supernodal %d, relative residual %.3e\n",
+              static_cast<long long>(system.n_rows()), static_cast<long long>(system.n_nonzeros()),
+              system.reciprocal_condition_estimate(), system.supernodal() ? 1 : 0, residual);
+  CHECK(system.n_nonzeros() == 3 * n - 2);
+  CHECK(residual < 1e-13);  // a few ulps times the condition number (~10 here)
+  // A second solve reuses the factor and the workspaces and gives the same numbers.
+  std::vector<double> again(n);
+  system.solve(rhs.data(), again.data());
+  CHECK(again == solution);
+}
+
+TEST_CASE("condensed system: duplicate triplets are summed", "[unit][coupler]") {
+  OperatorContribution a{"a", {{0, 0, 1.0}, {0, 0, 1.0}, {1, 1, 4.0}}};
+  cosim::coupler::CondensedSystem system(2, {a});
+  const double rhs[2] = {2.0, 4.0};
+  double x[2];
+  system.solve(rhs, x);
+  CHECK(x[0] == Approx(1.0).epsilon(1e-15));
+  CHECK(x[1] == Approx(1.0).epsilon(1e-15));
+}
+
+TEST_CASE("condensed system: non-symmetric, indefinite or malformed operators are refused", "[unit][coupler]") {
+  OperatorContribution skew{"sem", {{0, 0, 1.0}, {1, 1, 1.0}, {0, 1, 0.5}, {1, 0, 0.4}}};
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {skew}),
+                    Catch::Contains("'sem' is not symmetric") && Catch::Contains("H(1, 0)"));
+  OperatorContribution indefinite{"dem", {{0, 0, 1.0}, {1, 1, -1.0}}};
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {indefinite}),
+                    Catch::Contains("not positive definite") && Catch::Contains("row 1"));
+  OperatorContribution singular{"dem", {{0, 0, 1.0}}};  // row 1 empty: an interface point nobody holds
+  CHECK_THROWS_AS(cosim::coupler::CondensedSystem(2, {singular}), cosim::Error);
+  OperatorContribution outside{"sem", {{0, 2, 1.0}}};
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {outside}), Catch::Contains("outside the 2 x 2 system"));
+  OperatorContribution nan{"sem", {{0, 0, std::nan("")}}};
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(1, {nan}), Catch::Contains("not finite"));
+}
