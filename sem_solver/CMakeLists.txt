@@ -13,3 +13,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/sem_bench.cpp)
   add_executable(sem_bench bench/sem_bench.cpp)
   target_link_libraries(sem_bench PRIVATE cosim::sem CLI11::CLI11)
 endif()
+
+# GCC 12 reports false "may be used uninitialized" warnings inside its own AVX-512 intrinsic headers when the
+# 4-wide vector-extension kernel is compiled with -march=native on AVX-512 machines (the warning points into
+# avx512fintrin.h, not into our code). Silence that one warning for the kernel's translation unit only.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/elastic_operator.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+endif()
