@@ -17,7 +17,12 @@ function(cosim_add_test_folder folder)
   catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
-cosim_add_test_folder(common cosim::common)
+# test_common also writes raw MessagePack (as a participant in another language would) to test the decoder.
+if(TARGET msgpackc-cxx)
+  cosim_add_test_folder(common cosim::common msgpackc-cxx)
+else()
+  cosim_add_test_folder(common cosim::common msgpack-cxx)
+endif()
 cosim_add_test_folder(sem_solver cosim::sem)
 cosim_add_test_folder(coupler cosim::coupler)
 cosim_add_test_folder(dem_solver cosim::dem)

@@ -6,6 +6,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
+#include "cosim/common/partition_of_unity.hpp"
 
 namespace cosim::sem {
 
@@ -21,11 +22,43 @@ BoundaryTag tag_from_name(const std::string& name) {
 
 }  // namespace
 
-SemModel::SemModel(const SemConfig& config) : source_(config.source), receivers_(config.receivers) {
+SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
+    : source_(config.source), receivers_(config.receivers) {
   const RectangleMeshConfig& m = config.mesh;
-  mesh_ = std::make_unique<SpectralMesh>(
-      make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z), m.degree);
+  std::vector<bool> removed;
   OperatorOptions options;
+  if (coupling.overlap) {
+    const PartitionOfUnity& pu = *coupling.overlap;
+    pu.validate();
+    // Remove the elements lying entirely in the DEM-only region. The depth below Γ2 is a minimum of linear
+    // functions (concave), so an element whose four corners are at least w deep is entirely that deep.
+    const double dx = (m.xmax - m.xmin) / m.n_elements_x;
+    const double dz = (m.zmax - m.zmin) / m.n_elements_z;
+    const double tolerance = 1e-9 * std::max(dx, dz);
+    removed.assign(static_cast<std::size_t>(m.n_elements_x) * m.n_elements_z, false);
+    std::size_t n_removed = 0;
+    for (int iz = 0; iz < m.n_elements_z; ++iz) {
+      for (int ix = 0; ix < m.n_elements_x; ++ix) {
+        bool inside = true;
+        for (int corner = 0; corner < 4; ++corner) {
+          const double x = m.xmin + (ix + (corner & 1)) * dx;
+          const double z = m.zmin + (iz + (corner >> 1)) * dz;
+          inside = inside && pu.depth_in_patch(x, z) >= pu.overlap_width - tolerance;
+        }
+        removed[static_cast<std::size_t>(iz) * m.n_elements_x + ix] = inside;
+        n_removed += inside ? 1 : 0;
+      }
+    }
+    require(n_removed > 0, config.source_file + ": the DEM-only region of the overlap contains no whole SEM element; "
+                                                "widen the DEM patch or refine the SEM mesh");
+    // α1 at every GLL point; points on the hole's edge (Γ1) take the band's inner value, never 0.
+    const double inner_value = pu.profile == WeightProfile::constant ? pu.constant_value : pu.minimum;
+    options.weight = [pu, inner_value](double x, double z) {
+      return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);
+    };
+  }
+  mesh_ = std::make_unique<SpectralMesh>(
+      make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z, removed), m.degree);
   for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
   operator_ = std::make_unique<ElasticOperator>(*mesh_, config.material, options);
 
@@ -129,6 +162,16 @@ void SemModel::predict() {
       source_increment_[c] += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
     }
   }
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    for (int c = 0; c < 2; ++c) {
+      double increment = 0.0;
+      for (const auto& [point, w] : interface_weights_[i].weights) {
+        const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+        increment += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+      }
+      interface_increment_[2 * i + c] = increment;
+    }
+  }
   integrator_->predict();
 }
 
@@ -216,6 +259,101 @@ std::array<double, 2> SemModel::receiver_displacement(std::size_t receiver) cons
     value[1] += w * u[2 * static_cast<std::size_t>(point) + 1];
   }
   return value;
+}
+
+void SemModel::set_interface_points(const std::vector<double>& x, const std::vector<double>& z) {
+  require(x.size() == z.size() && !x.empty(), "SemModel::set_interface_points: need as many x as z, at least one");
+  const std::vector<double>& damping = operator_->absorbing_damping();
+  interface_weights_.clear();
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    PointWeights weights;
+    try {
+      weights.weights = mesh_->interpolation_weights(x[i], z[i]);
+    } catch (const Error& error) {
+      throw Error("interface point " + std::to_string(i) + " at (x, z) = (" + format_number(x[i]) + ", " +
+                  format_number(z[i]) + ") m is not in the SEM mesh: " + error.what());
+    }
+    // Drop the exact zeros of the tensor-product basis (a point on an element edge touches fewer points).
+    auto& list = weights.weights;
+    list.erase(std::remove_if(list.begin(), list.end(), [](const auto& entry) { return entry.second == 0.0; }),
+               list.end());
+    for (const auto& [point, w] : list) {
+      if (damping[2 * static_cast<std::size_t>(point)] != 0.0) {
+        throw Error("interface point " + std::to_string(i) + " at (x, z) = (" + format_number(x[i]) + ", " +
+                    format_number(z[i]) + ") m touches a Stacey absorbing edge; keep the overlap away from them");
+      }
+    }
+    interface_weights_.push_back(std::move(weights));
+  }
+  interface_increment_.assign(n_interface_rows(), 0.0);
+  interface_force_previous_.assign(n_interface_rows(), 0.0);
+  multiplier_work_ = 0.0;
+}
+
+SparseTriplets SemModel::interface_operator() const {
+  SparseTriplets h;
+  h.n_rows = static_cast<std::int64_t>(n_interface_rows());
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  // Points sharing a GLL point couple: loop over pairs through a point → interface-rows map.
+  std::vector<std::vector<std::pair<std::size_t, double>>> rows_of_point(static_cast<std::size_t>(mesh_->n_points()));
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    for (const auto& [point, w] : interface_weights_[i].weights) rows_of_point[static_cast<std::size_t>(point)].emplace_back(i, w);
+  }
+  for (std::size_t g = 0; g < rows_of_point.size(); ++g) {
+    const auto& entries = rows_of_point[g];
+    for (const auto& [i, wi] : entries) {
+      for (const auto& [j, wj] : entries) {
+        const double value = wi * wj * inverse_mass[g];
+        for (int c = 0; c < 2; ++c) {
+          h.add(static_cast<std::int64_t>(2 * i + c), static_cast<std::int64_t>(2 * j + c), value);
+        }
+      }
+    }
+  }
+  return h;
+}
+
+void SemModel::interface_acceleration(double* out) const {
+  const std::vector<double>& a = integrator_->acceleration();
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    double gx = 0.0, gz = 0.0;
+    for (const auto& [point, w] : interface_weights_[i].weights) {
+      gx += w * a[2 * static_cast<std::size_t>(point)];
+      gz += w * a[2 * static_cast<std::size_t>(point) + 1];
+    }
+    out[2 * i] = gx;
+    out[2 * i + 1] = gz;
+  }
+}
+
+void SemModel::interface_displacement(double* out) const {
+  const std::vector<double>& u = integrator_->displacement();
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    double ux = 0.0, uz = 0.0;
+    for (const auto& [point, w] : interface_weights_[i].weights) {
+      ux += w * u[2 * static_cast<std::size_t>(point)];
+      uz += w * u[2 * static_cast<std::size_t>(point) + 1];
+    }
+    out[2 * i] = ux;
+    out[2 * i + 1] = uz;
+  }
+}
+
+void SemModel::apply_interface_multipliers(const double* multipliers) {
+  std::vector<double>& a = integrator_->acceleration();
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    for (const auto& [point, w] : interface_weights_[i].weights) {
+      const auto g = static_cast<std::size_t>(point);
+      a[2 * g] -= inverse_mass[g] * w * multipliers[2 * i];
+      a[2 * g + 1] -= inverse_mass[g] * w * multipliers[2 * i + 1];
+    }
+  }
+  // The interface force on the SEM is −C1ᵀ Λ: its work over the step, trapezoidal in Λ.
+  for (std::size_t r = 0; r < n_interface_rows(); ++r) {
+    multiplier_work_ -= 0.5 * (interface_force_previous_[r] + multipliers[r]) * interface_increment_[r];
+    interface_force_previous_[r] = multipliers[r];
+  }
 }
 
 void SemModel::check_state(double energy_bound) const {

@@ -19,6 +19,8 @@
 #include <vector>
 
 #include "cosim/common/central_difference.hpp"
+#include "cosim/common/partition_of_unity.hpp"
+#include "cosim/common/sparse_triplets.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/elastic_operator.hpp"
 #include "cosim/sem/mesh.hpp"
@@ -43,11 +45,18 @@ struct TimeStepLimits {
   double stability = 0.0;      ///< 2 / sqrt(λ_max(M⁻¹K)), central difference without damping
 };
 
+/// What the coupled problem adds to a standalone SEM model.
+struct SemCouplingOptions {
+  /// The bridging zone: elements lying entirely in its DEM-only region are removed (the SEM's hole) and α1
+  /// weights the mass and stiffness integrands at every GLL point.
+  std::optional<PartitionOfUnity> overlap;
+};
+
 class SemModel {
  public:
   /// Builds the mesh, the operator and the source/receiver interpolation. Throws cosim::Error for a source
-  /// or receiver outside the mesh.
-  explicit SemModel(const SemConfig& config);
+  /// or receiver outside the mesh (or in the hole).
+  explicit SemModel(const SemConfig& config, const SemCouplingOptions& coupling = {});
 
   /// The CFL reference step and the exact central-difference limit (power iteration, ~0.1–1 s to compute).
   [[nodiscard]] TimeStepLimits time_step_limits() const;
@@ -71,6 +80,24 @@ class SemModel {
   /// Displacement (ux, uz) at receiver i, m.
   [[nodiscard]] std::array<double, 2> receiver_displacement(std::size_t receiver) const;
   [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
+
+  // ---- coupling (DESIGN §2; seed eqs. 14-15) -------------------------------------------------------------
+  /// Sets the interface points (the multipliers' positions, owned by the other participant) and builds C1:
+  /// row 2i+c interpolates component c at point i, (C1 u)_{2i+c} = Σ_g φ_g(x_i) u_{2g+c}. Throws
+  /// cosim::Error naming a point outside the (holed) mesh or on a Stacey edge.
+  void set_interface_points(const std::vector<double>& x, const std::vector<double>& z);
+  [[nodiscard]] std::size_t n_interface_rows() const { return 2 * interface_weights_.size(); }
+  /// H1 = C1 M1⁻¹ C1ᵀ (m/kg), both triangles: H1(2i+c, 2j+c) = Σ_g φ_g(x_i) φ_g(x_j) / M_g.
+  [[nodiscard]] SparseTriplets interface_operator() const;
+  /// g1 = C1 ã (m/s²), to call after compute_free_acceleration().
+  void interface_acceleration(double* out) const;
+  /// C1 u (m) at the current displacement.
+  void interface_displacement(double* out) const;
+  /// a ← a − M1⁻¹ C1ᵀ Λ (Λ in N/m, n_interface_rows() entries), between compute_free_acceleration() and
+  /// correct(). Accumulates the multipliers' work −Λ·C1 (u⁺ − u) with the trapezoidal rule.
+  void apply_interface_multipliers(const double* multipliers);
+  /// Work done on the SEM by the interface forces −C1ᵀ Λ since t = 0, J/m.
+  [[nodiscard]] double multiplier_work() const { return multiplier_work_; }
 
   /// Throws cosim::Error naming step, time and the place of the largest displacement when the state is
   /// not finite or its mechanical energy exceeds `energy_bound` (J/m).
@@ -103,6 +130,12 @@ class SemModel {
   double source_force_previous_ = 0.0;            ///< F(t) of the previous step (scalar amplitude)
   double absorbed_work_ = 0.0;
   double source_work_ = 0.0;
+
+  // Coupling: C1 as interpolation weights per interface point, and the multipliers' work bookkeeping.
+  std::vector<PointWeights> interface_weights_;
+  std::vector<double> interface_increment_;         ///< C1 (u⁺ − u) of the current step
+  std::vector<double> interface_force_previous_;    ///< Λ of the previous step
+  double multiplier_work_ = 0.0;
 
   double time_ = 0.0;
   long step_index_ = 0;
