@@ -26,3 +26,7 @@ endif()
 cosim_add_test_folder(sem_solver cosim::sem)
 cosim_add_test_folder(coupler cosim::coupler)
 cosim_add_test_folder(dem_solver cosim::dem)
+
+# Tests that run the executables (bad input, --help) need them built.
+add_dependencies(test_sem_solver sem_solver)
+add_dependencies(test_common lamb_analytic)
