@@ -4,7 +4,8 @@
 // Exchange (docs/PROTOCOL.md has the full description, enough to write a participant in another language):
 //   setup     participant -> coupler  Hello; coupler -> participant  Hello (after every participant passed the
 //             checks) or Abort; point owner -> coupler  InterfacePoints; coupler -> point receiver  the same
-//             InterfacePoints; participant -> coupler  InterfaceOperator (H_i and its stable time step).
+//             InterfacePoints; participant -> coupler  InterfaceOperator (H_i and its stable time step);
+//             coupler -> participant  RunSettings (the common time step and the number of steps).
 //   each step participant -> coupler  FreeAcceleration g_i = C_i ã_i; coupler -> participant  Multipliers Λ
 //             with (H_1 + H_2) Λ = g_1 + g_2; optionally participant -> coupler  EnergyReport.
 //   end       participant -> coupler  Goodbye; either side, at any time, on an error  Abort.
@@ -70,6 +71,7 @@ enum class MessageType : std::uint8_t {
   energy_report = 6,
   abort = 7,
   goodbye = 8,
+  run_settings = 9,
 };
 
 /// "Hello", "InterfacePoints", ... (the struct names); "MessageType(<n>)" for an unknown value.
@@ -94,11 +96,11 @@ bool is_valid_name(std::string_view name);
 /// Hello once every expected participant passed the checks (see session.hpp).
 struct Hello {
   static constexpr MessageType kType = MessageType::hello;
-  std::string participant;                 ///< Sender's name, [A-Za-z0-9_.-], 1..64 characters.
-  Role role = Role::point_owner;           ///< Sender's role.
+  std::string participant;                       ///< Sender's name, [A-Za-z0-9_.-], 1..64 characters.
+  Role role = Role::point_owner;                 ///< Sender's role.
   std::int64_t schema_version = kSchemaVersion;  ///< Must equal the envelope's version.
-  std::string config_hash;                 ///< 16 lowercase hex digits, see configuration_hash() in session.hpp.
-  std::int64_t process_id = 0;             ///< Operating-system process id of the sender (diagnostics), >= 0.
+  std::string config_hash;                       ///< 16 lowercase hex digits, see configuration_hash() in session.hpp.
+  std::int64_t process_id = 0;                   ///< Operating-system process id of the sender (diagnostics), >= 0.
 
   /// Throws ProtocolError naming `sender` (if not empty) when an invariant is violated.
   void validate(std::string_view sender = {}) const;
@@ -120,27 +122,41 @@ struct InterfacePoints {
 ///
 /// H_i maps interface forces per unit thickness (N/m) to interface accelerations (m/s²): its unit is
 /// (m/s²)/(N/m) = m/kg (M_i is a mass per unit thickness, kg/m). It is symmetric positive semi-definite.
-/// Storage: triplets of the UPPER triangle including the diagonal (row <= col); each off-diagonal pair (r, c)
-/// stands for both (r, c) and (c, r). Duplicate (row, col) entries are allowed and are summed, as in
-/// finite-element assembly. Indices are 0-based, in [0, n_rows).
+/// Storage: triplets of the FULL matrix, both triangles: an off-diagonal entry appears as (r, c) and as (c, r).
+/// This costs the setup message a factor < 2 and lets the coupler check that every H_i it receives is
+/// symmetric (validate() does not: that needs a tolerance, which the coupler owns). Duplicate (row, col)
+/// entries are allowed and are summed, as in finite-element assembly. Indices are 0-based, in [0, n_rows).
 struct InterfaceOperator {
   static constexpr MessageType kType = MessageType::interface_operator;
-  std::int64_t n_rows = 0;           ///< Matrix size: 2 × n_points, >= 2 and even.
-  std::vector<std::int64_t> rows;    ///< Row index of each stored entry, 0-based.
-  std::vector<std::int64_t> cols;    ///< Column index of each stored entry, 0-based, >= its row.
-  std::vector<double> values;        ///< H_i entries, m/kg. Finite; the summed diagonal is >= 0.
-  double stable_dt_s = 0.0;          ///< Largest stable time step of the sender, s. Finite, > 0.
+  std::int64_t n_rows = 0;         ///< Matrix size: 2 × n_points, >= 2 and even.
+  std::vector<std::int64_t> rows;  ///< Row index of each stored entry, 0-based.
+  std::vector<std::int64_t> cols;  ///< Column index of each stored entry, 0-based.
+  std::vector<double> values;      ///< H_i entries, m/kg. Finite; the summed diagonal is >= 0.
+  double stable_dt_s = 0.0;        ///< Largest stable time step of the sender, s. Finite, > 0.
 
   std::size_t n_entries() const { return values.size(); }
+  void validate(std::string_view sender = {}) const;
+};
+
+/// The coupler's decision after setup, sent to every participant once both InterfaceOperators arrived: every
+/// participant runs with the same time step for the same number of steps, starting at rest at t = 0.
+struct RunSettings {
+  static constexpr MessageType kType = MessageType::run_settings;
+  double time_step_s = 0.0;  ///< dt, s. Finite, > 0 (the coupler keeps it <= every participant's stable_dt_s).
+  std::int64_t n_steps = 0;  ///< Steps to run: time levels 0 .. n_steps are exchanged. >= 1.
+  /// A participant sends an EnergyReport at level 0, at every level k with k % energy_every == 0 and at the
+  /// last level k = n_steps. 0: no EnergyReports. >= 0.
+  std::int64_t energy_every = 0;
+
   void validate(std::string_view sender = {}) const;
 };
 
 /// g_i = C_i ã_i: the sender's interface acceleration predicted without interface force, for one step.
 struct FreeAcceleration {
   static constexpr MessageType kType = MessageType::free_acceleration;
-  std::int64_t step = 0;        ///< Step index, >= 0; the step that is being advanced from t to t + dt.
-  double time_s = 0.0;          ///< Time at which the accelerations apply, s. Finite.
-  std::vector<double> values;   ///< g_i, m/s², length n_rows. Finite.
+  std::int64_t step = 0;       ///< Time level k, >= 0 (t = k dt; 0: the initial acceleration, k >= 1: the step to k dt).
+  double time_s = 0.0;         ///< Time at which the accelerations apply, s. Finite.
+  std::vector<double> values;  ///< g_i, m/s², length n_rows. Finite.
 
   void validate(std::string_view sender = {}) const;
 };
@@ -150,9 +166,9 @@ struct FreeAcceleration {
 /// C_1 Ü_1 + C_2 Ü_2 = 0 with Ü_i = ã_i − M_i⁻¹ C_iᵀ Λ).
 struct Multipliers {
   static constexpr MessageType kType = MessageType::multipliers;
-  std::int64_t step = 0;        ///< Step index, equal to the FreeAcceleration's it answers.
-  double time_s = 0.0;          ///< Same time as the FreeAcceleration messages, s.
-  std::vector<double> values;   ///< Λ, interface force per unit thickness, N/m, length n_rows. Finite.
+  std::int64_t step = 0;       ///< Time level, equal to the FreeAcceleration's it answers.
+  double time_s = 0.0;         ///< Same time as the FreeAcceleration messages, s.
+  std::vector<double> values;  ///< Λ, interface force per unit thickness, N/m, length n_rows. Finite.
 
   void validate(std::string_view sender = {}) const;
 };
@@ -161,8 +177,8 @@ struct Multipliers {
 /// interface drift check (C_1 U_1 + C_2 U_2 should stay at round-off).
 struct EnergyReport {
   static constexpr MessageType kType = MessageType::energy_report;
-  std::int64_t step = 0;     ///< Step index after which the energies are evaluated, >= 0.
-  double time_s = 0.0;       ///< Time of the evaluation, s. Finite.
+  std::int64_t step = 0;  ///< Time level at which the energies are evaluated, >= 0.
+  double time_s = 0.0;    ///< Time of the evaluation, s. Finite.
   /// Named energies per unit thickness, J/m, e.g. "kinetic", "strain", "source_work", "absorbed",
   /// "multiplier_work". Names are non-empty [A-Za-z0-9_.-]; values finite.
   std::map<std::string, double> energies_J_per_m;
@@ -186,8 +202,8 @@ struct Goodbye {
   void validate(std::string_view /*sender*/ = {}) const {}
 };
 
-using Message =
-    std::variant<Hello, InterfacePoints, InterfaceOperator, FreeAcceleration, Multipliers, EnergyReport, Abort, Goodbye>;
+using Message = std::variant<Hello, InterfacePoints, InterfaceOperator, RunSettings, FreeAcceleration, Multipliers,
+                             EnergyReport, Abort, Goodbye>;
 
 MessageType type_of(const Message& message);
 

@@ -1,0 +1,632 @@
+// Transport contract: one test body run against every transport (in-process hub, ZeroMQ over ipc, ZeroMQ over
+// tcp): handshake, 1000 exchange rounds coupler <-> 2 participants with bit-exact payloads, timeouts naming the
+// silent peer, and lost peers (a participant or the coupler going away without Goodbye). Participants run in
+// threads; their failures are collected and checked by the main thread (Catch2 assertions are not
+// thread-safe). ZeroMQ only: a frozen participant process (SIGSTOP) is detected by the heartbeat.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <functional>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cosim/common/protocol.hpp"
+#include "cosim/common/session.hpp"
+#include "cosim/common/transport.hpp"
+
+using namespace std::chrono_literals;
+using namespace cosim::protocol;
+using namespace cosim::transport;
+using cosim::Bytes;
+
+namespace {
+
+enum class Kind { inproc, zmq_ipc, zmq_tcp };
+
+const char* label(Kind kind) {
+  switch (kind) {
+    case Kind::inproc:
+      return "inproc-hub";
+    case Kind::zmq_ipc:
+      return "zeromq ipc";
+    case Kind::zmq_tcp:
+      return "zeromq tcp";
+  }
+  return "?";
+}
+
+// A fresh address per test: unique hub names and ipc paths; tcp binds an ephemeral loopback port.
+std::string bind_url(Kind kind) {
+  static std::atomic<int> counter{0};
+  const std::string unique = std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
+  switch (kind) {
+    case Kind::inproc:
+      return "inproc-hub://test-" + unique;
+    case Kind::zmq_ipc:
+      return "ipc:///tmp/cosim-test-" + unique + ".ipc";
+    case Kind::zmq_tcp:
+      return "tcp://127.0.0.1:*";
+  }
+  return "";
+}
+
+EndpointOptions test_options() {
+  EndpointOptions options;
+  options.heartbeat_interval = 100ms;
+  options.heartbeat_timeout = 300ms;
+  return options;
+}
+
+const std::string kHash = configuration_hash("[coupling]\nn_points = 1000\n");
+
+Hello hello_of(const std::string& name, Role role, const std::string& hash = kHash) {
+  return Hello{name, role, kSchemaVersion, hash, current_process_id()};
+}
+
+const std::vector<ExpectedParticipant> kExpected = {{"sem", Role::point_receiver}, {"dem", Role::point_owner}};
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Runs `body` in a thread and keeps its exception for the main thread.
+class Participant {
+ public:
+  explicit Participant(std::function<void()> body)
+      : thread_([this, body = std::move(body)] {
+          try {
+            body();
+          } catch (...) {
+            error_ = std::current_exception();
+          }
+        }) {}
+  ~Participant() { join(); }
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  void join() {
+    if (thread_.joinable()) thread_.join();
+  }
+  // The exception's text after join(), or "" if the body returned normally.
+  std::string error_text() {
+    join();
+    if (!error_) return "";
+    try {
+      std::rethrow_exception(error_);
+    } catch (const std::exception& error) {
+      return error.what();
+    }
+    return "unknown exception";
+  }
+
+ private:
+  std::exception_ptr error_;  // declared before thread_: set by the running thread
+  std::thread thread_;
+};
+
+// Deterministic payloads that exercise every bit: signed zeros, subnormals, wide exponents.
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+std::vector<double> payload(const std::string& name, std::int64_t step, std::size_t n) {
+  std::vector<double> values(n);
+  const std::uint64_t seed = fnv1a_64(name) ^ static_cast<std::uint64_t>(step) * 0x100000001b3ULL;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t r = splitmix64(seed + i);
+    const double mantissa = static_cast<double>(r >> 11) * 0x1.0p-53;  // [0, 1)
+    const int exponent = static_cast<int>(r % 600) - 300;
+    values[i] = ((r >> 10) & 1 ? -1.0 : 1.0) * std::ldexp(mantissa, exponent);
+  }
+  values[0] = -0.0;
+  values[1] = std::numeric_limits<double>::denorm_min() * static_cast<double>(step % 7);
+  return values;
+}
+
+std::vector<double> multipliers_for(std::int64_t step, std::size_t n) {
+  const std::vector<double> g1 = payload("sem", step, n);
+  const std::vector<double> g2 = payload("dem", step, n);
+  std::vector<double> lambda(n);
+  for (std::size_t i = 0; i < n; ++i) lambda[i] = g1[i] + g2[i];
+  return lambda;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), 8 * a.size()) == 0;
+}
+
+InterfacePoints points_of(std::size_t n_points) {
+  InterfacePoints points;
+  for (std::size_t k = 0; k < n_points; ++k) {
+    points.x_m.push_back(0.01 * static_cast<double>(k) - 5.0);
+    points.z_m.push_back(-1.0 / 3.0);
+  }
+  return points;
+}
+
+InterfaceOperator operator_of(const std::string& name, std::size_t n_rows) {
+  InterfaceOperator h;
+  h.n_rows = static_cast<std::int64_t>(n_rows);
+  for (std::size_t r = 0; r < n_rows; ++r) {
+    h.rows.push_back(static_cast<std::int64_t>(r));
+    h.cols.push_back(static_cast<std::int64_t>(r));
+    h.values.push_back(name == "sem" ? 1.0 / (3.0 + static_cast<double>(r)) : 0.125);
+  }
+  h.stable_dt_s = name == "sem" ? 1.0e-5 : 2.0e-6;
+  return h;
+}
+
+double percentile(std::vector<double> values, double fraction) {
+  if (values.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(fraction * static_cast<double>(values.size() - 1));
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
+}
+
+// Sets the flag when destroyed, so that participant threads waiting for it end even if a REQUIRE fails.
+struct Release {
+  std::atomic<bool>& flag;
+  ~Release() { flag = true; }
+};
+
+constexpr std::size_t kPoints = 1000;
+constexpr std::size_t kRows = 2 * kPoints;  // 2000 doubles per interface vector
+constexpr std::int64_t kSteps = 1000;
+
+// ---- the contract ----
+
+void contract_exchange(Kind kind) {
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  const std::string url = coupler->address();
+  std::vector<double> round_trip_us[2];
+  std::atomic<int> mismatches{0};
+
+  auto participant = [&](const std::string& name, Role role, std::vector<double>& times) {
+    auto endpoint = make_connected_endpoint(url, name, "coupler", test_options());
+    const Hello reply = join_coupling(*endpoint, hello_of(name, role), 5s);
+    if (reply.role != Role::coupler || reply.participant != "coupler") ++mismatches;
+    if (role == Role::point_owner) {
+      send_message(*endpoint, "coupler", points_of(kPoints));
+    } else {
+      const auto points = receive_message<InterfacePoints>(*endpoint, "coupler", 5s);
+      if (!same_bits(points.x_m, points_of(kPoints).x_m) || !same_bits(points.z_m, points_of(kPoints).z_m)) {
+        ++mismatches;
+      }
+    }
+    send_message(*endpoint, "coupler", operator_of(name, kRows));
+    const auto settings = receive_message<RunSettings>(*endpoint, "coupler", 5s);
+    if (settings.time_step_s != 1e-5 || settings.energy_every != 0) ++mismatches;
+    for (std::int64_t step = 0; step < settings.n_steps; ++step) {
+      const double time_s = 1e-5 * static_cast<double>(step);
+      const auto start = std::chrono::steady_clock::now();
+      send_message(*endpoint, "coupler", FreeAcceleration{step, time_s, payload(name, step, kRows)});
+      const auto lambda = decode_step<Multipliers>(endpoint->receive_from("coupler", 5s), "coupler", step, kRows);
+      times.push_back(1e6 * seconds_since(start));
+      if (!same_bits(lambda.values, multipliers_for(step, kRows)) || lambda.time_s != time_s) ++mismatches;
+    }
+    send_message(*endpoint, "coupler", Goodbye{});
+    endpoint->close();
+  };
+
+  Participant sem([&] { participant("sem", Role::point_receiver, round_trip_us[0]); });
+  Participant dem([&] { participant("dem", Role::point_owner, round_trip_us[1]); });
+
+  const auto hellos = accept_participants(*coupler, kExpected, kHash, 5s);
+  REQUIRE(hellos.size() == 2);
+  CHECK(hellos[0].participant == "sem");
+  CHECK(hellos[1].role == Role::point_owner);
+  // Setup: forward the owner's points unchanged, collect both operators.
+  const Bytes points_bytes = coupler->receive_from("dem", 5s);
+  const auto points = decode_as<InterfacePoints>(points_bytes, "dem");
+  CHECK(points.n_rows() == kRows);
+  coupler->send("sem", points_bytes);
+  for (const std::string name : {"sem", "dem"}) {
+    const auto h = receive_message<InterfaceOperator>(*coupler, name, 5s);
+    CHECK(same_bits(h.values, operator_of(name, kRows).values));
+    CHECK(h.stable_dt_s == operator_of(name, kRows).stable_dt_s);
+  }
+  for (const std::string name : {"sem", "dem"}) send_message(*coupler, name, RunSettings{1e-5, kSteps, 0});
+  int coupler_mismatches = 0;
+  for (std::int64_t step = 0; step < kSteps; ++step) {
+    const auto g1 = decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", step, kRows);
+    const auto g2 = decode_step<FreeAcceleration>(coupler->receive_from("dem", 5s), "dem", step, kRows);
+    if (!same_bits(g1.values, payload("sem", step, kRows)) || !same_bits(g2.values, payload("dem", step, kRows))) {
+      ++coupler_mismatches;
+    }
+    Multipliers lambda{step, g1.time_s, std::vector<double>(kRows)};
+    for (std::size_t i = 0; i < kRows; ++i) lambda.values[i] = g1.values[i] + g2.values[i];
+    const Bytes bytes = encode(lambda);
+    coupler->send("sem", bytes);
+    coupler->send("dem", bytes);
+  }
+  for (const std::string name : {"sem", "dem"}) {
+    (void)receive_message<Goodbye>(*coupler, name, 5s);
+    coupler->expect_disconnect(name);
+  }
+  // Both have closed after Goodbye: that is not an error, so nothing but a timeout may come now.
+  CHECK_THROWS_AS(coupler->receive(300ms), TimeoutError);
+
+  CHECK(sem.error_text() == "");
+  CHECK(dem.error_text() == "");
+  CHECK(coupler_mismatches == 0);
+  CHECK(mismatches.load() == 0);
+  std::vector<double> all = round_trip_us[0];
+  all.insert(all.end(), round_trip_us[1].begin(), round_trip_us[1].end());
+  std::printf(
+      "[%s] %lld exchange rounds of %zu doubles (coupler <-> 2 participants), round trip seen by a "
+      "participant: median %.1f us, p90 %.1f us, p99 %.1f us\n",
+      label(kind), static_cast<long long>(kSteps), kRows, percentile(all, 0.5), percentile(all, 0.9),
+      percentile(all, 0.99));
+}
+
+// Runs a single participant `name` that tries to join with `hello`; returns the Abort reason it received.
+class Joiner {
+ public:
+  Joiner(const std::string& url, const Hello& hello)
+      : thread_([this, url, hello] {
+          auto endpoint = make_connected_endpoint(url, hello.participant, "coupler", test_options());
+          try {
+            (void)join_coupling(*endpoint, hello, 5s);
+            outcome_ = "joined";
+          } catch (const PeerAborted& error) {
+            outcome_ = std::string("aborted: ") + error.what();
+          } catch (const std::exception& error) {
+            outcome_ = std::string("failed: ") + error.what();
+          }
+        }) {}
+  std::string outcome() {
+    thread_.join();
+    return outcome_;
+  }
+
+ private:
+  std::string outcome_;
+  Participant thread_;
+};
+
+void contract_handshake_errors(Kind kind) {
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  const std::string url = coupler->address();
+  SECTION("configuration hash mismatch: the error names the participant and both values; it receives Abort") {
+    const std::string other_hash = configuration_hash("[coupling]\nn_points = 999\n");
+    Joiner dem(url, hello_of("dem", Role::point_owner, other_hash));
+    std::string text;
+    try {
+      (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
+    } catch (const HandshakeError& error) {
+      text = error.what();
+    }
+    std::printf("[%s] coupler: %s\n", label(kind), text.c_str());
+    CHECK_THAT(text, Catch::Contains("configuration hash mismatch: participant 'dem'") &&
+                         Catch::Contains("has " + other_hash) && Catch::Contains("has " + kHash));
+    CHECK_THAT(dem.outcome(), Catch::StartsWith("aborted: 'coupler' aborted the coupling: configuration hash"));
+  }
+  SECTION("a missing participant: the handshake times out naming it and Aborts those heard from") {
+    Joiner sem(url, hello_of("sem", Role::point_receiver));
+    const auto start = std::chrono::steady_clock::now();
+    REQUIRE_THROWS_WITH(accept_participants(*coupler, kExpected, kHash, 400ms),
+                        Catch::Contains("received no Hello from 'dem' within 400 ms"));
+    const double elapsed = seconds_since(start);
+    CHECK(elapsed >= 0.4);
+    CHECK(elapsed < 0.4 + 1.0);
+    CHECK_THAT(sem.outcome(), Catch::StartsWith("aborted: 'coupler' aborted the coupling") && Catch::Contains("'dem'"));
+  }
+  SECTION("a wrong role is refused") {
+    Joiner dem(url, hello_of("dem", Role::point_receiver));
+    REQUIRE_THROWS_WITH(accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s),
+                        Catch::Contains("role mismatch: participant 'dem' declares role point_receiver, coupler "
+                                        "'coupler' expects point_owner"));
+    CHECK_THAT(dem.outcome(), Catch::StartsWith("aborted: "));
+  }
+  SECTION("an unexpected participant is refused") {
+    Joiner intruder(url, hello_of("fem", Role::point_receiver));
+    REQUIRE_THROWS_WITH(accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s),
+                        Catch::Contains("unexpected participant 'fem' (coupler 'coupler' expects 'dem')"));
+    CHECK_THAT(intruder.outcome(), Catch::StartsWith("aborted: "));
+  }
+  SECTION("accepted participants get the coupler's Hello") {
+    Joiner dem(url, hello_of("dem", Role::point_owner));
+    const auto hellos = accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
+    CHECK(hellos.at(0).config_hash == kHash);
+    CHECK(dem.outcome() == "joined");
+  }
+}
+
+void contract_timeout(Kind kind) {
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  const std::string url = coupler->address();
+  std::atomic<bool> release{false};
+  auto participant = [&](const std::string& name, Role role, bool silent) {
+    auto endpoint = make_connected_endpoint(url, name, "coupler", test_options());
+    (void)join_coupling(*endpoint, hello_of(name, role), 5s);
+    if (!silent) send_message(*endpoint, "coupler", FreeAcceleration{0, 0.0, payload(name, 0, kRows)});
+    while (!release) std::this_thread::sleep_for(1ms);  // stays connected, but sends nothing
+  };
+  Participant sem([&] { participant("sem", Role::point_receiver, false); });
+  Participant dem([&] { participant("dem", Role::point_owner, true); });
+  const Release release_on_exit{release};  // destroyed before the participants are joined
+  (void)accept_participants(*coupler, kExpected, kHash, 5s);
+
+  (void)decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", 0, kRows);
+  const auto start = std::chrono::steady_clock::now();
+  std::string text;
+  try {
+    (void)coupler->receive_from("dem", 300ms);
+  } catch (const TimeoutError& error) {
+    text = error.what();
+  }
+  const double elapsed = seconds_since(start);
+  std::printf("[%s] after %.3f s: %s\n", label(kind), elapsed, text.c_str());
+  CHECK_THAT(text, Catch::Contains("'coupler' received nothing from 'dem' within 300 ms"));
+  CHECK(elapsed >= 0.3);
+  CHECK(elapsed < 0.3 + 1.0);
+  // The same for a receive from anyone: the text names everyone it waited for.
+  CHECK_THROWS_WITH(coupler->receive(100ms), Catch::Contains("from any of 'dem', 'sem'"));
+  release = true;
+  CHECK(sem.error_text() == "");
+  CHECK(dem.error_text() == "");
+}
+
+void contract_lost_peers(Kind kind) {
+  SECTION("a participant that goes away without Goodbye is reported, after the messages it sent") {
+    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+    const std::string url = coupler->address();
+    std::string dem_error;
+    Participant sem([&] {
+      auto endpoint = make_connected_endpoint(url, "sem", "coupler", test_options());
+      (void)join_coupling(*endpoint, hello_of("sem", Role::point_receiver), 5s);
+      send_message(*endpoint, "coupler", FreeAcceleration{0, 0.0, payload("sem", 0, kRows)});
+      endpoint->close();  // closes without Goodbye (close() still delivers what was sent)
+    });
+    Participant dem([&] {
+      auto endpoint = make_connected_endpoint(url, "dem", "coupler", test_options());
+      (void)join_coupling(*endpoint, hello_of("dem", Role::point_owner), 5s);
+      try {
+        (void)receive_message<Multipliers>(*endpoint, "coupler", 5s);
+      } catch (const PeerAborted& error) {
+        dem_error = error.reason();
+      }
+    });
+    (void)accept_participants(*coupler, kExpected, kHash, 5s);
+    sem.join();
+    // The message sent before leaving still arrives ...
+    const auto g = decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", 0, kRows);
+    CHECK(same_bits(g.values, payload("sem", 0, kRows)));
+    // ... then the loss, long before the 5 s timeout.
+    const auto start = std::chrono::steady_clock::now();
+    std::string lost;
+    try {
+      (void)coupler->receive_from("sem", 5s);
+    } catch (const PeerLostError& error) {
+      lost = error.peer();
+      abort_peers(*coupler, {"dem"}, error.what());
+    }
+    const double elapsed = seconds_since(start);
+    dem.join();
+    std::printf("[%s] participant loss detected after %.3f s; dem was told: %s\n", label(kind), elapsed,
+                dem_error.c_str());
+    CHECK(lost == "sem");
+    CHECK(elapsed < 2.0);
+    CHECK_THAT(dem_error, Catch::Contains("lost its connection to 'sem'"));
+  }
+  SECTION("a peer's loss is reported only after the messages it sent before leaving") {
+    // dem leaves first; its messages and its departure arrive while the coupler waits for sem.
+    for (const bool goodbye : {true, false}) {
+      INFO("dem's last message: " << (goodbye ? "Goodbye" : "FreeAcceleration"));
+      auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+      const std::string url = coupler->address();
+      auto sem = make_connected_endpoint(url, "sem", "coupler", test_options());
+      auto dem = make_connected_endpoint(url, "dem", "coupler", test_options());
+      send_message(*sem, "coupler", hello_of("sem", Role::point_receiver));
+      send_message(*dem, "coupler", hello_of("dem", Role::point_owner));
+      (void)accept_participants(*coupler, kExpected, kHash, 5s);
+      if (goodbye) {
+        send_message(*dem, "coupler", Goodbye{});
+      } else {
+        send_message(*dem, "coupler", FreeAcceleration{0, 0.0, {1.0, 2.0}});
+      }
+      dem->close();
+      std::this_thread::sleep_for(100ms);  // lets the departure reach the coupler first (the test holds either way)
+      send_message(*sem, "coupler", FreeAcceleration{0, 0.0, {3.0, 4.0}});
+      CHECK(receive_message<FreeAcceleration>(*coupler, "sem", 5s).values == std::vector<double>{3.0, 4.0});
+      if (goodbye) {
+        (void)receive_message<Goodbye>(*coupler, "dem", 5s);
+        coupler->expect_disconnect("dem");
+        CHECK_THROWS_AS(coupler->receive_from("sem", 200ms), TimeoutError);
+      } else {
+        CHECK(receive_message<FreeAcceleration>(*coupler, "dem", 5s).values == std::vector<double>{1.0, 2.0});
+        CHECK_THROWS_WITH(coupler->receive_from("sem", 5s), Catch::Contains("lost its connection to 'dem'"));
+      }
+    }
+  }
+  SECTION("a participant thread that exits without closing is reported") {
+    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+    const std::string url = coupler->address();
+    Participant sem([&] {
+      auto endpoint = make_connected_endpoint(url, "sem", "coupler", test_options());
+      (void)join_coupling(*endpoint, hello_of("sem", Role::point_receiver), 5s);
+    });  // the endpoint is destroyed as the thread ends: queued messages are discarded (ZeroMQ linger 0)
+    (void)accept_participants(*coupler, {{"sem", Role::point_receiver}}, kHash, 5s);
+    const auto start = std::chrono::steady_clock::now();
+    CHECK_THROWS_WITH(coupler->receive(5s), Catch::Contains("'coupler' lost its connection to 'sem'"));
+    CHECK(seconds_since(start) < 2.0);
+    CHECK(sem.error_text() == "");
+  }
+  SECTION("the coupler going away is reported to the participants") {
+    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+    const std::string url = coupler->address();
+    std::string lost[2];
+    double elapsed[2] = {0.0, 0.0};
+    std::atomic<int> joined{0};
+    auto participant = [&](const std::string& name, Role role, int slot) {
+      auto endpoint = make_connected_endpoint(url, name, "coupler", test_options());
+      (void)join_coupling(*endpoint, hello_of(name, role), 5s);
+      ++joined;
+      const auto start = std::chrono::steady_clock::now();
+      try {
+        (void)endpoint->receive_from("coupler", 5s);
+      } catch (const PeerLostError& error) {
+        lost[slot] = error.what();
+      }
+      elapsed[slot] = seconds_since(start);
+    };
+    Participant sem([&] { participant("sem", Role::point_receiver, 0); });
+    Participant dem([&] { participant("dem", Role::point_owner, 1); });
+    (void)accept_participants(*coupler, kExpected, kHash, 5s);
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (joined < 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(1ms);
+    coupler.reset();
+    sem.join();
+    dem.join();
+    std::printf("[%s] coupler loss detected after %.3f s and %.3f s: %s\n", label(kind), elapsed[0], elapsed[1],
+                lost[0].c_str());
+    for (int i = 0; i < 2; ++i) {
+      CHECK_THAT(lost[i], Catch::Contains("lost its connection to 'coupler'"));
+      CHECK(elapsed[i] < 2.0);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("transport contract: handshake and 1000 bit-exact exchange rounds", "[integration][transport]") {
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  INFO("transport: " << label(kind));
+  contract_exchange(kind);
+}
+
+TEST_CASE("transport contract: handshake errors", "[integration][transport]") {
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  INFO("transport: " << label(kind));
+  contract_handshake_errors(kind);
+}
+
+TEST_CASE("transport contract: a silent participant times out, naming it", "[integration][transport]") {
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  INFO("transport: " << label(kind));
+  contract_timeout(kind);
+}
+
+TEST_CASE("transport contract: lost peers are detected", "[integration][transport]") {
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  INFO("transport: " << label(kind));
+  contract_lost_peers(kind);
+}
+
+TEST_CASE("transport contract: round trip of one 2000-double exchange", "[integration][transport]") {
+  // One participant; the coupler echoes each FreeAcceleration as Multipliers (decode, encode, send).
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  INFO("transport: " << label(kind));
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  const std::string url = coupler->address();
+  constexpr std::int64_t n_rounds = 500;
+  std::vector<double> times;
+  int mismatches = 0;
+  Participant sem([&] {
+    auto endpoint = make_connected_endpoint(url, "sem", "coupler", test_options());
+    (void)join_coupling(*endpoint, hello_of("sem", Role::point_receiver), 5s);
+    for (std::int64_t step = 0; step < n_rounds; ++step) {
+      const std::vector<double> g = payload("sem", step, kRows);
+      const auto start = std::chrono::steady_clock::now();
+      send_message(*endpoint, "coupler", FreeAcceleration{step, 0.0, g});
+      const auto lambda = decode_step<Multipliers>(endpoint->receive_from("coupler", 5s), "coupler", step, kRows);
+      times.push_back(1e6 * seconds_since(start));
+      if (!same_bits(lambda.values, g)) ++mismatches;
+    }
+    send_message(*endpoint, "coupler", Goodbye{});
+    endpoint->close();
+  });
+  (void)accept_participants(*coupler, {{"sem", Role::point_receiver}}, kHash, 5s);
+  for (std::int64_t step = 0; step < n_rounds; ++step) {
+    auto g = decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", step, kRows);
+    send_message(*coupler, "sem", Multipliers{g.step, g.time_s, std::move(g.values)});
+  }
+  (void)receive_message<Goodbye>(*coupler, "sem", 5s);
+  CHECK(sem.error_text() == "");
+  CHECK(mismatches == 0);
+  std::printf(
+      "[%s] round trip of one exchange of %zu doubles (encode, send, decode, echo): median %.1f us, "
+      "p90 %.1f us over %lld rounds\n",
+      label(kind), kRows, percentile(times, 0.5), percentile(times, 0.9), static_cast<long long>(n_rounds));
+}
+
+TEST_CASE("participants may connect before the coupler binds", "[integration][transport]") {
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc);
+  INFO("transport: " << label(kind));
+  const std::string url = bind_url(kind);
+  auto dem = make_connected_endpoint(url, "dem", "coupler", test_options());
+  send_message(*dem, "coupler", hello_of("dem", Role::point_owner));  // queued until the coupler is there
+  auto coupler = make_bound_endpoint(url, "coupler", test_options());
+  const auto hellos = accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
+  CHECK(hellos.at(0).participant == "dem");
+  CHECK(receive_message<Hello>(*dem, "coupler", 5s).role == Role::coupler);
+}
+
+TEST_CASE("zeromq heartbeat detects a frozen participant process", "[integration][transport]") {
+  const std::string url = bind_url(Kind::zmq_ipc);
+  // Fork before any ZeroMQ context exists in this test (contexts must be created after fork).
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    int status = 0;
+    try {
+      auto endpoint = make_connected_endpoint(url, "dem", "coupler", test_options());
+      (void)join_coupling(*endpoint, hello_of("dem", Role::point_owner), 5s);
+      (void)endpoint->receive_from("coupler", 10s);  // frozen here by the parent
+    } catch (...) {
+      status = 1;
+    }
+    ::_exit(status);
+  }
+  auto coupler = make_bound_endpoint(url, "coupler", test_options());
+  (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
+  REQUIRE(::kill(child, SIGSTOP) == 0);
+  const auto start = std::chrono::steady_clock::now();
+  std::string lost;
+  try {
+    (void)coupler->receive_from("dem", 5s);
+  } catch (const PeerLostError& error) {
+    lost = error.what();
+  }
+  const double elapsed = seconds_since(start);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  std::printf("[zeromq ipc] frozen participant detected after %.3f s (heartbeat 100 ms, timeout 300 ms): %s\n", elapsed,
+              lost.c_str());
+  CHECK_THAT(lost, Catch::Contains("lost its connection to 'dem'") && Catch::Contains("no heartbeat for 300 ms"));
+  CHECK(elapsed < 2.0);
+}
+
+TEST_CASE("transport URLs are checked before anything is opened", "[unit][transport]") {
+  CHECK_THROWS_WITH(make_bound_endpoint("udp://127.0.0.1:5555"), Catch::Contains("unsupported transport URL"));
+  CHECK_THROWS_WITH(make_bound_endpoint("tcp://0.0.0.0:5555"), Catch::Contains("not a loopback address"));
+  CHECK_THROWS_WITH(make_bound_endpoint("tcp://127.0.0.1:70000"), Catch::Contains("not a number in 0..65535"));
+  CHECK_THROWS_WITH(make_bound_endpoint("ipc:///tmp/" + std::string(120, 'x')),
+                    Catch::Contains("Unix-domain sockets allow at most 107"));
+  CHECK_THROWS_WITH(make_connected_endpoint("inproc-hub://h", "sem solver"),
+                    Catch::Contains("invalid participant name"));
+  CHECK_THROWS_WITH(make_connected_endpoint("tcp://127.0.0.1:*", "sem"), Catch::Contains("give the coupler's host"));
+  CHECK(default_url("run1") == "ipc:///tmp/cosim-run1.ipc");
+  // One coupler and unique participant names per hub.
+  auto coupler = make_bound_endpoint("inproc-hub://unique-names");
+  CHECK_THROWS_WITH(make_bound_endpoint("inproc-hub://unique-names", "coupler2"), Catch::Contains("one coupler"));
+  auto sem = make_connected_endpoint("inproc-hub://unique-names", "sem");
+  CHECK_THROWS_WITH(make_connected_endpoint("inproc-hub://unique-names", "sem"), Catch::Contains("already in use"));
+  CHECK_THROWS_WITH(sem->send("dem", Bytes{1}), Catch::Contains("can only send to its coupler 'coupler'"));
+  CHECK_THROWS_WITH(coupler->send("dem", Bytes{1}), Catch::Contains("cannot send to 'dem'"));
+}
