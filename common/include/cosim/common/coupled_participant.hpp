@@ -1,0 +1,78 @@
+#pragma once
+// The participant's side of a coupled run, written once for every solver (DESIGN §2, docs/PROTOCOL.md).
+//
+// A solver takes part by implementing `CoupledModel` (physics only: no transport) and handing it to
+// `run_coupled_participant`, which speaks the protocol over a transport Endpoint:
+//   Hello ↔ Hello; point owner: send InterfacePoints; point receiver: receive them and build C_i;
+//   send InterfaceOperator (H_i, stable dt); receive RunSettings (the coupler's dt and step count);
+//   time level 0: send g_i of the initial acceleration, receive Λ, correct it (same initial kinematics);
+//   each step to level k: predict; free acceleration; send g_i = C_i ã_i; receive Λ; ã ← ã − M_i⁻¹ C_iᵀ Λ;
+//   correct; at level 0 and every `energy_every` levels (and the last): send EnergyReport (energies, C_i U_i);
+//   finally Goodbye. Any error: Abort to the coupler, then rethrow.
+
+#include <chrono>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "cosim/common/protocol.hpp"
+#include "cosim/common/sparse_triplets.hpp"
+#include "cosim/common/transport.hpp"
+
+namespace cosim::coupling {
+
+class CoupledModel {
+ public:
+  CoupledModel() = default;
+  virtual ~CoupledModel() = default;
+  CoupledModel(const CoupledModel&) = delete;
+  CoupledModel& operator=(const CoupledModel&) = delete;
+
+  [[nodiscard]] virtual protocol::Role role() const = 0;
+  /// Point owner: where the multipliers sit (m). Point receiver: not called.
+  [[nodiscard]] virtual protocol::InterfacePoints interface_points() const;
+  /// Point receiver: build C_i at these points. Point owner: not called.
+  virtual void set_interface_points(const protocol::InterfacePoints& points);
+  /// H_i = C_i M_i⁻¹ C_iᵀ, m/kg, both triangles.
+  [[nodiscard]] virtual SparseTriplets interface_operator() const = 0;
+  /// The largest stable time step of this model alone, s.
+  [[nodiscard]] virtual double stable_time_step() const = 0;
+  /// Sets dt and resets the state to rest at t = 0, with the free initial acceleration M⁻¹F(0) (the
+  /// runner then sends its C_i a(0) and applies the level-0 multipliers).
+  virtual void set_time_step(double time_step) = 0;
+
+  virtual void predict() = 0;
+  virtual void compute_free_acceleration() = 0;
+  /// g_i = C_i ã_i (m/s²), n_rows entries.
+  virtual void interface_acceleration(double* out) const = 0;
+  /// ã ← ã − M_i⁻¹ C_iᵀ Λ (Λ in N/m).
+  virtual void apply_interface_multipliers(const double* multipliers) = 0;
+  /// Finishes the step (v⁺, t ← t + dt) and records whatever the model records (receivers...).
+  virtual void correct() = 0;
+
+  /// C_i U_i (m), n_rows entries.
+  virtual void interface_displacement(double* out) const = 0;
+  /// Named energies and work terms, J/m (e.g. kinetic, strain, absorbed, source_work, multiplier_work).
+  [[nodiscard]] virtual std::map<std::string, double> energies() const = 0;
+  /// Throws cosim::Error if the state is not finite or has blown up.
+  virtual void check_state() const {}
+};
+
+struct ParticipantOptions {
+  std::string name;         ///< the participant's name in the coupling (also its transport name)
+  std::string config_hash;  ///< configuration_hash() of the shared coupling configuration
+  std::chrono::milliseconds setup_timeout{60000};  ///< handshake and setup messages
+  std::chrono::milliseconds step_timeout{30000};   ///< waiting for the multipliers of one step
+};
+
+struct ParticipantResult {
+  std::int64_t n_steps = 0;
+  double time_step = 0.0;
+};
+
+/// Runs `model` through a coupled run over `endpoint` (connected to the coupler). On any error sends Abort
+/// to the coupler (best effort) and rethrows.
+ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
+                                          const ParticipantOptions& options);
+
+}  // namespace cosim::coupling

@@ -1,0 +1,51 @@
+#pragma once
+// The coupler's side of a coupled run (DESIGN §2; seed eqs. 14-15): it owns the multipliers, H and its CHOLMOD
+// factorisation, the run's clock and the global energy record. It sees no mesh and no particle.
+//
+//   accept the participants (Hello: names, roles, schema version, configuration hash)
+//   forward the point owner's InterfacePoints to the point receiver
+//   receive each InterfaceOperator H_i; H = Σ H_i, checked SPD, factorised once
+//   choose dt (min stable dt × safety, or the configured dt if it is stable); send RunSettings
+//   each step: receive g_i from every participant, solve H Λ = Σ g_i, send Λ to every participant
+//   every energy_every steps: receive EnergyReports; record energies and the drift max |Σ C_i U_i|
+//   receive Goodbye from every participant
+
+#include <chrono>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cosim/common/output.hpp"
+#include "cosim/common/transport.hpp"
+
+namespace cosim::coupler {
+
+struct CouplerSettings {
+  std::string point_owner;     ///< participant name of the point owner (the DEM)
+  std::string point_receiver;  ///< participant name of the point receiver (the SEM)
+  std::string config_hash;     ///< protocol::configuration_hash of the shared configuration
+  double duration = 0.0;                   ///< s
+  std::optional<double> time_step;         ///< s; nullopt: safety_factor × the smallest participant limit
+  double safety_factor = 0.9;
+  int energy_every = 10;
+  std::chrono::milliseconds setup_timeout{60000};
+  std::chrono::milliseconds step_timeout{30000};
+  double progress_interval = 5.0;  ///< s of wall time between progress lines
+};
+
+struct CouplerResult {
+  double time_step = 0.0;
+  std::int64_t n_steps = 0;
+  std::int64_t n_interface_rows = 0;
+  /// t, then for each participant P: P.<energy name> columns, then total_mechanical, balance, drift.
+  TimeSeriesTable energy{{"t"}};
+  double max_drift = 0.0;          ///< max over the run of max_k |Σ_i (C_i U_i)_k|, m
+  double max_relative_residual = 0.0;  ///< of the H Λ = S solves checked (first and last step)
+  std::vector<double> last_multipliers;
+};
+
+/// Runs the coupler over a bound `endpoint` until every participant said Goodbye. On any error sends Abort
+/// to every participant (best effort) and rethrows.
+CouplerResult run_coupling(transport::Endpoint& endpoint, const CouplerSettings& settings);
+
+}  // namespace cosim::coupler

@@ -1,0 +1,196 @@
+#include "cosim/coupler/coupling_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/error.hpp"
+#include "cosim/common/log.hpp"
+#include "cosim/common/protocol.hpp"
+#include "cosim/common/session.hpp"
+#include "cosim/coupler/condensed_system.hpp"
+
+namespace cosim::coupler {
+
+namespace {
+
+OperatorContribution to_contribution(const std::string& participant, const protocol::InterfaceOperator& message) {
+  OperatorContribution contribution{participant, {}};  // both triangles: CondensedSystem checks the symmetry
+  contribution.triplets.reserve(message.n_entries());
+  for (std::size_t k = 0; k < message.n_entries(); ++k) {
+    contribution.triplets.push_back({message.rows[k], message.cols[k], message.values[k]});
+  }
+  return contribution;
+}
+
+CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings) {
+  const Logger logger("coupler");
+  const std::vector<std::string> participants{settings.point_owner, settings.point_receiver};
+  protocol::accept_participants(endpoint,
+                                {{settings.point_owner, protocol::Role::point_owner},
+                                 {settings.point_receiver, protocol::Role::point_receiver}},
+                                settings.config_hash, settings.setup_timeout);
+  logger.info("participants '" + settings.point_owner + "' (point owner) and '" + settings.point_receiver +
+              "' (point receiver) joined");
+
+  const auto points = protocol::receive_message<protocol::InterfacePoints>(endpoint, settings.point_owner,
+                                                                           settings.setup_timeout, "during setup");
+  protocol::send_message(endpoint, settings.point_receiver, points);
+  const auto n_rows = static_cast<std::int64_t>(points.n_rows());
+  logger.info(std::to_string(points.n_points()) + " interface points, " + std::to_string(n_rows) + " multipliers");
+
+  std::vector<OperatorContribution> contributions;
+  double smallest_stable = 0.0;
+  for (const std::string& name : participants) {
+    const auto h = protocol::receive_message<protocol::InterfaceOperator>(endpoint, name, settings.setup_timeout,
+                                                                          "during setup");
+    if (h.n_rows != n_rows) {
+      throw protocol::ProtocolError("InterfaceOperator from '" + name + "' has " + std::to_string(h.n_rows) +
+                                    " rows; the interface has " + std::to_string(n_rows));
+    }
+    smallest_stable = contributions.empty() ? h.stable_dt_s : std::min(smallest_stable, h.stable_dt_s);
+    logger.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries, stable dt " +
+                format_number(h.stable_dt_s) + " s");
+    contributions.push_back(to_contribution(name, h));
+  }
+  CondensedSystem system(n_rows, contributions);
+  {
+    std::ostringstream out;
+    out << "H factorised by CHOLMOD: " << system.n_rows() << " rows, " << system.n_nonzeros()
+        << " non-zeros, reciprocal condition estimate " << system.reciprocal_condition_estimate();
+    logger.info(out.str());
+  }
+
+  require(settings.energy_every >= 1, "coupler: energy_every must be >= 1 (the drift check needs the reports)");
+  CouplerResult result;
+  result.n_interface_rows = n_rows;
+  if (settings.time_step) {
+    if (*settings.time_step > smallest_stable) {
+      throw Error("coupler: configured dt = " + format_number(*settings.time_step) +
+                  " s is above the smallest stable step of the participants, " + format_number(smallest_stable) +
+                  " s");
+    }
+    result.time_step = *settings.time_step;
+  } else {
+    result.time_step = settings.safety_factor * smallest_stable;
+  }
+  result.n_steps = static_cast<std::int64_t>(std::ceil(settings.duration / result.time_step - 1e-9));
+  logger.info("dt = " + format_number(result.time_step) + " s, " + std::to_string(result.n_steps) + " steps");
+  protocol::RunSettings run_settings;
+  run_settings.time_step_s = result.time_step;
+  run_settings.n_steps = result.n_steps;
+  run_settings.energy_every = settings.energy_every;
+  for (const std::string& name : participants) protocol::send_message(endpoint, name, run_settings);
+
+  // Energy record: columns appear with the first reports.
+  std::vector<std::string> columns;
+  auto record_energy = [&](std::int64_t step) {
+    std::map<std::string, protocol::EnergyReport> reports;
+    for (const std::string& name : participants) {
+      auto report = protocol::receive_message<protocol::EnergyReport>(endpoint, name, settings.step_timeout,
+                                                                      "after step " + std::to_string(step));
+      if (report.step != step) {
+        throw protocol::ProtocolError("EnergyReport from '" + name + "' is for step " + std::to_string(report.step) +
+                                      ", expected " + std::to_string(step));
+      }
+      if (static_cast<std::int64_t>(report.interface_displacement_m.size()) != n_rows) {
+        throw protocol::ProtocolError("EnergyReport from '" + name + "' carries " +
+                                      std::to_string(report.interface_displacement_m.size()) +
+                                      " interface displacements, expected " + std::to_string(n_rows));
+      }
+      reports.emplace(name, std::move(report));
+    }
+    if (columns.empty()) {
+      columns.push_back("t");
+      for (const std::string& name : participants) {
+        for (const auto& [key, value] : reports.at(name).energies_J_per_m) columns.push_back(name + "." + key);
+      }
+      columns.insert(columns.end(), {"total_mechanical", "balance", "drift"});
+      result.energy = TimeSeriesTable(columns);
+    }
+    std::vector<double> row{reports.at(participants[0]).time_s};
+    double mechanical = 0.0, balance = 0.0;
+    for (const std::string& name : participants) {
+      const auto& energies = reports.at(name).energies_J_per_m;
+      for (const auto& [key, value] : energies) row.push_back(value);
+      auto get = [&](const char* key) {
+        const auto it = energies.find(key);
+        return it == energies.end() ? 0.0 : it->second;
+      };
+      mechanical += get("kinetic") + get("strain");
+      balance += get("kinetic") + get("strain") + get("absorbed") + get("released") - get("source_work") -
+                 get("multiplier_work");
+    }
+    double drift = 0.0;
+    for (std::int64_t k = 0; k < n_rows; ++k) {
+      double sum = 0.0;
+      for (const std::string& name : participants) sum += reports.at(name).interface_displacement_m[k];
+      drift = std::max(drift, std::abs(sum));
+    }
+    result.max_drift = std::max(result.max_drift, drift);
+    row.insert(row.end(), {mechanical, balance, drift});
+    if (row.size() != columns.size()) {
+      throw protocol::ProtocolError("EnergyReport at step " + std::to_string(step) +
+                                    " names other energies than the first report did");
+    }
+    result.energy.append(row);
+  };
+
+  // One solve per time level k = 0..n_steps: level 0 constrains the initial accelerations.
+  std::vector<double> rhs(n_rows), multipliers(n_rows);
+  ProgressReporter progress(logger, static_cast<long>(result.n_steps), settings.progress_interval);
+  for (std::int64_t level = 0; level <= result.n_steps; ++level) {
+    std::fill(rhs.begin(), rhs.end(), 0.0);
+    double time = 0.0;
+    for (const std::string& name : participants) {
+      const auto g = protocol::decode_step<protocol::FreeAcceleration>(
+          endpoint.receive_from(name, settings.step_timeout), name, level, static_cast<std::size_t>(n_rows));
+      for (std::int64_t k = 0; k < n_rows; ++k) rhs[k] += g.values[k];
+      time = g.time_s;
+    }
+    system.solve(rhs.data(), multipliers.data());
+    if (level == 1 || level == result.n_steps) {
+      result.max_relative_residual =
+          std::max(result.max_relative_residual, system.relative_residual(rhs.data(), multipliers.data()));
+    }
+    protocol::Multipliers message;
+    message.step = level;
+    message.time_s = time;
+    message.values = multipliers;
+    for (const std::string& name : participants) protocol::send_message(endpoint, name, message);
+    if (level % settings.energy_every == 0 || level == result.n_steps) record_energy(level);
+    progress.update(static_cast<long>(level), time);
+  }
+  for (const std::string& name : participants) {
+    protocol::receive_message<protocol::Goodbye>(endpoint, name, settings.setup_timeout, "at the end of the run");
+    endpoint.expect_disconnect(name);
+  }
+  progress.finish(static_cast<long>(result.n_steps), static_cast<double>(result.n_steps) * result.time_step);
+  result.last_multipliers = multipliers;
+  {
+    std::ostringstream out;
+    out << "max interface drift |C1 U1 + C2 U2| = " << result.max_drift << " m; max relative residual of H Lambda = S "
+        << result.max_relative_residual;
+    logger.info(out.str());
+  }
+  return result;
+}
+
+}  // namespace
+
+CouplerResult run_coupling(transport::Endpoint& endpoint, const CouplerSettings& settings) {
+  try {
+    return run(endpoint, settings);
+  } catch (const protocol::PeerAborted& aborted) {
+    protocol::abort_peers(endpoint, {settings.point_owner, settings.point_receiver},
+                          "participant '" + aborted.sender() + "' aborted: " + aborted.reason());
+    throw;
+  } catch (const std::exception& error) {
+    protocol::abort_peers(endpoint, {settings.point_owner, settings.point_receiver}, error.what());
+    throw;
+  }
+}
+
+}  // namespace cosim::coupler

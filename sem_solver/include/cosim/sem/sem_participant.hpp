@@ -1,0 +1,46 @@
+#pragma once
+// The SEM as a participant of a coupled run: SemModel behind the CoupledModel interface (point receiver:
+// it interpolates at the DEM's interface points). Records the receivers as a standalone run does.
+
+#include <vector>
+
+#include "cosim/common/coupled_participant.hpp"
+#include "cosim/common/output.hpp"
+#include "cosim/sem/sem_model.hpp"
+
+namespace cosim::sem {
+
+class SemParticipant final : public coupling::CoupledModel {
+ public:
+  SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling);
+
+  [[nodiscard]] protocol::Role role() const override { return protocol::Role::point_receiver; }
+  void set_interface_points(const protocol::InterfacePoints& points) override;
+  [[nodiscard]] SparseTriplets interface_operator() const override { return model_.interface_operator(); }
+  /// 0.98 × 2/sqrt(λ_max(M⁻¹K)) (the same margin as a standalone run).
+  [[nodiscard]] double stable_time_step() const override;
+  void set_time_step(double time_step) override;
+  void predict() override { model_.predict(); }
+  void compute_free_acceleration() override { model_.compute_free_acceleration(); }
+  void interface_acceleration(double* out) const override { model_.interface_acceleration(out); }
+  void apply_interface_multipliers(const double* multipliers) override {
+    model_.apply_interface_multipliers(multipliers);
+  }
+  void correct() override;
+  void interface_displacement(double* out) const override { model_.interface_displacement(out); }
+  [[nodiscard]] std::map<std::string, double> energies() const override;
+  void check_state() const override;
+
+  [[nodiscard]] const SemModel& model() const { return model_; }
+  [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
+
+ private:
+  void record_receivers();
+
+  SemConfig config_;
+  SemModel model_;
+  std::vector<Seismogram> seismograms_;
+  mutable double max_source_work_ = 0.0;
+};
+
+}  // namespace cosim::sem

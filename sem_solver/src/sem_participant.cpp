@@ -1,0 +1,64 @@
+#include "cosim/sem/sem_participant.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cosim::sem {
+
+SemParticipant::SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling)
+    : config_(config), model_(config, coupling) {
+  for (const Receiver& receiver : model_.receivers()) {
+    seismograms_.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
+  }
+}
+
+void SemParticipant::set_interface_points(const protocol::InterfacePoints& points) {
+  model_.set_interface_points(points.x_m, points.z_m);
+}
+
+double SemParticipant::stable_time_step() const { return 0.98 * model_.time_step_limits().stability; }
+
+void SemParticipant::set_time_step(double time_step) {
+  model_.set_time_step(time_step);
+  for (Seismogram& s : seismograms_) {
+    s.time.clear();
+    s.ux.clear();
+    s.uz.clear();
+  }
+  max_source_work_ = 0.0;
+  record_receivers();
+}
+
+void SemParticipant::correct() {
+  model_.correct();
+  if (model_.step_index() % config_.output.seismogram_every == 0) record_receivers();
+}
+
+void SemParticipant::record_receivers() {
+  for (std::size_t r = 0; r < seismograms_.size(); ++r) {
+    const auto u = model_.receiver_displacement(r);
+    seismograms_[r].time.push_back(model_.time());
+    seismograms_[r].ux.push_back(u[0]);
+    seismograms_[r].uz.push_back(u[1]);
+  }
+}
+
+std::map<std::string, double> SemParticipant::energies() const {
+  const SemEnergy e = model_.energy();
+  max_source_work_ = std::max(max_source_work_, std::abs(e.source_work));
+  return {{"kinetic", e.kinetic},
+          {"strain", e.strain},
+          {"absorbed", e.absorbed},
+          {"source_work", e.source_work},
+          {"multiplier_work", model_.multiplier_work()}};
+}
+
+void SemParticipant::check_state() const {
+  // The interface forces can put energy into the SEM (what the DEM's source sends across): bound by the
+  // work done on the SEM by the source and the multipliers.
+  const SemEnergy e = model_.energy();
+  const double bound = 10.0 * (max_source_work_ + std::abs(model_.multiplier_work())) + 1e-300;
+  model_.check_state(std::max(bound, 10.0 * std::abs(e.source_work) + 1e-300));
+}
+
+}  // namespace cosim::sem
