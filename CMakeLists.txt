@@ -29,6 +29,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(Threads REQUIRED)
 find_package(cppzmq REQUIRED)  # target cppzmq (pulls in libzmq; needs pkg-config)
 find_package(msgpack QUIET)    # Debian 12 (msgpack-cxx 4.1): package msgpack, target msgpackc-cxx
 if(NOT msgpack_FOUND)

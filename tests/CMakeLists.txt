@@ -30,3 +30,8 @@ cosim_add_test_folder(dem_solver cosim::dem)
 # Tests that run the executables (bad input, --help) need them built.
 add_dependencies(test_sem_solver sem_solver)
 add_dependencies(test_common lamb_analytic)
+
+# The coupler's tests start real processes: the coupler, sem_solver and a stand-in participant.
+add_executable(point_masses_participant coupler/point_masses_participant.cpp)
+target_link_libraries(point_masses_participant PRIVATE cosim::common CLI11::CLI11)
+add_dependencies(test_coupler coupler sem_solver point_masses_participant)

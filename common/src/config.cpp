@@ -1,5 +1,6 @@
 #include "cosim/common/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -136,6 +137,18 @@ ConfigError ConfigTable::error(const std::string& key, const std::string& what) 
 }
 
 bool ConfigTable::has(const std::string& key) const { return table_->contains(key); }
+
+std::vector<std::string> ConfigTable::keys() const {
+  std::vector<std::pair<std::size_t, std::string>> ordered;  // toml++ tables are maps: restore file order
+  for (const auto& [key, value] : *table_) {
+    const auto& begin = key.source().begin;
+    ordered.emplace_back(static_cast<std::size_t>(begin.line) * 100000 + begin.column, std::string(key.str()));
+  }
+  std::sort(ordered.begin(), ordered.end());
+  std::vector<std::string> names;
+  for (auto& entry : ordered) names.push_back(std::move(entry.second));
+  return names;
+}
 
 const toml::node* ConfigTable::node(const std::string& key) {
   read_keys_.insert(key);

@@ -38,8 +38,9 @@ RectangleMeshConfig parse_mesh(ConfigTable table) {
 
 }  // namespace
 
-SemConfig parse_sem_config(const ConfigDocument& document) {
-  ConfigTable root = document.root();
+namespace {
+
+SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool standalone) {
   SemConfig config;
   config.source_file = document.file();
   config.text = document.text();
@@ -47,9 +48,26 @@ SemConfig parse_sem_config(const ConfigDocument& document) {
   config.mesh = parse_mesh(root.table("mesh"));
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
-  config.time = parse_time(root.table("time"));
+  if (standalone) config.time = parse_time(root.table("time"));
   config.output = parse_output(root.optional_table("output"));
   root.finish();
+  return config;
+}
+
+}  // namespace
+
+SemConfig parse_sem_config(const ConfigDocument& document) {
+  ConfigTable root = document.root();
+  return parse_tables(root, document, true);
+}
+
+SemConfig parse_sem_section(const ConfigDocument& document, const std::string& section) {
+  ConfigTable root = document.root();
+  ConfigTable table = root.table(section);
+  SemConfig config = parse_tables(table, document, false);
+  // The coupler owns the clock: the duration is the coupling's (dt comes with RunSettings).
+  ConfigTable coupling = root.table("coupling");
+  config.time.duration = coupling.number("duration", Range::positive(), "s");
   return config;
 }
 

@@ -56,6 +56,8 @@ class ConfigTable {
   ~ConfigTable() = default;
 
   [[nodiscard]] bool has(const std::string& key) const;
+  /// The keys of this table, in file order (for tables whose keys are names chosen by the user).
+  [[nodiscard]] std::vector<std::string> keys() const;
 
   /// A required number (integers are accepted) inside `range`; `unit` is only used in messages.
   double number(const std::string& key, const Range& range, const std::string& unit = "");

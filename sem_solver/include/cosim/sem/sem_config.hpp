@@ -44,6 +44,9 @@ struct SemConfig {
 /// Parses and validates a whole SEM configuration; unknown tables or keys are errors.
 SemConfig parse_sem_config(const ConfigDocument& document);
 SemConfig load_sem_config(const std::string& file);
+/// The SEM's section `[section]` of a coupled configuration (common/coupling_config.hpp): the same tables as a
+/// standalone file except [time], which belongs to the coupler.
+SemConfig parse_sem_section(const ConfigDocument& document, const std::string& section);
 
 /// The resolved configuration as TOML (defaults filled in, the time step actually used, derived values as
 /// comments); parse_sem_config() of it gives the same run.

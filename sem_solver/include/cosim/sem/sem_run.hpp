@@ -34,4 +34,10 @@ double choose_time_step(const TimeConfig& time, const TimeStepLimits& limits, co
 
 RunResult run_sem(const SemConfig& config, const RunOptions& options);
 
+/// Runs the SEM as participant `name` of the coupled configuration `config_file` (its section [name] and
+/// [coupling]), connected to the coupler at `url` ("" means [coupling].url). Writes the seismograms to
+/// options.output_directory. Throws on any error (after telling the coupler).
+void run_sem_participant(const std::string& config_file, const std::string& name, const std::string& url,
+                         const RunOptions& options);
+
 }  // namespace cosim::sem

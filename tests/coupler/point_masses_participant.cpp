@@ -1,0 +1,60 @@
+// point_masses_participant: the test double of tests/coupler/point_masses.hpp as a process, so that `coupler
+// run` can be tested against a participant that is not a solver of this project (and made to crash or freeze).
+//
+//   point_masses_participant CONFIG --participant masses --connect URL [--crash-at LEVEL] [--freeze-at LEVEL]
+//
+// Its section [NAME] of the coupled configuration: mass (kg/m), and points on a segment:
+//   x0, z0, x1, z1 (m), n_points.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/coupling_config.hpp"
+#include "cosim/common/transport.hpp"
+#include "point_masses.hpp"
+
+int main(int argc, char** argv) {
+  try {
+    CLI::App app{"Point masses glued to the coupled interface: a stand-in participant for the coupler's tests."};
+    std::string config_file, name, url;
+    long crash_at = -1, freeze_at = -1;
+    app.add_option("CONFIG", config_file, "coupled configuration")->required();
+    app.add_option("--participant", name, "participant name (its section [NAME])")->required();
+    app.add_option("--connect", url, "coupler URL")->required();
+    app.add_option("--crash-at", crash_at, "abort() after this time level");
+    app.add_option("--freeze-at", freeze_at, "stop itself (SIGSTOP) after this time level");
+    CLI11_PARSE(app, argc, argv);
+    const auto document = cosim::ConfigDocument::parse_file(config_file);
+    cosim::ConfigTable root = document->root();
+    const cosim::CouplingConfig coupling = cosim::parse_coupling(root.table("coupling"), *document);
+    cosim::ConfigTable section = root.table(name);
+    const double mass = section.number("mass", cosim::Range::positive(), "kg/m");
+    const double x0 = section.number("x0", cosim::Range::any(), "m");
+    const double z0 = section.number("z0", cosim::Range::any(), "m");
+    const double x1 = section.number("x1", cosim::Range::any(), "m");
+    const double z1 = section.number("z1", cosim::Range::any(), "m");
+    const auto n = section.integer("n_points", 1, 100000);
+    section.finish();
+    std::vector<double> x, z;
+    for (std::int64_t i = 0; i < n; ++i) {
+      const double s = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+      x.push_back(x0 + s * (x1 - x0));
+      z.push_back(z0 + s * (z1 - z0));
+    }
+    cosim::testing::PointMasses masses(x, z, mass);
+    masses.crash_at_level = crash_at;
+    masses.freeze_at_level = freeze_at;
+    auto endpoint = cosim::transport::make_connected_endpoint(url, name);
+    cosim::coupling::ParticipantOptions options;
+    options.name = name;
+    options.config_hash = coupling.config_hash;
+    options.setup_timeout = coupling.setup_timeout;
+    options.step_timeout = coupling.step_timeout;
+    cosim::coupling::run_coupled_participant(*endpoint, masses, options);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "point_masses_participant: error: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}
