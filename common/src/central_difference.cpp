@@ -17,7 +17,7 @@ void CentralDifference::predict() {
   double* v = velocity_.data();
   const double* a = acceleration_.data();
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(displacement_.size());
-#pragma omp parallel for simd schedule(static) if (n > 200000)
+#pragma omp parallel for simd schedule(static) if (n > 32768)
   for (std::ptrdiff_t i = 0; i < n; ++i) {
     u[i] += dt * v[i] + half_dt2 * a[i];
     v[i] += half_dt * a[i];
@@ -29,7 +29,7 @@ void CentralDifference::correct() {
   double* v = velocity_.data();
   const double* a = acceleration_.data();
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(velocity_.size());
-#pragma omp parallel for simd schedule(static) if (n > 200000)
+#pragma omp parallel for simd schedule(static) if (n > 32768)
   for (std::ptrdiff_t i = 0; i < n; ++i) v[i] += half_dt * a[i];
 }
 

@@ -18,7 +18,9 @@
 #include "cosim/dem/calibration.hpp"
 #include "cosim/dem/dem_config.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   CLI::App app{"Measure the effective plane-strain E and nu of a DEM packing by quasi-static uniaxial and shear tests."};
   std::string config_file;
   double size = 40.0;
@@ -44,7 +46,8 @@ int main(int argc, char** argv) {
     if (pc.type == cosim::dem::PackingType::triangular_lattice) {
       const double h = 0.5 * std::sqrt(3.0) * pc.spacing;
       const int n_rows = static_cast<int>(std::lround(size / (0.5 * std::sqrt(3.0))));
-      const auto region = cosim::dem::ConvexRegion::rectangle(0.0, size * pc.spacing, -(n_rows - 0.5) * h, 0.5 * h);
+      // The region's edges pass through the outer rows and columns of particles (as at a free surface).
+      const auto region = cosim::dem::ConvexRegion::rectangle(0.0, size * pc.spacing, -(n_rows - 1) * h, 0.0);
       const auto packing = cosim::dem::make_triangular_lattice(region, pc.spacing, {0.0, 0.0}, target);
       n_particles = packing.n_particles();
       m = cosim::dem::measure_elastic_constants(packing);
@@ -73,15 +76,30 @@ int main(int argc, char** argv) {
     }
     std::printf("measured on a %g x %g spacing sample (%zu particles, %d CG iterations):\n", size, size, n_particles,
                 m.iterations);
-    std::printf("  E  = %.6g Pa   (error %+.3f %%)\n", m.young_modulus,
-                100.0 * (m.young_modulus / target.young_modulus - 1.0));
+    std::printf("  kinematic tests (affine boundary, relaxed interior): C11 = %.6g, C22 = %.6g, C12 = %.6g, C66 = %.6g Pa\n",
+                m.c11, m.c22, m.c12, m.c66);
+    std::printf("  E  = %.6g Pa   (error %+.3f %%)   [isotropic fit: mu = C66, lambda + 2 mu = (C11 + C22)/2]\n",
+                m.young_modulus, 100.0 * (m.young_modulus / target.young_modulus - 1.0));
     std::printf("  nu = %.6g      (error %+.3f %%)\n", m.poisson_ratio,
                 100.0 * (m.poisson_ratio / target.poisson_ratio - 1.0));
-    std::printf("  mu = %.6g Pa   (shear test; isotropic value E/(2(1+nu)) = %.6g Pa, target %.6g Pa)\n",
-                m.shear_modulus, m.young_modulus / (2.0 * (1.0 + m.poisson_ratio)), target.mu);
+    std::printf("  mu = %.6g Pa   (error %+.3f %%)\n", m.shear_modulus, 100.0 * (m.shear_modulus / target.mu - 1.0));
+    std::printf("  uniaxial-stress test (free top and bottom): E = %.6g Pa (error %+.3f %%), nu = %.6g (error %+.3f %%)\n",
+                m.uniaxial_young_modulus, 100.0 * (m.uniaxial_young_modulus / target.young_modulus - 1.0),
+                m.uniaxial_poisson_ratio, 100.0 * (m.uniaxial_poisson_ratio / target.poisson_ratio - 1.0));
   } catch (const std::exception& error) {
     std::fprintf(stderr, "dem_calibrate: error: %s\n", error.what());
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& error) {  // CLI11 construction errors, std::bad_alloc
+    std::fprintf(stderr, "%s: error: %s\n", "dem_calibrate", error.what());
+    return 1;
+  }
 }

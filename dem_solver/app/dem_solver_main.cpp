@@ -16,7 +16,9 @@
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_run.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   CLI::App app{
       "2-D discrete-element solver: particles with lumped masses and cohesive links that break (triangular\n"
       "lattice or calibrated Voronoi packing, central-difference time stepping). Reads a TOML configuration\n"
@@ -50,4 +52,15 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& error) {  // CLI11 construction errors, std::bad_alloc
+    std::fprintf(stderr, "%s: error: %s\n", "dem_solver", error.what());
+    return 1;
+  }
 }

@@ -13,13 +13,13 @@ namespace cosim::dem {
 
 namespace {
 
-/// Static equilibrium K x = 0 on the free dofs, x prescribed elsewhere. dofs: 2 translations per particle,
-/// then one rotation per particle (normal–shear law). `x` holds the prescribed values and the initial guess.
-struct StaticSolve {
-  int iterations = 0;
-};
+constexpr double kWindowMargin = 4.0;  ///< interior window of the kinematic tests: this many spacings inside
 
-StaticSolve solve_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed) {
+using StaticSolve = QuasiStaticSolve;
+
+}  // namespace
+
+QuasiStaticSolve solve_quasi_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed) {
   const std::size_t n = op.n_particles();
   const std::size_t n_dofs = x.size();
   std::vector<double> diag_u, diag_r;
@@ -96,6 +96,12 @@ StaticSolve solve_static(LinkOperator& op, std::vector<double>& x, const std::ve
   throw Error(message.str());
 }
 
+namespace {
+
+QuasiStaticSolve solve_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed) {
+  return solve_quasi_static(op, x, prescribed);
+}
+
 }  // namespace
 
 ElasticMeasurement measure_elastic_constants(const Packing& packing, double strain) {
@@ -116,7 +122,7 @@ ElasticMeasurement measure_elastic_constants(const Packing& packing, double stra
   const double area = packing.total_area();
   ElasticMeasurement result;
 
-  // ---- uniaxial stress along x ----
+  // ---- uniaxial stress along x (free top and bottom) ----
   {
     std::vector<double> x(n_dofs, 0.0);
     std::vector<std::uint8_t> fixed(n_dofs, 0);
@@ -151,27 +157,62 @@ ElasticMeasurement measure_elastic_constants(const Packing& packing, double stra
     const double width = xmax - xmin;
     const double height = area / width;
     const double lateral = (top / n_top - bottom / n_bottom) / (zmax - zmin);
-    result.plane_strain_modulus = reaction / height / strain;
-    result.lateral_ratio = -lateral / strain;
-    result.poisson_ratio = result.lateral_ratio / (1.0 + result.lateral_ratio);
-    result.young_modulus = result.plane_strain_modulus * (1.0 - result.poisson_ratio * result.poisson_ratio);
+    const double plane_strain_modulus = reaction / height / strain;
+    const double lateral_ratio = -lateral / strain;
+    result.uniaxial_poisson_ratio = lateral_ratio / (1.0 + lateral_ratio);
+    result.uniaxial_young_modulus = plane_strain_modulus * (1.0 - result.uniaxial_poisson_ratio * result.uniaxial_poisson_ratio);
   }
-  // ---- pure shear, kinematic boundary conditions ----
-  {
+  // ---- kinematic tests: u = E·(x − x_c) on every boundary particle ----
+  auto kinematic = [&](double exx, double ezz, double exz) {
     std::vector<double> x(n_dofs, 0.0);
     std::vector<std::uint8_t> fixed(n_dofs, 0);
     for (std::size_t i = 0; i < n; ++i) {
-      x[2 * i] = 0.5 * strain * (packing.z[i] - zc);
-      x[2 * i + 1] = 0.5 * strain * (packing.x[i] - xc);
+      const double dx = packing.x[i] - xc;
+      const double dz = packing.z[i] - zc;
+      x[2 * i] = exx * dx + exz * dz;
+      x[2 * i + 1] = exz * dx + ezz * dz;
       if (packing.on_boundary[i]) {
         fixed[2 * i] = 1;
         fixed[2 * i + 1] = 1;
       }
     }
     result.iterations += solve_static(op, x, fixed).iterations;
-    const double energy = op.strain_energy(x.data(), rotations ? x.data() + 2 * n : nullptr);
-    result.shear_modulus = 2.0 * energy / (area * strain * strain);
-  }
+    // U_W = ½ A_W ε:C:ε over the particles of an interior window (at least kWindowMargin·a inside the sample's
+    // bounding box): each particle holds half the energy of each of its links and its cell area A_i.
+    const double margin = kWindowMargin * packing.spacing;
+    auto inside = [&](std::size_t i) {
+      return packing.x[i] > xmin + margin && packing.x[i] < xmax - margin && packing.z[i] > zmin + margin &&
+             packing.z[i] < zmax - margin;
+    };
+    double energy = 0.0, window_area = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (inside(i)) window_area += packing.area[i];
+    }
+    for (std::size_t l = 0; l < packing.n_links(); ++l) {
+      const auto i = static_cast<std::size_t>(packing.first[l]);
+      const auto j = static_cast<std::size_t>(packing.second[l]);
+      const int share = (inside(i) ? 1 : 0) + (inside(j) ? 1 : 0);
+      if (share == 0) continue;
+      const double dux = x[2 * j] - x[2 * i];
+      const double duz = x[2 * j + 1] - x[2 * i + 1];
+      const double dn = dux * packing.nx[l] + duz * packing.nz[l];
+      const double ds = -dux * packing.nz[l] + duz * packing.nx[l] -
+                        (rotations ? 0.5 * packing.length[l] * (x[2 * n + i] + x[2 * n + j]) : 0.0);
+      energy += 0.25 * share * (packing.normal_stiffness[l] * dn * dn + packing.shear_stiffness[l] * ds * ds);
+    }
+    require(window_area > 0.0, "measure_elastic_constants: the sample is too small for an interior window (needs > " +
+                                   format_number(2.0 * kWindowMargin) + " spacings)");
+    return 2.0 * energy / (window_area * strain * strain);
+  };
+  result.c11 = kinematic(strain, 0.0, 0.0);
+  result.c22 = kinematic(0.0, strain, 0.0);
+  result.c12 = 0.5 * (kinematic(strain, strain, 0.0) - result.c11 - result.c22);
+  result.c66 = kinematic(0.0, 0.0, 0.5 * strain);  // ε_xz = ε/2: ε:C:ε = 4 C66 ε_xz² = C66 ε²
+  result.shear_modulus = result.c66;
+  const double mu = result.c66;
+  const double lambda = 0.5 * (result.c11 + result.c22) - 2.0 * mu;
+  result.poisson_ratio = lambda / (2.0 * (lambda + mu));
+  result.young_modulus = 2.0 * mu * (1.0 + result.poisson_ratio);
   return result;
 }
 
@@ -189,14 +230,15 @@ CalibrationResult finish(CalibrationResult result, const Material& target, doubl
   result.poisson_error = (result.measured.poisson_ratio - target.poisson_ratio) / target.poisson_ratio;
   result.success = std::abs(result.young_error) <= tolerance && std::abs(result.poisson_error) <= tolerance;
   std::ostringstream message;
+  if (!result.message.empty()) message << result.message << "; measured: ";
   message << "c_n = " << format_number(result.links.normal_modulus / (4.0 * target.mu)) << " x 4 mu, alpha = ks/kn = "
           << format_number(result.links.shear_ratio) << ": E = " << result.measured.young_modulus
           << " Pa (target " << target.young_modulus << ", error " << 100.0 * result.young_error
           << " %), nu = " << result.measured.poisson_ratio << " (target " << target.poisson_ratio << ", error "
-          << 100.0 * result.poisson_error << " %), mu (shear test) = " << result.measured.shear_modulus
-          << " Pa (isotropic value E/(2(1+nu)) = "
-          << result.measured.young_modulus / (2.0 * (1.0 + result.measured.poisson_ratio)) << ")";
-  if (!result.message.empty()) message << "; " << result.message;
+          << 100.0 * result.poisson_error << " %) from the kinematic tests (C11 = " << result.measured.c11
+          << ", C22 = " << result.measured.c22 << ", C12 = " << result.measured.c12 << ", C66 = " << result.measured.c66
+          << " Pa); uniaxial-stress cross-check E = " << result.measured.uniaxial_young_modulus
+          << " Pa, nu = " << result.measured.uniaxial_poisson_ratio;
   result.message = message.str();
   return result;
 }
@@ -263,7 +305,10 @@ CalibrationResult calibrate_voronoi(const SeedParameters& seeds, double sample_s
                    format_number(sample_size) + " x " + format_number(sample_size) + " spacing sample of " +
                    std::to_string(sample.n_particles()) + " particles";
   result = finish(result, target, tolerance);
-  if (!result.success) result.message = "calibration failed: " + result.message;
+  if (!result.success) {
+    result.message = "calibration failed: the final parameters miss the target by more than " +
+                     format_number(100.0 * tolerance) + " % (enlarge packing.calibration.sample_size): " + result.message;
+  }
   return result;
 }
 
@@ -280,7 +325,7 @@ CalibrationResult verify_voronoi(const SeedParameters& seeds, double sample_size
   result = finish(result, target, tolerance);
   if (!result.success) {
     result.message = "calibration failed: the given parameters miss the target by more than " +
-                     format_number(100.0 * tolerance) + " %: " + result.message;
+                     format_number(100.0 * tolerance) + " % (use mode = \"auto\"): " + result.message;
   }
   return result;
 }

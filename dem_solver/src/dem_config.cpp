@@ -44,7 +44,7 @@ CalibrationConfig parse_calibration(std::optional<ConfigTable> table) {
     calibration.shear_ratio = table->number("shear_ratio", Range::closed(0.0, 1.0));
   }
   calibration.tolerance = table->number_or("tolerance", 0.03, Range{0.0, 0.5, false, true});
-  calibration.sample_size = table->number_or("sample_size", 30.0, Range::closed(8.0, 400.0), "spacings");
+  calibration.sample_size = table->number_or("sample_size", 60.0, Range::closed(8.0, 400.0), "spacings");
   table->finish();
   return calibration;
 }
@@ -61,10 +61,17 @@ PackingConfig parse_packing(ConfigTable table) {
       packing.origin = Vec2{origin[0], origin[1]};
     }
   } else {
-    const std::string seeding = table.choice_or("seeding", "perturbed_lattice", {"perturbed_lattice", "poisson_disk"});
+    const std::string seeding =
+        table.choice_or("seeding", "perturbed_lattice", {"perturbed_lattice", "poisson_disk", "given"});
     packing.seeds.process = seeding == "poisson_disk" ? SeedProcess::poisson_disk : SeedProcess::perturbed_lattice;
     packing.seeds.spacing = packing.spacing;
-    if (packing.seeds.process == SeedProcess::perturbed_lattice) {
+    if (seeding == "given") {
+      // Explicit particle centres; the link law is verified on a perturbed-lattice sample of the same spacing.
+      for (ConfigTable& particle : table.table_array("particles", true)) {
+        packing.given_seeds.push_back({particle.number("x", Range::any(), "m"), particle.number("z", Range::any(), "m")});
+        particle.finish();
+      }
+    } else if (packing.seeds.process == SeedProcess::perturbed_lattice) {
       packing.seeds.perturbation = table.number_or("perturbation", 0.25, Range{0.0, 0.5, true, false});
     } else {
       packing.seeds.min_distance = table.number_or("min_distance", 0.85, Range{0.0, 1.0, false, true});

@@ -10,13 +10,51 @@
 
 namespace cosim::dem {
 
+namespace {
+
+/// Largest eigenvalue of the symmetric tridiagonal matrix with diagonal `d` and off-diagonal `e` (e.size() ≥
+/// d.size() − 1), by bisection on the Sturm sequence count (exact to round-off, no library).
+double largest_tridiagonal_eigenvalue(const std::vector<double>& d, const std::vector<double>& e) {
+  const std::size_t n = d.size();
+  if (n == 1 || e.size() + 1 < n) return d[0];
+  double low = d[0], high = d[0];
+  for (std::size_t k = 0; k < n; ++k) {
+    const double radius = (k > 0 ? std::abs(e[k - 1]) : 0.0) + (k + 1 < n ? std::abs(e[k]) : 0.0);
+    low = std::min(low, d[k] - radius);
+    high = std::max(high, d[k] + radius);
+  }
+  // count(x): number of eigenvalues below x.
+  auto count_below = [&](double x) {
+    std::size_t count = 0;
+    double q = 1.0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double off = k > 0 ? e[k - 1] * e[k - 1] : 0.0;
+      q = d[k] - x - (k > 0 ? off / q : 0.0);
+      if (q == 0.0) q = -1e-300;
+      if (q < 0.0) ++count;
+    }
+    return count;
+  };
+  for (int iteration = 0; iteration < 200 && high - low > 1e-15 * std::max(std::abs(low), std::abs(high)); ++iteration) {
+    const double middle = 0.5 * (low + high);
+    if (count_below(middle) == n) {
+      high = middle;
+    } else {
+      low = middle;
+    }
+  }
+  return high;
+}
+
+}  // namespace
+
 DemModel::DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
                    std::optional<PointForceSource> source, std::vector<Receiver> receivers,
                    const std::string& config_file)
     : packing_(std::move(packing)),
       material_(material),
       operator_(packing_, breaking),
-      source_(std::move(source)),
+      source_(source),
       receivers_(std::move(receivers)) {
   const std::size_t n = packing_.n_particles();
   inverse_mass_.resize(n);
@@ -54,41 +92,50 @@ DemModel::DemModel(Packing packing, const Material& material, const BreakingThre
 
 DemTimeStepLimits DemModel::time_step_limits() const {
   DemTimeStepLimits limits;
-  limits.cfl_reference = packing_.min_link_length() / material_.p_wave_speed;
+  limits.cfl_reference = packing_.spacing / material_.p_wave_speed;
   limits.guaranteed = 2.0 / std::sqrt(operator_.gershgorin_bound(inverse_mass_, inverse_inertia_));
-  // Power iteration on the symmetric M^{-1/2} K M^{-1/2} (translations and rotations), from a fixed start.
+  // Largest eigenvalue of the symmetric M^{-1/2} K M^{-1/2} (translations and rotations) by Lanczos from a fixed
+  // start vector (the largest Ritz value converges from below, much faster than power iteration).
   const std::size_t n = packing_.n_particles();
   const bool rot = operator_.has_rotations();
-  std::vector<double> x(2 * n), theta(rot ? n : 0), u(2 * n), th(rot ? n : 0), f(2 * n), m(rot ? n : 0);
+  const std::size_t n_dofs = (rot ? 3 : 2) * n;
+  std::vector<double> scale(n_dofs);
+  for (std::size_t k = 0; k < 2 * n; ++k) scale[k] = std::sqrt(inverse_mass_[k / 2]);
+  for (std::size_t k = 2 * n; k < n_dofs; ++k) scale[k] = std::sqrt(inverse_inertia_[k - 2 * n]);
+  std::vector<double> q(n_dofs), q_previous(n_dofs, 0.0), w(n_dofs), y(n_dofs), f(2 * n), m(rot ? n : 0);
   std::mt19937_64 generator(20260101);
-  auto random = [&]() { return static_cast<double>(generator() >> 11) * 0x1.0p-53 - 0.5; };
-  for (double& v : x) v = random();
-  for (double& v : theta) v = random();
-  LinkOperator op = operator_;  // a copy: apply() only reads the link state without breaking
+  double norm = 0.0;
+  for (double& v : q) {
+    v = static_cast<double>(generator() >> 11) * 0x1.0p-53 - 0.5;
+    norm += v * v;
+  }
+  for (double& v : q) v /= std::sqrt(norm);
+  std::vector<double> alpha, beta;
   double lambda = 0.0;
-  constexpr int kMaxIterations = 2000;
+  constexpr int kMaxIterations = 300;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
-    double norm = 0.0;
-    for (const double v : x) norm += v * v;
-    for (const double v : theta) norm += v * v;
-    norm = std::sqrt(norm);
-    if (!(norm > 0.0)) break;
-    for (std::size_t k = 0; k < 2 * n; ++k) u[k] = x[k] / norm * std::sqrt(inverse_mass_[k / 2]);
-    for (std::size_t k = 0; k < th.size(); ++k) th[k] = theta[k] / norm * std::sqrt(inverse_inertia_[k]);
-    op.apply(u.data(), th.data(), f.data(), m.data(), false);
-    // y = M^{-1/2} K M^{-1/2} x̂;  Rayleigh quotient x̂ᵀ y.
-    double rayleigh = 0.0;
-    for (std::size_t k = 0; k < 2 * n; ++k) {
-      x[k] = -f[k] * std::sqrt(inverse_mass_[k / 2]);
-      rayleigh += x[k] * u[k] / std::sqrt(inverse_mass_[k / 2]);
+    for (std::size_t k = 0; k < n_dofs; ++k) y[k] = q[k] * scale[k];
+    operator_.apply_linear(y.data(), rot ? y.data() + 2 * n : nullptr, f.data(), m.data());
+    double a = 0.0;
+    for (std::size_t k = 0; k < n_dofs; ++k) {
+      w[k] = -(k < 2 * n ? f[k] : m[k - 2 * n]) * scale[k];
+      a += w[k] * q[k];
     }
-    for (std::size_t k = 0; k < th.size(); ++k) {
-      theta[k] = -m[k] * std::sqrt(inverse_inertia_[k]);
-      rayleigh += theta[k] * th[k] / std::sqrt(inverse_inertia_[k]);
+    const double b_previous = beta.empty() ? 0.0 : beta.back();
+    double b = 0.0;
+    for (std::size_t k = 0; k < n_dofs; ++k) {
+      w[k] -= a * q[k] + b_previous * q_previous[k];
+      b += w[k] * w[k];
     }
-    const bool converged = iteration > 20 && std::abs(rayleigh - lambda) < 1e-7 * rayleigh;
-    lambda = rayleigh;
-    if (converged) break;
+    b = std::sqrt(b);
+    alpha.push_back(a);
+    const double ritz = largest_tridiagonal_eigenvalue(alpha, beta);
+    const bool converged = iteration > 10 && std::abs(ritz - lambda) < 1e-10 * ritz;
+    lambda = ritz;
+    if (converged || !(b > 1e-14 * std::abs(a))) break;
+    beta.push_back(b);
+    q_previous.swap(q);
+    for (std::size_t k = 0; k < n_dofs; ++k) q[k] = w[k] / b;
   }
   limits.stability = lambda > 0.0 ? 2.0 / std::sqrt(lambda) : limits.guaranteed;
   return limits;
@@ -131,8 +178,8 @@ void DemModel::set_state(const std::vector<double>& displacement, const std::vec
       rotations_->velocity() = angular_velocity;
     }
   }
-  operator_.apply(integrator_->displacement().data(), rotations_ ? rotations_->displacement().data() : nullptr,
-                  force_.data(), moment_.data(), false);
+  operator_.apply_linear(integrator_->displacement().data(),
+                         rotations_ ? rotations_->displacement().data() : nullptr, force_.data(), moment_.data());
   accelerations_from_forces(time_);
 }
 

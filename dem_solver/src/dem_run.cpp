@@ -36,7 +36,8 @@ Packing build_packing(const DemConfig& config, PackingReport* report) {
       }
       if (!calibration->success) throw Error(calibration->message + " (see docs/DEM.md, Calibration)");
       logger.info("Voronoi link law: " + calibration->message);
-      packing = make_voronoi_packing(region, make_seeds(region, pc.seeds), pc.spacing, config.material, calibration->links);
+      const std::vector<Vec2> seeds = pc.given_seeds.empty() ? make_seeds(region, pc.seeds) : pc.given_seeds;
+      packing = make_voronoi_packing(region, seeds, pc.spacing, config.material, calibration->links);
     }
   } catch (const ConfigError&) {
     throw;
@@ -63,11 +64,11 @@ double choose_time_step(const TimeConfig& time, const DemTimeStepLimits& limits,
   if (dt > allowed) {
     std::ostringstream message;
     message << config_file << ": time step " << format_number(dt) << " s"
-            << (time.time_step ? " (time.dt)" : " (time.courant_number x shortest link / vp)")
+            << (time.time_step ? " (time.dt)" : " (time.courant_number x spacing / vp)")
             << " is above the stable limit " << format_number(allowed)
             << " s (0.98 x 2/sqrt(lambda_max) of the links = " << format_number(limits.stability)
             << " s; Courant number " << format_number(dt / limits.cfl_reference)
-            << " on the shortest link). Use dt <= " << format_number(allowed) << " s or dt = \"auto\".";
+            << " on the spacing). Use dt <= " << format_number(allowed) << " s or dt = \"auto\".";
     throw Error(message.str());
   }
   return dt;
@@ -78,6 +79,7 @@ RunResult run_dem(const DemConfig& config, const RunOptions& options) {
 #ifdef COSIM_HAVE_OPENMP
   if (options.threads > 0) omp_set_num_threads(options.threads);
 #endif
+  flush_denormals_to_zero();
   const auto wall_start = std::chrono::steady_clock::now();
   PackingReport report;
   Packing packing = build_packing(config, &report);
@@ -107,7 +109,7 @@ RunResult run_dem(const DemConfig& config, const RunOptions& options) {
   {
     std::ostringstream out;
     out << "time step: dt = " << format_number(dt) << " s (Courant number "
-        << format_number(dt / result.limits.cfl_reference) << " on the shortest link; stable limit from the links "
+        << format_number(dt / result.limits.cfl_reference) << " on the spacing; stable limit from the links "
         << "2/sqrt(lambda_max) = " << format_number(result.limits.stability) << " s, guaranteed (Gershgorin) "
         << format_number(result.limits.guaranteed) << " s); " << result.n_steps << " steps to t = "
         << format_number(static_cast<double>(result.n_steps) * dt) << " s";

@@ -76,19 +76,19 @@ double polygon_polar_moment(const std::vector<Vec2>& vertices, Vec2 centre) {
 ConvexRegion::ConvexRegion(std::vector<Vec2> vertices) : vertices_(std::move(vertices)) {
   require(vertices_.size() >= 3, "region: a polygon needs at least 3 vertices, got " +
                                      std::to_string(vertices_.size()));
-  double area = polygon_area(vertices_);
-  if (area < 0.0) {
+  double polygon_area_m2 = polygon_area(vertices_);
+  if (polygon_area_m2 < 0.0) {
     std::reverse(vertices_.begin(), vertices_.end());
-    area = -area;
+    polygon_area_m2 = -polygon_area_m2;
   }
-  require(area > 0.0, "region: the polygon has zero area");
+  require(polygon_area_m2 > 0.0, "region: the polygon has zero area");
   const std::size_t n = vertices_.size();
   for (std::size_t k = 0; k < n; ++k) {
     const Vec2 a = vertices_[k];
     const Vec2 b = vertices_[(k + 1) % n];
     const Vec2 c = vertices_[(k + 2) % n];
     const double cross = (b.x - a.x) * (c.z - b.z) - (b.z - a.z) * (c.x - b.x);
-    if (cross < -1e-12 * area) {
+    if (cross < -1e-12 * polygon_area_m2) {
       std::ostringstream message;
       message << "region: the polygon is not convex at vertex " << (k + 1) % n << " (" << format_number(b.x) << ", "
               << format_number(b.z) << ") m; only convex regions are supported (split a non-convex fault zone "

@@ -9,6 +9,11 @@
 
 #include "cosim/common/error.hpp"
 
+#if defined(__SSE__) || defined(__x86_64__)
+#include <xmmintrin.h>
+#define COSIM_HAVE_MXCSR 1
+#endif
+
 namespace cosim::dem {
 
 namespace {
@@ -24,6 +29,16 @@ int max_threads() {
 }
 
 }  // namespace
+
+void flush_denormals_to_zero() {
+#ifdef COSIM_HAVE_MXCSR
+  constexpr unsigned int kFlushToZero = 0x8000;
+  constexpr unsigned int kDenormalsAreZero = 0x0040;
+  _mm_setcsr(_mm_getcsr() | kFlushToZero | kDenormalsAreZero);
+#pragma omp parallel
+  { _mm_setcsr(_mm_getcsr() | kFlushToZero | kDenormalsAreZero); }
+#endif
+}
 
 LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thresholds)
     : n_particles_(packing.n_particles()),
@@ -72,17 +87,17 @@ LinkArrays LinkOperator::view() const {
 void LinkOperator::set_thread_count(int n_threads) { partition(n_threads); }
 
 void LinkOperator::partition(int requested) {
-  const std::size_t n_links = first_.size();
+  const std::size_t link_count = first_.size();
   int n_threads = requested > 0 ? requested : max_threads();
-  n_threads = static_cast<int>(std::clamp<std::size_t>(n_links / kMinLinksPerThread, 1, static_cast<std::size_t>(n_threads)));
+  n_threads = static_cast<int>(std::clamp<std::size_t>(link_count / kMinLinksPerThread, 1, static_cast<std::size_t>(n_threads)));
   for (; n_threads > 1; --n_threads) {
     // Chunks balanced by link count, cut at particle boundaries.
     particle_begin_.assign(static_cast<std::size_t>(n_threads) + 1, 0);
     link_begin_.assign(static_cast<std::size_t>(n_threads) + 1, 0);
     particle_begin_.back() = static_cast<std::int32_t>(n_particles_);
-    link_begin_.back() = n_links;
+    link_begin_.back() = link_count;
     for (int t = 1; t < n_threads; ++t) {
-      const std::int32_t p = first_[n_links * static_cast<std::size_t>(t) / static_cast<std::size_t>(n_threads)];
+      const std::int32_t p = first_[link_count * static_cast<std::size_t>(t) / static_cast<std::size_t>(n_threads)];
       particle_begin_[static_cast<std::size_t>(t)] = p;
       link_begin_[static_cast<std::size_t>(t)] =
           static_cast<std::size_t>(std::lower_bound(first_.begin(), first_.end(), p) - first_.begin());
@@ -103,7 +118,7 @@ void LinkOperator::partition(int requested) {
   if (n_threads <= 1) {
     n_threads = 1;
     particle_begin_ = {0, static_cast<std::int32_t>(n_particles_)};
-    link_begin_ = {0, n_links};
+    link_begin_ = {0, link_count};
     halo_size_ = {0};
   }
   n_threads_ = n_threads;
@@ -118,8 +133,18 @@ void LinkOperator::partition(int requested) {
 
 BreakTally LinkOperator::apply(const double* u, const double* theta, double* force, double* moment,
                                bool check_breaking) {
+  const BreakTally total = accumulate(u, theta, force, moment, check_breaking && thresholds_.enabled());
+  n_broken_ += static_cast<std::size_t>(total.n_broken);
+  return total;
+}
+
+void LinkOperator::apply_linear(const double* u, const double* theta, double* force, double* moment) const {
+  accumulate(u, theta, force, moment, false);
+}
+
+BreakTally LinkOperator::accumulate(const double* u, const double* theta, double* force, double* moment,
+                                    bool breaking) const {
   const LinkArrays links = view();
-  const bool breaking = check_breaking && thresholds_.enabled();
   const bool rotations = has_rotations_;
   const int n_threads = n_threads_;
   auto run_chunk = [&](int t) {
@@ -138,8 +163,13 @@ BreakTally LinkOperator::apply(const double* u, const double* theta, double* for
       tallies_[ut] = breaking ? accumulate_normal_shear<true>(links, l0, l1, u, theta, force, moment, p1, hf.data(), hm.data())
                               : accumulate_normal_shear<false>(links, l0, l1, u, theta, force, moment, p1, hf.data(), hm.data());
     } else {
-      tallies_[ut] = breaking ? accumulate_central<true>(links, l0, l1, u, force, p1, hf.data())
-                              : accumulate_central<false>(links, l0, l1, u, force, p1, hf.data());
+      if (n_threads == 1) {  // every second particle is inside the single block: no halo test
+        tallies_[ut] = breaking ? accumulate_central<true, false>(links, l0, l1, u, force, p1, nullptr)
+                                : accumulate_central<false, false>(links, l0, l1, u, force, p1, nullptr);
+      } else {
+        tallies_[ut] = breaking ? accumulate_central<true, true>(links, l0, l1, u, force, p1, hf.data())
+                                : accumulate_central<false, true>(links, l0, l1, u, force, p1, hf.data());
+      }
     }
   };
   if (n_threads == 1) {
@@ -166,7 +196,6 @@ BreakTally LinkOperator::apply(const double* u, const double* theta, double* for
     total.released_energy += tally.released_energy;
     total.n_broken += tally.n_broken;
   }
-  n_broken_ += static_cast<std::size_t>(total.n_broken);
   return total;
 }
 

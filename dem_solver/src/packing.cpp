@@ -173,8 +173,12 @@ Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2
   packing.law = LinkLaw::central;
   packing.spacing = spacing;
   build_cells_and_links(packing, region, points, links, material.density);
-  // Central springs k = 4μ/√3 on every link (also on the boundary: see docs/DEM.md).
-  packing.normal_stiffness.assign(packing.n_links(), 4.0 * material.mu / kSqrt3);
+  // Central springs k = 4μ·s/l: 4μ/√3 inside (s = a/√3, l = a); a link on the region's boundary has the clipped
+  // section and so the stiffness of the half strip it represents, consistent with the clipped (half) masses of
+  // its particles (the free surface is then exactly the boundary row; docs/DEM.md).
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    packing.normal_stiffness[l] = 4.0 * material.mu * packing.section[l] / packing.length[l];
+  }
   return packing;
 }
 
@@ -244,7 +248,8 @@ std::vector<Vec2> make_seeds(const ConvexRegion& region, const SeedParameters& p
   const double a = parameters.spacing;
   require(a > 0.0, "seeds: the spacing must be > 0");
   std::vector<Vec2> seeds;
-  // Boundary: vertices and evenly spaced points on every edge.
+  // Boundary: the vertices, and evenly spaced points every ≈ a on every edge (a flat, regular boundary row;
+  // moving them along the edge at random was tried and gave no better Lamb misfits, docs/DEM.md).
   const auto& vertices = region.vertices();
   for (std::size_t k = 0; k < vertices.size(); ++k) {
     const Vec2 p = vertices[k];

@@ -1,35 +1,57 @@
 #pragma once
 // Quasi-static tests of a packing and the calibration of the Voronoi link law (docs/DEM.md, "Calibration").
 //
-// Uniaxial-stress test (x): the particles within 0.51 a of the left and right ends of the sample are
-// frictionless grips, u_x = ε (x − x_centre) (the affine value at each grip particle), u_z free except one
-// grip particle; everything else (and every rotation) is free, the top and bottom are free surfaces.
-// Static equilibrium K u = 0 on the free dofs is solved by Jacobi-preconditioned conjugate gradients with the
-// link operator (matrix-free). Then, with H = sample area / L:
-//   σ_xx = (reaction on the right grip) / H,  E' = σ_xx / ε,  ν' = −ε_zz / ε,
-//   ε_zz = (mean u_z of the top boundary − mean u_z of the bottom boundary) / (z_top − z_bottom),
-//   plane strain: ν = ν' / (1 + ν'),  E = E' (1 − ν²).
-// Shear test: u = (γ/2)(z, x) (pure shear) prescribed on every boundary particle, interior free:
-//   μ = 2 U / (A γ²), U the relaxed strain energy (an upper bound under kinematic boundary conditions, exact
-//   for a homogeneous response).
+// Two families of tests, each a static equilibrium K u = 0 on the free dofs solved by Jacobi-preconditioned
+// conjugate gradients with the link operator (matrix-free); rotations are always free.
+//
+// 1. Kinematic tests (the calibration's measure): an affine displacement u = ε·x is prescribed on every
+//    boundary particle (its clipped cell touches the region's boundary), the interior relaxes, and the
+//    relaxed strain energy of the particles of an interior window (at least 4 a inside the sample; each
+//    particle holds half the energy of each of its links), U_W = ½ A_W ε:C:ε with A_W the window particles'
+//    cell areas, gives the effective stiffness tensor (free of the boundary layer's bias):
+//      uniaxial strain ε_xx → C11,  uniaxial strain ε_zz → C22,  ε_xx = ε_zz → C12,  pure shear ε_xz → C66.
+//    Isotropic fit: μ = C66, λ + 2μ = (C11 + C22)/2 (the two wave moduli, vs² = μ/ρ and vp² = (λ+2μ)/ρ, are
+//    matched), then ν = λ / (2(λ + μ)) and E = 2μ(1 + ν) (plane strain).
+// 2. Uniaxial-stress test along x (a cross-check with free surfaces): the particles within 0.51 a of the left
+//    and right ends are frictionless grips, u_x = ε (x − x_centre), u_z free except one grip particle, top and
+//    bottom free. With H = area / L: σ_xx = reaction / H, E' = σ_xx / ε, ν' = −ε_zz / ε (ε_zz from the mean
+//    u_z of the top and bottom boundary particles), ν = ν' / (1 + ν'), E = E' (1 − ν²).
+// For the triangular lattice both are exact (homogeneous response). For a random packing they differ by
+// boundary layers of O(a / sample size) and by the packing's slight anisotropy (docs/DEM.md).
 
 #include <string>
 
+#include <cstdint>
+#include <vector>
+
 #include "cosim/common/material.hpp"
+#include "cosim/dem/link_operator.hpp"
 #include "cosim/dem/packing.hpp"
 
 namespace cosim::dem {
 
-struct ElasticMeasurement {
-  double young_modulus = 0.0;         ///< E (plane strain), Pa
-  double poisson_ratio = 0.0;         ///< ν
-  double shear_modulus = 0.0;         ///< μ from the shear test, Pa
-  double plane_strain_modulus = 0.0;  ///< E' = E / (1 − ν²), Pa
-  double lateral_ratio = 0.0;         ///< ν' = ν / (1 − ν)
-  int iterations = 0;                 ///< conjugate-gradient iterations, both tests
+struct QuasiStaticSolve {
+  int iterations = 0;
 };
 
-/// Measures E, ν (uniaxial-stress test along x) and μ (pure-shear test) of `packing` at strain `strain`.
+/// Static equilibrium K x = 0 on the free dofs (prescribed[d] == 0), x given on the others. dofs: 2 translations
+/// per particle, then (normal–shear law) one rotation per particle. `x` holds the prescribed values and the
+/// initial guess on entry, the solution on return. Jacobi-preconditioned conjugate gradients to a residual of
+/// 1e-11 of that of the prescribed values alone; dofs no link acts on are held at their given value. Links do
+/// not break here (call op.apply(..., true) on the solution to check). Throws cosim::Error on non-convergence.
+QuasiStaticSolve solve_quasi_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed);
+
+struct ElasticMeasurement {
+  double young_modulus = 0.0;   ///< E (plane strain) of the isotropic fit of the kinematic tests, Pa
+  double poisson_ratio = 0.0;   ///< ν of the same fit
+  double shear_modulus = 0.0;   ///< μ = C66, Pa
+  double c11 = 0.0, c22 = 0.0, c12 = 0.0, c66 = 0.0;  ///< effective stiffness (kinematic tests), Pa
+  double uniaxial_young_modulus = 0.0;  ///< E from the uniaxial-stress test, Pa
+  double uniaxial_poisson_ratio = 0.0;  ///< ν from the uniaxial-stress test
+  int iterations = 0;                   ///< conjugate-gradient iterations, all tests
+};
+
+/// Runs the kinematic and the uniaxial-stress tests on `packing` at strain `strain`.
 /// Throws cosim::Error if conjugate gradients do not converge.
 ElasticMeasurement measure_elastic_constants(const Packing& packing, double strain = 1e-5);
 

@@ -5,7 +5,7 @@
 //   type = "triangular_lattice"     # or "voronoi"
 //   spacing = 5.0                   # a, m
 //   origin = [0.0, 0.0]             # lattice: a particle sits here (default: the region's top-left corner)
-//   seeding = "perturbed_lattice"   # voronoi: or "poisson_disk"
+//   seeding = "perturbed_lattice"   # voronoi: or "poisson_disk", or "given" with [[packing.particles]] x, z (m)
 //   perturbation = 0.25             # voronoi, perturbed lattice: displacement radius / a, [0, 0.5)
 //   min_distance = 0.85             # voronoi, Poisson disk: minimum distance / a, (0, 1]
 //   seed = 2026                     # voronoi: random seed (same seed, same packing)
@@ -21,7 +21,7 @@
 //   normal_modulus_factor = 1.0     # given: c_n = factor · 4μ
 //   shear_ratio = 0.1               # given: α = ks / kn
 //   tolerance = 0.03                # relative tolerance on E and ν
-//   sample_size = 30.0              # side of the square calibration sample, in spacings
+//   sample_size = 60.0              # side of the square calibration sample, in spacings (8..400)
 //
 //   [breaking]                      # optional; without it links never break
 //   normal_strain = 1.0e-3          # critical tensile strain δn / l, > 0
@@ -54,7 +54,7 @@ struct CalibrationConfig {
   double normal_modulus_factor = 1.0;  ///< given: c_n / (4μ)
   double shear_ratio = 0.0;            ///< given: α = ks / kn
   double tolerance = 0.03;             ///< relative, on E and on ν
-  double sample_size = 30.0;           ///< calibration sample side, in spacings
+  double sample_size = 60.0;           ///< calibration sample side, in spacings
 };
 
 struct PackingConfig {
@@ -63,6 +63,7 @@ struct PackingConfig {
   std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m
   std::optional<Vec2> origin;      ///< lattice: a particle position
   SeedParameters seeds;            ///< voronoi
+  std::vector<Vec2> given_seeds;   ///< voronoi, seeding = "given": the particle centres, m
   CalibrationConfig calibration;   ///< voronoi
 };
 

@@ -42,7 +42,7 @@ struct DemEnergy {
 
 /// Time-step limits, seconds.
 struct DemTimeStepLimits {
-  double cfl_reference = 0.0;  ///< shortest link / vp (the step at Courant number 1)
+  double cfl_reference = 0.0;  ///< nominal spacing a / vp (the step at Courant number 1)
   double stability = 0.0;      ///< 2 / sqrt(λ_max(M⁻¹K)), λ_max by power iteration from the links
   double guaranteed = 0.0;     ///< 2 / sqrt(Gershgorin bound of λ_max): always stable below this
 };
@@ -94,6 +94,9 @@ class DemModel {
   [[nodiscard]] const Packing& packing() const { return packing_; }
   [[nodiscard]] const LinkOperator& link_operator() const { return operator_; }
   [[nodiscard]] const CentralDifference& integrator() const { return *integrator_; }
+  /// The translational acceleration after compute_free_acceleration() (2 per particle): a coupler subtracts
+  /// M⁻¹ C2ᵀ Λ here before correct().
+  std::vector<double>& acceleration() { return integrator_->acceleration(); }
   [[nodiscard]] const CentralDifference* rotation_integrator() const { return rotations_.get(); }
   [[nodiscard]] const std::vector<double>& inverse_mass() const { return inverse_mass_; }
   [[nodiscard]] const std::vector<double>& internal_force() const { return force_; }

@@ -45,17 +45,25 @@ struct BreakTally {
   std::int64_t n_broken = 0;
 };
 
+#if defined(__GNUC__) || defined(__clang__)
+#define COSIM_RESTRICT __restrict__
+#else
+#define COSIM_RESTRICT
+#endif
+
 /// Central springs: adds the internal forces of links [begin, end) to `force` (2 per particle, interleaved)
-/// or, for second particles ≥ own_end, to `halo`. With kBreakable, checks δn against the critical elongation.
-template <bool kBreakable>
-inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
-                                     double* force, std::int32_t own_end, double* halo) {
+/// or, for second particles ≥ own_end, to `halo` (kHalo; without it every second particle must be < own_end).
+/// With kBreakable, checks δn against the critical elongation.
+template <bool kBreakable, bool kHalo>
+inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin, std::size_t end,
+                                     const double* COSIM_RESTRICT u, double* COSIM_RESTRICT force,
+                                     std::int32_t own_end, double* COSIM_RESTRICT halo) {
   BreakTally tally;
-  const std::int32_t* first = links.first;
-  const std::int32_t* second = links.second;
-  const double* nx = links.nx;
-  const double* nz = links.nz;
-  double* kn = links.kn;
+  const std::int32_t* COSIM_RESTRICT first = links.first;
+  const std::int32_t* COSIM_RESTRICT second = links.second;
+  const double* COSIM_RESTRICT nx = links.nx;
+  const double* COSIM_RESTRICT nz = links.nz;
+  double* COSIM_RESTRICT kn = links.kn;
   for (std::size_t l = begin; l < end; ++l) {
     const std::int32_t i = first[l];
     const std::int32_t j = second[l];
@@ -74,10 +82,15 @@ inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin,
     const double fz = f * nz[l];
     force[2 * i] += fx;
     force[2 * i + 1] += fz;
-    double* target = j < own_end ? force + 2 * static_cast<std::ptrdiff_t>(j)
-                                 : halo + 2 * static_cast<std::ptrdiff_t>(j - own_end);
-    target[0] -= fx;
-    target[1] -= fz;
+    if constexpr (kHalo) {
+      double* target = j < own_end ? force + 2 * static_cast<std::ptrdiff_t>(j)
+                                   : halo + 2 * static_cast<std::ptrdiff_t>(j - own_end);
+      target[0] -= fx;
+      target[1] -= fz;
+    } else {
+      force[2 * j] -= fx;
+      force[2 * j + 1] -= fz;
+    }
   }
   return tally;
 }

@@ -25,6 +25,12 @@ struct BreakingThresholds {
   }
 };
 
+/// Sets flush-to-zero and denormals-are-zero (x86 MXCSR) on the calling thread and on every OpenMP thread.
+/// Ahead of a wavefront, explicit schemes leave displacements decaying to ~1e-308: subnormal arithmetic is
+/// 10-100x slower and made a Lamb run 5x slower. Values below 2.2e-308 become 0, far below any physical signal.
+/// Called by the drivers (run_dem, dem_bench); a no-op on other architectures.
+void flush_denormals_to_zero();
+
 class LinkOperator {
  public:
   LinkOperator(const Packing& packing, const BreakingThresholds& thresholds);
@@ -37,6 +43,8 @@ class LinkOperator {
   /// `check_breaking`, links past their threshold break first (see link_kernels.hpp). `theta`/`moment` are
   /// ignored for the central law.
   BreakTally apply(const double* u, const double* theta, double* force, double* moment, bool check_breaking);
+  /// The same without breaking (the links are not modified): force = −K u, moment.
+  void apply_linear(const double* u, const double* theta, double* force, double* moment) const;
 
   /// ½ Σ kn δn² + ks δs², J/m.
   [[nodiscard]] double strain_energy(const double* u, const double* theta) const;
@@ -64,6 +72,7 @@ class LinkOperator {
  private:
   [[nodiscard]] LinkArrays view() const;
   void partition(int n_threads);
+  BreakTally accumulate(const double* u, const double* theta, double* force, double* moment, bool breaking) const;
 
   std::size_t n_particles_ = 0;
   bool has_rotations_ = false;
@@ -78,8 +87,8 @@ class LinkOperator {
   std::vector<std::int32_t> particle_begin_;  ///< n_threads + 1 block boundaries
   std::vector<std::size_t> link_begin_;       ///< n_threads + 1 chunk boundaries
   std::vector<std::int32_t> halo_size_;       ///< particles past the block touched by each chunk
-  std::vector<std::vector<double>> halo_force_, halo_moment_;
-  std::vector<BreakTally> tallies_;
+  mutable std::vector<std::vector<double>> halo_force_, halo_moment_;  // scratch of accumulate()
+  mutable std::vector<BreakTally> tallies_;
 };
 
 }  // namespace cosim::dem

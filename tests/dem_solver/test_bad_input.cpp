@@ -1,0 +1,175 @@
+// Bad input for the DEM: each gives a clear message naming what is wrong, and the executable exits non-zero.
+#include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+namespace {
+
+const std::string kMaterial = R"(
+[material]
+density = 2200.0
+young_modulus = 18.8e9
+poisson_ratio = 0.25
+)";
+
+const std::string kLattice = R"(
+[packing]
+type = "triangular_lattice"
+spacing = 5.0
+[packing.region]
+type = "rectangle"
+xmin = 0.0
+xmax = 100.0
+zmin = -50.0
+zmax = 0.0
+)";
+
+const std::string kTime = R"(
+[time]
+duration = 0.01
+)";
+
+struct ExecResult {
+  int exit_code = 0;
+  std::string output;
+};
+
+std::string binary_dir() { return std::string(COSIM_BINARY_DIR); }
+
+// Runs build/bin/dem_solver on a configuration written to a file, capturing stderr.
+ExecResult run_dem_solver(const std::string& text, const std::string& name) {
+  const std::string dir = binary_dir() + "/test_dem_bad_input";
+  std::system(("mkdir -p " + dir).c_str());
+  const std::string file = dir + "/" + name + ".toml";
+  std::ofstream(file) << text;
+  const std::string log = dir + "/" + name + ".log";
+  const std::string command = binary_dir() + "/bin/dem_solver " + file + " --output " + dir + "/out_" + name +
+                              " --quiet 2> " + log;
+  const int status = std::system(command.c_str());
+  ExecResult result;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  result.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  std::printf("[%s] exit %d: %s", name.c_str(), result.exit_code, result.output.c_str());
+  return result;
+}
+
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+}  // namespace
+
+TEST_CASE("dem_solver: overlapping particles", "[integration][dem][bad_input]") {
+  const std::string packing = R"(
+[packing]
+type = "voronoi"
+spacing = 5.0
+seeding = "given"
+[[packing.particles]]
+x = 0.0
+z = 0.0
+[[packing.particles]]
+x = 10.0
+z = 0.0
+[[packing.particles]]
+x = 5.0
+z = -8.0
+[[packing.particles]]
+x = 5.0
+z = -8.000001
+[packing.region]
+type = "rectangle"
+xmin = 0.0
+xmax = 10.0
+zmin = -10.0
+zmax = 0.0
+[packing.calibration]
+mode = "given"
+normal_modulus_factor = 1.0
+shear_ratio = 0.1
+tolerance = 0.1
+sample_size = 16.0
+)";
+  const ExecResult r = run_dem_solver(kMaterial + packing + kTime + "dt = \"auto\"\n", "overlap");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "overlapping particles: particles at (x, z) = (5, -8) m and (5, -8.000001) m are 9.99"));
+}
+
+TEST_CASE("dem_solver: a region with no particles", "[integration][dem][bad_input]") {
+  std::string packing = kLattice;
+  packing.replace(packing.find("xmax = 100.0"), 12, "xmax = 2.0");
+  packing.replace(packing.find("zmin = -50.0"), 12, "zmin = -2.0");
+  packing.replace(packing.find("spacing = 5.0"), 13, "spacing = 5.0\norigin = [1.0, -1.0]");
+  const ExecResult r = run_dem_solver(kMaterial + packing + kTime + "dt = \"auto\"\n", "empty_region");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "holds 1 particle(s) at spacing 5 m: a packing needs at least 3"));
+}
+
+TEST_CASE("dem_solver: a packing whose calibration failed", "[integration][dem][bad_input]") {
+  std::string material = kMaterial;
+  material.replace(material.find("poisson_ratio = 0.25"), 20, "poisson_ratio = 0.4");
+  std::string packing = kLattice;
+  packing.replace(packing.find("\"triangular_lattice\""), 20, "\"voronoi\"");
+  packing += "[packing.calibration]\nsample_size = 16.0\n";
+  const ExecResult r = run_dem_solver(material + packing + kTime + "dt = \"auto\"\n", "calibration_failed");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "calibration failed: the target Poisson ratio 0.4 is outside the range this link law reaches"));
+}
+
+TEST_CASE("dem_solver: given link parameters that miss the target", "[integration][dem][bad_input]") {
+  std::string packing = kLattice;
+  packing.replace(packing.find("\"triangular_lattice\""), 20, "\"voronoi\"");
+  packing += "[packing.calibration]\nmode = \"given\"\nnormal_modulus_factor = 1.3\nshear_ratio = 0.1\nsample_size = 16.0\n";
+  const ExecResult r = run_dem_solver(kMaterial + packing + kTime + "dt = \"auto\"\n", "calibration_missed");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "calibration failed: the given parameters miss the target by more than 3 %"));
+}
+
+TEST_CASE("dem_solver: a critical strain <= 0", "[integration][dem][bad_input]") {
+  for (const char* value : {"0.0", "-1e-3"}) {
+    const ExecResult r = run_dem_solver(kMaterial + kLattice + "[breaking]\nnormal_strain = " + value + "\n" + kTime +
+                                            "dt = \"auto\"\n",
+                                        "critical_strain");
+    CHECK(r.exit_code == 1);
+    CHECK(contains(r.output, "critical_strain.toml:17:"));
+    CHECK(contains(r.output, "key 'breaking.normal_strain' = " + std::string(value[0] == '0' ? "0" : "-0.001") +
+                                 ": out of range: expected a number > 0"));
+  }
+}
+
+TEST_CASE("dem_solver: dt above the stable limit", "[integration][dem][bad_input]") {
+  const ExecResult r = run_dem_solver(kMaterial + kLattice + kTime + "dt = 5e-3\n", "dt_unstable");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "time step 0.005 s (time.dt) is above the stable limit"));
+  CHECK(contains(r.output, "Use dt <= "));
+}
+
+TEST_CASE("dem_solver: unknown key and receiver outside the packing", "[integration][dem][bad_input]") {
+  const ExecResult typo = run_dem_solver(kMaterial + kLattice + "spacingg = 3.0\n" + kTime + "dt = \"auto\"\n", "unknown_key");
+  CHECK(typo.exit_code == 1);
+  CHECK(contains(typo.output, "unknown key 'packing.region.spacingg'"));
+  const ExecResult far = run_dem_solver(
+      kMaterial + kLattice + kTime + "dt = \"auto\"\n[[receivers]]\nname = \"far\"\nx = 500.0\nz = 0.0\n", "receiver_outside");
+  CHECK(far.exit_code == 1);
+  CHECK(contains(far.output, "receiver 'far' at (x, z) = (500, 0) m is outside the packing"));
+}
+
+TEST_CASE("dem_solver --help documents every option", "[integration][dem][bad_input]") {
+  for (const char* program : {"dem_solver", "dem_calibrate"}) {
+    const std::string command = binary_dir() + "/bin/" + program + " --help 2>&1";
+    FILE* pipe = popen(command.c_str(), "r");
+    REQUIRE(pipe != nullptr);
+    std::string output;
+    char buffer[512];
+    while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) output += buffer;
+    CHECK(pclose(pipe) == 0);
+    CHECK(contains(output, "CONFIG"));
+    if (std::string(program) == "dem_solver") {
+      for (const char* option : {"--output", "--threads", "--check", "--quiet"}) CHECK(contains(output, option));
+    }
+  }
+}

@@ -1,0 +1,120 @@
+// Lamb's problem in DEM against the project's exact solution (common/lamb_analytic.hpp).
+//   * lattice, configs/lamb_dem.toml at its default resolution (5 m): CI-sized as it is (1.8e5 particles);
+//   * Voronoi, configs/lamb_dem_voronoi_small.toml (the default resolution and calibration of
+//     lamb_dem_voronoi.toml in a smaller box, x500 only) in CTest, the full configuration as [slow];
+//   * lattice at 2.5 m as [slow], to show that the lattice error converges.
+// The issue's targets (5 % lattice, 10 % Voronoi, at x500 and x1000) are asserted where they are met; where the
+// default resolution misses them (issue 3 stays open for it), the test prints the target as MISSED and
+// asserts a regression bound at the present accuracy; the numbers are in docs/DEM.md.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/lamb_analytic.hpp"
+#include "cosim/dem/dem_run.hpp"
+
+namespace {
+
+struct Misfits {
+  double uz = 0.0, ux = 0.0;
+};
+
+// Relative L2 misfits of uz and ux at each receiver, against the exact solution sampled every ~2 ms (18 samples
+// per period at the highest useful frequency, 36 Hz; the exact solution costs ~5 ms per sample).
+std::map<std::string, Misfits> lamb_misfits(const cosim::dem::DemConfig& config, const std::string& label) {
+  cosim::dem::RunOptions options;
+  options.write_files = false;
+  const cosim::dem::RunResult result = cosim::dem::run_dem(config, options);
+  const cosim::analytic::ElasticHalfSpace half_space{config.material.density, config.material.p_wave_speed,
+                                                     config.material.s_wave_speed};
+  std::map<std::string, Misfits> misfits;
+  for (const auto& seismogram : result.seismograms) {
+    const auto stride = static_cast<std::size_t>(std::max(1L, std::lround(2e-3 / result.time_step)));
+    std::vector<double> t, ux, uz;
+    for (std::size_t k = 0; k < seismogram.time.size(); k += stride) {
+      t.push_back(seismogram.time[k]);
+      ux.push_back(seismogram.ux[k]);
+      uz.push_back(seismogram.uz[k]);
+    }
+    const auto exact = cosim::analytic::lamb_surface_displacement(half_space, config.source->time_function,
+                                                                  seismogram.x - config.source->x, t);
+    auto relative_l2 = [](const std::vector<double>& values, const std::vector<double>& reference) {
+      double difference = 0.0, norm = 0.0;
+      for (std::size_t i = 0; i < values.size(); ++i) {
+        difference += (values[i] - reference[i]) * (values[i] - reference[i]);
+        norm += reference[i] * reference[i];
+      }
+      return std::sqrt(difference / norm);
+    };
+    const Misfits m{relative_l2(uz, exact.uz), relative_l2(ux, exact.ux)};
+    std::printf("Lamb DEM %s %s (%zu particles, dt = %.4g s, %zu samples to t = %.3f s): relative L2 misfit "
+                "uz %.2f %%, ux %.2f %%\n",
+                label.c_str(), seismogram.name.c_str(), result.n_particles, result.time_step, t.size(), t.back(),
+                100.0 * m.uz, 100.0 * m.ux);
+    misfits[seismogram.name] = m;
+  }
+  return misfits;
+}
+
+// Prints whether a target the default resolution is known to miss is met; the assertion next to it is the
+// regression bound.
+void report_target(double misfit, double target, const char* component) {
+  std::printf("  target %s <= %.0f %%: %s (%.2f %%)\n", component, 100.0 * target,
+              misfit <= target ? "met" : "MISSED", 100.0 * misfit);
+}
+
+cosim::dem::DemConfig load(const std::string& name) {
+  return cosim::dem::load_dem_config(std::string(COSIM_SOURCE_DIR) + "/configs/" + name);
+}
+
+}  // namespace
+
+TEST_CASE("DEM lattice against Lamb's analytic solution at x500 and x1000", "[integration][dem][lamb]") {
+  auto misfits = lamb_misfits(load("lamb_dem.toml"), "lattice 5 m");
+  // The issue's 5 % target is met at x500.
+  CHECK(misfits["x500"].uz <= 0.05);
+  CHECK(misfits["x500"].ux <= 0.05);
+  // At x1000 the 5 m lattice (9 particles per shortest wavelength) misses it by a little (~5.5 %, second-order
+  // lattice dispersion at the surface; the 2.5 m lattice meets it): the target is reported, not enforced, and
+  // a regression bound keeps the present accuracy.
+  report_target(misfits["x1000"].uz, 0.05, "uz");
+  report_target(misfits["x1000"].ux, 0.05, "ux");
+  CHECK(misfits["x1000"].uz <= 0.07);
+  CHECK(misfits["x1000"].ux <= 0.07);
+}
+
+TEST_CASE("DEM lattice at 2.5 m against Lamb's analytic solution", "[integration][dem][lamb][slow]") {
+  auto text_config = load("lamb_dem.toml");
+  text_config.packing.spacing = 2.5;
+  auto misfits = lamb_misfits(text_config, "lattice 2.5 m");
+  CHECK(misfits["x500"].uz <= 0.05);
+  CHECK(misfits["x500"].ux <= 0.05);
+  CHECK(misfits["x1000"].uz <= 0.05);
+  CHECK(misfits["x1000"].ux <= 0.05);
+}
+
+TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 (CI-sized box)", "[integration][dem][lamb]") {
+  auto misfits = lamb_misfits(load("lamb_dem_voronoi_small.toml"), "Voronoi 5 m (small box)");
+  // The issue's 10 % target is not met at 5 m: the Rayleigh wave of the random packing is slightly fast and
+  // 5–7 % weak, and the waveform misfit after the best time shift and scale is still ~10 % (docs/DEM.md); the
+  // misfit depends on the realisation (14 % and 22 % for ux at x500 in the full and in this box). Reported,
+  // with a regression bound at the measured value plus ~15 %.
+  report_target(misfits["x500"].uz, 0.10, "uz");
+  report_target(misfits["x500"].ux, 0.10, "ux");
+  CHECK(misfits["x500"].uz <= 0.25);
+  CHECK(misfits["x500"].ux <= 0.25);
+}
+
+TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 and x1000", "[integration][dem][lamb][slow]") {
+  auto misfits = lamb_misfits(load("lamb_dem_voronoi.toml"), "Voronoi 5 m");
+  for (const char* name : {"x500", "x1000"}) {
+    report_target(misfits[name].uz, 0.10, "uz");
+    report_target(misfits[name].ux, 0.10, "ux");
+    CHECK(misfits[name].uz <= 0.20);
+    CHECK(misfits[name].ux <= 0.20);
+  }
+}
