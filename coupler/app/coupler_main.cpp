@@ -14,6 +14,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 
 #include "cosim/common/config.hpp"
@@ -36,6 +37,14 @@ std::string substitute(std::string text, const std::map<std::string, std::string
   return text;
 }
 
+// The directory of this executable ({bin} in participant command lines): the project's other executables
+// are built beside it.
+std::string executable_directory() {
+  std::error_code error;
+  const auto self = std::filesystem::read_symlink("/proc/self/exe", error);
+  return error ? std::string(".") : self.parent_path().string();
+}
+
 int run(const std::string& config_file, const std::string& output_directory) {
   const cosim::Logger logger("coupler");
   const auto document = cosim::ConfigDocument::parse_file(config_file);
@@ -56,7 +65,8 @@ int run(const std::string& config_file, const std::string& output_directory) {
 
   cosim::coupler::ProcessGroup processes;
   for (const auto& participant : coupling.participants) {
-    const std::string command = substitute(participant.command, {{"config", config_file},
+    const std::string command = substitute(participant.command, {{"bin", executable_directory()},
+                                                                 {"config", config_file},
                                                                  {"url", endpoint->address()},
                                                                  {"output", output_directory},
                                                                  {"name", participant.name}});

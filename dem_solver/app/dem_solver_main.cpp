@@ -37,12 +37,25 @@ int run(int argc, char** argv) {
   app.add_flag("--check", check_only,
                "parse the configuration, build the packing, print the time step and stop (no time stepping)");
   app.add_flag("-q,--quiet", quiet, "print warnings and errors only");
+  std::string participant;
+  std::string connect;
+  app.add_option("--participant", participant,
+                 "run as this participant of a coupled configuration (reads its section [NAME] and [coupling]; "
+                 "normally started by `coupler run`)");
+  app.add_option("--connect", connect, "coupler URL (ipc://..., tcp://HOST:PORT) for --participant")
+      ->needs("--participant");
   CLI11_PARSE(app, argc, argv);
   if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
 
   try {
-    const cosim::dem::DemConfig config = cosim::dem::load_dem_config(config_file);
     cosim::dem::RunOptions options;
+    if (!participant.empty()) {
+      options.output_directory = output_directory;
+      options.threads = threads;
+      cosim::dem::run_dem_participant(config_file, participant, connect, options);
+      return 0;
+    }
+    const cosim::dem::DemConfig config = cosim::dem::load_dem_config(config_file);
     options.output_directory = output_directory;
     options.threads = threads;
     options.check_only = check_only;

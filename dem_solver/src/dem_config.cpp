@@ -104,8 +104,9 @@ SnapshotConfig parse_snapshots(std::optional<ConfigTable> table) {
 
 }  // namespace
 
-DemConfig parse_dem_config(const ConfigDocument& document) {
-  ConfigTable root = document.root();
+namespace {
+
+DemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool standalone) {
   DemConfig config;
   config.source_file = document.file();
   config.text = document.text();
@@ -114,10 +115,26 @@ DemConfig parse_dem_config(const ConfigDocument& document) {
   config.breaking = parse_breaking(root.optional_table("breaking"), config.packing.type);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
-  config.time = parse_time(root.table("time"));
+  if (standalone) config.time = parse_time(root.table("time"));
   config.output = parse_output(root.optional_table("output"));
   config.snapshots = parse_snapshots(root.optional_table("snapshots"));
   root.finish();
+  return config;
+}
+
+}  // namespace
+
+DemConfig parse_dem_config(const ConfigDocument& document) {
+  ConfigTable root = document.root();
+  return parse_tables(root, document, true);
+}
+
+DemConfig parse_dem_section(const ConfigDocument& document, const std::string& section) {
+  ConfigTable root = document.root();
+  ConfigTable table = root.table(section);
+  DemConfig config = parse_tables(table, document, false);
+  ConfigTable coupling = root.table("coupling");  // the coupler owns the clock
+  config.time.duration = coupling.number("duration", Range::positive(), "s");
   return config;
 }
 

@@ -45,7 +45,7 @@ void SemParticipant::record_receivers() {
 
 std::map<std::string, double> SemParticipant::energies() const {
   const SemEnergy e = model_.energy();
-  max_source_work_ = std::max(max_source_work_, std::abs(e.source_work));
+  max_source_work_ = std::max({max_source_work_, std::abs(e.source_work), std::abs(model_.multiplier_work())});
   return {{"kinetic", e.kinetic},
           {"strain", e.strain},
           {"absorbed", e.absorbed},
@@ -54,11 +54,12 @@ std::map<std::string, double> SemParticipant::energies() const {
 }
 
 void SemParticipant::check_state() const {
-  // The interface forces can put energy into the SEM (what the DEM's source sends across): bound by the
-  // work done on the SEM by the source and the multipliers.
+  // The interface forces can put energy into the SEM (what the DEM's source sends across): bound by 10x the
+  // work done on the SEM by the source and the multipliers so far. The 1e-30 J/m floor keeps round-off-level
+  // noise before any signal arrives from stopping the run.
   const SemEnergy e = model_.energy();
-  const double bound = 10.0 * (max_source_work_ + std::abs(model_.multiplier_work())) + 1e-300;
-  model_.check_state(std::max(bound, 10.0 * std::abs(e.source_work) + 1e-300));
+  max_source_work_ = std::max({max_source_work_, std::abs(e.source_work), std::abs(model_.multiplier_work())});
+  model_.check_state(10.0 * max_source_work_ + 1e-30);
 }
 
 }  // namespace cosim::sem

@@ -27,7 +27,7 @@ std::string read_file(const std::string& path) {
 }
 
 RunOutcome coupler_run(const std::string& name, const std::string& masses_extra) {
-  const std::string bin = std::string(COSIM_BINARY_DIR) + "/bin/";
+  const std::string bin = std::string(COSIM_BINARY_DIR) + "/bin/";  // participants: {bin} = the coupler's own
   RunOutcome outcome;
   outcome.directory = std::string(COSIM_BINARY_DIR) + "/test_coupler_run/" + name;
   std::system(("rm -rf " + outcome.directory + " && mkdir -p " + outcome.directory).c_str());
@@ -37,8 +37,6 @@ RunOutcome coupler_run(const std::string& name, const std::string& masses_extra)
       text.replace(at, from.size(), to);
     }
   };
-  replace("@SEM_SOLVER@", bin + "sem_solver");
-  replace("@POINT_MASSES@", bin + "point_masses_participant");
   replace("@MASSES_EXTRA@", masses_extra);
   const std::string config = outcome.directory + "/" + name + ".toml";
   std::ofstream(config) << text;

@@ -13,13 +13,14 @@
 //   [coupling.overlap]        # the DEM patch and its bridging band (cosim::PartitionOfUnity)
 //   xmin = 300.0  xmax = 900.0  zmin = -400.0  zmax = 0.0   # m
 //   width = 60.0              # m
-//   profile = "linear_ramp"   # or "constant"
-//   minimum = 0.05            # α_min of the ramp; or value = 0.5 for "constant"
+//   profile = "constant"      # or "linear_ramp" (see docs/COUPLING.md: the ramp reflects)
+//   value = 0.5               # α1 in the band; for the ramp: minimum = 0.05 (α_min)
 //   top_on_free_surface = true
 //
-//   [coupling.participants]   # name = command line; {config}, {url}, {output}, {name} are substituted
-//   sem = "build/bin/sem_solver {config} --participant {name} --connect {url} --output {output}/{name}"
-//   dem = "build/bin/dem_solver {config} --participant {name} --connect {url} --output {output}/{name}"
+//   [coupling.participants]   # name = command line; {bin} (the coupler's own directory), {config}, {url},
+//                             # {output} and {name} are substituted
+//   sem = "{bin}/sem_solver {config} --participant {name} --connect {url} --output {output}/{name}"
+//   dem = "{bin}/dem_solver {config} --participant {name} --connect {url} --output {output}/{name}"
 //   point_owner = "dem"       # the participant whose particles carry the multipliers
 //
 // Each participant's own configuration is the table named after it ([sem], [dem]).

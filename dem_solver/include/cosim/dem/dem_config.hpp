@@ -87,5 +87,8 @@ struct DemConfig {
 /// Parses and validates a whole DEM configuration; unknown tables or keys are errors.
 DemConfig parse_dem_config(const ConfigDocument& document);
 DemConfig load_dem_config(const std::string& file);
+/// The DEM's section `[section]` of a coupled configuration (common/coupling_config.hpp): the same tables as a
+/// standalone file except [time], which belongs to the coupler.
+DemConfig parse_dem_section(const ConfigDocument& document, const std::string& section);
 
 }  // namespace cosim::dem

@@ -48,4 +48,10 @@ double choose_time_step(const TimeConfig& time, const DemTimeStepLimits& limits,
 
 RunResult run_dem(const DemConfig& config, const RunOptions& options);
 
+/// Runs the DEM as participant `name` of the coupled configuration `config_file` (its section [name] and
+/// [coupling]), connected to the coupler at `url` ("" means [coupling].url). Writes the seismograms to
+/// options.output_directory. Throws on any error (after telling the coupler).
+void run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
+                         const RunOptions& options);
+
 }  // namespace cosim::dem

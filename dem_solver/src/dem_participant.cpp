@@ -1,0 +1,183 @@
+#include "cosim/dem/dem_participant.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "cosim/common/config.hpp"
+#include "cosim/common/coupling_config.hpp"
+#include "cosim/common/log.hpp"
+#include "cosim/common/transport.hpp"
+#include "cosim/dem/dem_run.hpp"
+#include "cosim/dem/dem_participant.hpp"
+
+namespace cosim::dem {
+
+DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap) : config_(config) {
+  overlap.validate();
+  Packing packing = build_packing(config);
+  // α2 on every particle and link: 1 in the DEM-only region, the ramp's complement in the band.
+  // A particle on Γ2 may compute a depth of −1e-13: it takes the band's edge value, never 0.
+  const double edge_value = overlap.profile == WeightProfile::constant ? 1.0 - overlap.constant_value : overlap.minimum;
+  apply_energy_weight(packing, [overlap, edge_value](double x, double z) {
+    return overlap.depth_in_patch(x, z) < 0.0 ? edge_value : overlap.discrete_weight(x, z);
+  });
+  // Multipliers: particles within half a spacing of Γ2 (the patch's edge facing the SEM) or of Γ1 (the
+  // hole's edge) on the SEM's side of Γ1.
+  const double half = 0.5 * packing.spacing;
+  const double tolerance = 1e-9 * packing.spacing;
+  for (std::size_t i = 0; i < packing.x.size(); ++i) {
+    const double depth = overlap.depth_in_patch(packing.x[i], packing.z[i]);
+    const bool near_gamma2 = depth >= -tolerance && depth <= half;
+    const bool near_gamma1 = depth >= overlap.overlap_width - half && depth <= overlap.overlap_width + tolerance;
+    if (near_gamma2 || near_gamma1) interface_particles_.push_back(i);
+  }
+  require(!interface_particles_.empty(), config.source_file + ": no DEM particle lies within half a spacing of the "
+                                                              "overlap's edges; check [coupling.overlap] against the packing");
+  model_ = std::make_unique<DemModel>(std::move(packing), config.material, config.breaking, config.source,
+                                      config.receivers, config.source_file);
+  for (const Receiver& receiver : model_->receivers()) {
+    seismograms_.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
+  }
+}
+
+protocol::InterfacePoints DemParticipant::interface_points() const {
+  protocol::InterfacePoints points;
+  for (const std::size_t i : interface_particles_) {
+    points.x_m.push_back(model_->packing().x[i]);
+    points.z_m.push_back(model_->packing().z[i]);
+  }
+  return points;
+}
+
+SparseTriplets DemParticipant::interface_operator() const {
+  SparseTriplets h;  // C2 M2⁻¹ C2ᵀ with C2 = −selection: diag(1/m)
+  h.n_rows = static_cast<std::int64_t>(2 * interface_particles_.size());
+  const std::vector<double>& inverse_mass = model_->inverse_mass();
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    const double value = inverse_mass[interface_particles_[k]];
+    for (int c = 0; c < 2; ++c) h.add(static_cast<std::int64_t>(2 * k + c), static_cast<std::int64_t>(2 * k + c), value);
+  }
+  return h;
+}
+
+double DemParticipant::stable_time_step() const { return 0.98 * model_->time_step_limits().stability; }
+
+void DemParticipant::set_time_step(double time_step) {
+  model_->set_time_step(time_step);
+  increment_.assign(2 * interface_particles_.size(), 0.0);
+  multipliers_previous_.assign(2 * interface_particles_.size(), 0.0);
+  multiplier_work_ = 0.0;
+  max_work_ = 0.0;
+  for (Seismogram& s : seismograms_) {
+    s.time.clear();
+    s.ux.clear();
+    s.uz.clear();
+  }
+  record_receivers();
+}
+
+void DemParticipant::predict() {
+  const double dt = model_->time_step();
+  const auto& v = model_->integrator().velocity();
+  const auto& a = model_->integrator().acceleration();
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    for (int c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * interface_particles_[k] + c;
+      increment_[2 * k + c] = dt * v[dof] + 0.5 * dt * dt * a[dof];
+    }
+  }
+  model_->predict();
+}
+
+void DemParticipant::interface_acceleration(double* out) const {
+  const auto& a = model_->integrator().acceleration();
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    out[2 * k] = -a[2 * interface_particles_[k]];  // C2 ã2 = −ã2 at the particle
+    out[2 * k + 1] = -a[2 * interface_particles_[k] + 1];
+  }
+}
+
+void DemParticipant::apply_interface_multipliers(const double* multipliers) {
+  std::vector<double>& a = model_->acceleration();
+  const std::vector<double>& inverse_mass = model_->inverse_mass();
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    const std::size_t i = interface_particles_[k];
+    for (int c = 0; c < 2; ++c) {
+      // ã − M2⁻¹ C2ᵀ Λ = ã + Λ/m: the interface force on the particle is −C2ᵀ Λ = +Λ.
+      a[2 * i + c] += inverse_mass[i] * multipliers[2 * k + c];
+      multiplier_work_ += 0.5 * (multipliers_previous_[2 * k + c] + multipliers[2 * k + c]) * increment_[2 * k + c];
+      multipliers_previous_[2 * k + c] = multipliers[2 * k + c];
+    }
+  }
+}
+
+void DemParticipant::correct() {
+  model_->correct();
+  if (model_->step_index() % config_.output.seismogram_every == 0) record_receivers();
+}
+
+void DemParticipant::record_receivers() {
+  for (std::size_t r = 0; r < seismograms_.size(); ++r) {
+    const auto u = model_->receiver_displacement(r);
+    seismograms_[r].time.push_back(model_->time());
+    seismograms_[r].ux.push_back(u[0]);
+    seismograms_[r].uz.push_back(u[1]);
+  }
+}
+
+void DemParticipant::interface_displacement(double* out) const {
+  const auto& u = model_->integrator().displacement();
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    out[2 * k] = -u[2 * interface_particles_[k]];
+    out[2 * k + 1] = -u[2 * interface_particles_[k] + 1];
+  }
+}
+
+std::map<std::string, double> DemParticipant::energies() const {
+  const DemEnergy e = model_->energy();
+  max_work_ = std::max({max_work_, std::abs(e.source_work), std::abs(multiplier_work_)});
+  return {{"kinetic", e.kinetic},
+          {"strain", e.strain},
+          {"released", e.released},
+          {"source_work", e.source_work},
+          {"multiplier_work", multiplier_work_}};
+}
+
+void DemParticipant::check_state() const {
+  // Everything in the DEM came in through its source or the interface forces: bound by 10x their work so far.
+  // The 1e-30 J/m floor keeps round-off-level noise before any signal arrives from stopping the run.
+  const DemEnergy e = model_->energy();
+  max_work_ = std::max({max_work_, std::abs(e.source_work), std::abs(multiplier_work_)});
+  model_->check_state(10.0 * max_work_ + 1e-30);
+}
+
+void run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
+                         const RunOptions& options) {
+  const Logger logger(name);
+  const auto document = ConfigDocument::parse_file(config_file);
+  const CouplingConfig coupling = parse_coupling(document->root().table("coupling"), *document);
+  const DemConfig config = parse_dem_section(*document, name);
+  const std::string address = url.empty() ? coupling.url : url;
+  require(address != "auto", config_file + ": [coupling] url = \"auto\" is resolved by the coupler; start this "
+                             "participant with --connect URL (coupler run passes it)");
+  DemParticipant participant(config, coupling.overlap);
+  logger.info(std::to_string(participant.model().packing().x.size()) + " particles, " +
+              std::to_string(participant.interface_particles().size()) + " carry multipliers");
+  auto endpoint = transport::make_connected_endpoint(address, name);
+  coupling::ParticipantOptions participant_options;
+  participant_options.name = name;
+  participant_options.config_hash = coupling.config_hash;
+  participant_options.setup_timeout = coupling.setup_timeout;
+  participant_options.step_timeout = coupling.step_timeout;
+  const auto result = coupling::run_coupled_participant(*endpoint, participant, participant_options);
+  if (options.write_files) {
+    const Attributes attributes{{"program", "dem_solver (coupled participant '" + name + "')"},
+                                {"configuration", config.text},
+                                {"configuration_file", config.source_file},
+                                {"time_step_s", format_number(result.time_step)}};
+    write_seismograms(options.output_directory, participant.seismograms(), attributes);
+    logger.info("wrote " + options.output_directory + "/seismograms.h5 and receivers/*.csv");
+  }
+}
+
+}  // namespace cosim::dem
