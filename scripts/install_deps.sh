@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git procps  # procps: pgrep, used by the coupler tests
   libeigen3-dev
   libzmq3-dev cppzmq-dev
   libmsgpack-cxx-dev
