@@ -1,8 +1,8 @@
-// Lamb's problem coupled (configs/lamb_coupled_small.toml): `coupler run` with sem_solver and dem_solver as
+// Lamb's problem coupled (configs/lamb_coupled_small.toml and _fine.toml): `coupler run` with sem_solver and dem_solver as
 // separate processes, against the monolithic SEM of the same mesh (configs/lamb_sem_small.toml) and the exact
-// solution. Asserted: the interface drift at round-off and the global energy balance; the misfits are printed
-// against the issue's targets (2 % against monolithic, 3 % against Lamb at x1000), which this first coupled
-// version does not meet yet, with a regression bound at the present accuracy.
+// solution. Asserted: the interface drift at round-off and the global energy balance; with the 2.5 m lattice the
+// issue's targets at x1000 (2 % against monolithic, 3 % against Lamb); with the 5 m lattice of the issue's
+// configuration, whose own dispersion misses them, a regression bound at the present accuracy.
 #include <catch2/catch.hpp>
 
 #include <sys/wait.h>
@@ -45,14 +45,16 @@ void report_target(const char* what, double misfit, double target) {
               misfit <= target ? "met" : "MISSED");
 }
 
-}  // namespace
+struct Misfits {
+  double vs_mono_uz, vs_mono_ux, vs_exact_uz, vs_exact_ux;
+};
 
-TEST_CASE("coupled DEM-SEM Lamb: drift, energy, and misfits against monolithic SEM and Lamb",
-          "[integration][coupler][lamb]") {
+// Runs `coupler run` on configs/<config_name> and returns the misfits of the coupled SEM at x1000.
+Misfits run_coupled_lamb(const std::string& config_name) {
   const std::string source = COSIM_SOURCE_DIR;
-  const std::string output = std::string(COSIM_BINARY_DIR) + "/test_lamb_coupled";
-  const std::string command = "rm -rf " + output + " && timeout 600 " + std::string(COSIM_BINARY_DIR) +
-                              "/bin/coupler run " + source + "/configs/lamb_coupled_small.toml --output " + output +
+  const std::string output = std::string(COSIM_BINARY_DIR) + "/test_lamb_coupled/" + config_name;
+  const std::string command = "rm -rf " + output + " && timeout 900 " + std::string(COSIM_BINARY_DIR) +
+                              "/bin/coupler run " + source + "/configs/" + config_name + " --output " + output +
                               " --quiet";
   const int status = std::system(command.c_str());
   REQUIRE(WIFEXITED(status));
@@ -79,8 +81,8 @@ TEST_CASE("coupled DEM-SEM Lamb: drift, energy, and misfits against monolithic S
     max_balance = std::max(max_balance, std::abs(row[column("balance")]));
     max_work = std::max(max_work, std::abs(row[column("sem.source_work")]));
   }
-  std::printf("coupled Lamb: max drift |C1 U1 + C2 U2| %.3e m, max |energy balance| / source work %.3e\n", max_drift,
-              max_balance / max_work);
+  std::printf("coupled Lamb (%s): max drift |C1 U1 + C2 U2| %.3e m, max |energy balance| / source work %.3e\n",
+              config_name.c_str(), max_drift, max_balance / max_work);
   CHECK(max_drift < 1e-15);                 // displacements ~2e-6 m: measured 1.2e-18 (round-off)
   CHECK(max_balance / max_work < 2e-3);     // O(dt²) of the trapezoidal work sums: measured 1.4e-4
 
@@ -91,6 +93,7 @@ TEST_CASE("coupled DEM-SEM Lamb: drift, energy, and misfits against monolithic S
   const auto mono = cosim::sem::run_sem(mono_config, options);
   const cosim::analytic::ElasticHalfSpace half_space{mono_config.material.density, mono_config.material.p_wave_speed,
                                                      mono_config.material.s_wave_speed};
+  Misfits at_x1000{};
   for (const char* name : {"x250", "x1000"}) {
     const cosim::Seismogram coupled = cosim::read_seismogram(output + "/sem/seismograms.h5", name);
     const auto mono_it = std::find_if(mono.seismograms.begin(), mono.seismograms.end(),
@@ -103,12 +106,36 @@ TEST_CASE("coupled DEM-SEM Lamb: drift, energy, and misfits against monolithic S
     const double vs_mono_uz = relative_l2(coupled.uz, mono_uz), vs_mono_ux = relative_l2(coupled.ux, mono_ux);
     const double vs_exact_uz = relative_l2(coupled.uz, exact.uz), vs_exact_ux = relative_l2(coupled.ux, exact.ux);
     std::printf("%s, coupled against monolithic SEM and against Lamb:\n", name);
-    report_target("vs monolithic uz", vs_mono_uz, 0.02);
-    report_target("vs monolithic ux", vs_mono_ux, 0.02);
-    report_target("vs Lamb uz", vs_exact_uz, 0.03);
-    report_target("vs Lamb ux", vs_exact_ux, 0.03);
-    // Regression bounds at the present accuracy (x250: 2.8 / 6.7 %, x1000: 12.1 / 12.9 % against Lamb).
-    CHECK(vs_exact_uz < 0.16);
-    CHECK(vs_exact_ux < 0.16);
+    if (std::string(name) == "x250") {
+      // Before the patch: what differs from the monolithic run is the wave reflected by the coupling zone.
+      std::printf("  (reflection from the coupling zone) vs monolithic uz %.2f %%, ux %.2f %%; vs Lamb uz %.2f %%, "
+                  "ux %.2f %%\n", 100.0 * vs_mono_uz, 100.0 * vs_mono_ux, 100.0 * vs_exact_uz, 100.0 * vs_exact_ux);
+    } else {
+      report_target("vs monolithic uz", vs_mono_uz, 0.02);
+      report_target("vs monolithic ux", vs_mono_ux, 0.02);
+      report_target("vs Lamb uz", vs_exact_uz, 0.03);
+      report_target("vs Lamb ux", vs_exact_ux, 0.03);
+    }
+    if (std::string(name) == "x1000") at_x1000 = {vs_mono_uz, vs_mono_ux, vs_exact_uz, vs_exact_ux};
   }
+  return at_x1000;
+}
+
+}  // namespace
+
+TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: drift, energy, misfits", "[integration][coupler][lamb]") {
+  const Misfits m = run_coupled_lamb("lamb_coupled_small.toml");
+  // The 5 m lattice's own dispersion limits the accuracy (the 2.5 m case below meets the targets): regression
+  // bounds at the present accuracy (x1000: 12.1 / 12.9 % against Lamb).
+  CHECK(m.vs_exact_uz < 0.16);
+  CHECK(m.vs_exact_ux < 0.16);
+}
+
+TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
+  const Misfits m = run_coupled_lamb("lamb_coupled_small_fine.toml");
+  // Measured 0.76 / 0.79 % against the monolithic SEM and 0.69 / 0.76 % against Lamb.
+  CHECK(m.vs_mono_uz <= 0.02);
+  CHECK(m.vs_mono_ux <= 0.02);
+  CHECK(m.vs_exact_uz <= 0.03);
+  CHECK(m.vs_exact_ux <= 0.03);
 }
