@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# The coupled Lamb benchmark (issue 4, in progress): installs, builds, runs the coupled DEM-SEM problem, the
+# The main job, the coupled Lamb benchmark of the paper: installs, builds, runs the coupled DEM-SEM problem, the
 # monolithic SEM of the same mesh and the analytic solution, and draws the paper's two figures:
 # results/<name>/seismograms.png (Fig. 4a) and results/<name>/energy.png (Fig. 4b), printing the misfits.
-#   CONFIG=configs/lamb_coupled_small.toml MONOLITHIC=configs/lamb_sem_small.toml bash scripts/run_lamb_coupled.sh
+#   CONFIG=configs/lamb_coupled_small.toml MONOLITHIC=configs/lamb_sem_small.toml bash scripts/run_lamb_coupled.sh  # CI-sized
 set -euo pipefail
 cd "$(dirname "$0")/.."
-config="${CONFIG:-configs/lamb_coupled_small.toml}"
-monolithic="${MONOLITHIC:-configs/lamb_sem_small.toml}"
+config="${CONFIG:-configs/lamb_coupled.toml}"
+monolithic="${MONOLITHIC:-configs/lamb_sem.toml}"
 name="$(basename "$config" .toml)"
 out="results/$name"
 bash scripts/install_deps.sh
