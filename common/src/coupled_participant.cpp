@@ -117,4 +117,18 @@ ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, Coupled
   }
 }
 
+ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::string& config_file,
+                                  const std::string& name, const std::string& url, CoupledModel& model) {
+  const std::string address = url.empty() ? coupling.url : url;
+  require(address != "auto", config_file + ": [coupling] url = \"auto\" is resolved by the coupler; start this "
+                             "participant with --connect URL (coupler run passes it)");
+  auto endpoint = transport::make_connected_endpoint(address, name);
+  ParticipantOptions options;
+  options.name = name;
+  options.config_hash = coupling.config_hash;
+  options.setup_timeout = coupling.setup_timeout;
+  options.step_timeout = coupling.step_timeout;
+  return run_coupled_participant(*endpoint, model, options);
+}
+
 }  // namespace cosim::coupling

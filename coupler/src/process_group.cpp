@@ -39,7 +39,7 @@ void ProcessGroup::start(const std::string& name, const std::string& command) {
   children_.push_back({name, pid, true, 0});
 }
 
-std::optional<std::string> ProcessGroup::poll_failure(bool allow_exit) {
+std::optional<std::string> ProcessGroup::poll_failure() {
   std::optional<std::string> failure;
   for (Child& child : children_) {
     if (!child.running) continue;
@@ -49,9 +49,7 @@ std::optional<std::string> ProcessGroup::poll_failure(bool allow_exit) {
     child.running = false;
     child.status = status;
     const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-    if (!failure && (!clean || !allow_exit)) {
-      failure = describe_status(child.name, status) + (clean ? " before the end of the run" : "");
-    }
+    if (!failure && !clean) failure = describe_status(child.name, status);
   }
   return failure;
 }
@@ -60,7 +58,7 @@ std::optional<std::string> ProcessGroup::wait_all(std::chrono::milliseconds time
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   std::optional<std::string> failure;
   for (;;) {
-    if (auto found = poll_failure(true); found && !failure) failure = found;
+    if (auto found = poll_failure(); found && !failure) failure = found;
     bool any_running = false;
     for (const Child& child : children_) any_running = any_running || child.running;
     if (!any_running) return failure;
@@ -87,7 +85,7 @@ void ProcessGroup::terminate_all(std::chrono::milliseconds grace) {
   if (!any) return;
   const auto deadline = std::chrono::steady_clock::now() + grace;
   while (std::chrono::steady_clock::now() < deadline) {
-    (void)poll_failure(true);
+    (void)poll_failure();
     bool running = false;
     for (const Child& child : children_) running = running || child.running;
     if (!running) return;

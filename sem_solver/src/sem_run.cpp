@@ -124,21 +124,12 @@ void run_sem_participant(const std::string& config_file, const std::string& name
   const auto document = ConfigDocument::parse_file(config_file);
   const CouplingConfig coupling = parse_coupling(document->root().table("coupling"), *document);
   const SemConfig config = parse_sem_section(*document, name);
-  const std::string address = url.empty() ? coupling.url : url;
-  require(address != "auto", config_file + ": [coupling] url = \"auto\" is resolved by the coupler; start this "
-                             "participant with --connect URL (coupler run passes it)");
   SemCouplingOptions coupling_options;
   coupling_options.overlap = coupling.overlap;
   SemParticipant participant(config, coupling_options);
   logger.info("mesh with the hole: " + std::to_string(participant.model().mesh().n_elements()) + " elements, " +
               std::to_string(participant.model().mesh().n_points()) + " GLL points");
-  auto endpoint = transport::make_connected_endpoint(address, name);
-  coupling::ParticipantOptions participant_options;
-  participant_options.name = name;
-  participant_options.config_hash = coupling.config_hash;
-  participant_options.setup_timeout = coupling.setup_timeout;
-  participant_options.step_timeout = coupling.step_timeout;
-  const auto result = coupling::run_coupled_participant(*endpoint, participant, participant_options);
+  const auto result = coupling::connect_and_run(coupling, config_file, name, url, participant);
   if (options.write_files) {
     const Attributes attributes{{"program", "sem_solver (coupled participant '" + name + "')"},
                                 {"configuration", config.text},

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "cosim/common/coupling_config.hpp"
 #include "cosim/common/protocol.hpp"
 #include "cosim/common/sparse_triplets.hpp"
 #include "cosim/common/transport.hpp"
@@ -74,5 +75,11 @@ struct ParticipantResult {
 /// to the coupler (best effort) and rethrows.
 ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
                                           const ParticipantOptions& options);
+
+/// What a solver's `--participant NAME --connect URL` mode does: connects as `name` to `url` (the configuration's
+/// [coupling].url when empty; "auto" there is an error naming `config_file`: only the coupler resolves it), with
+/// the configuration's hash and timeouts, and runs `model` through the coupled run.
+ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::string& config_file,
+                                  const std::string& name, const std::string& url, CoupledModel& model);
 
 }  // namespace cosim::coupling

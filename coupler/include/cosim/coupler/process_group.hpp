@@ -30,8 +30,8 @@ class ProcessGroup {
   void start(const std::string& name, const std::string& command);
 
   /// Reaps any process that has ended; returns a description of the first that ended abnormally (non-zero
-  /// status or a signal), or of one that ended before `allow_exit` was set (it left the run early).
-  std::optional<std::string> poll_failure(bool allow_exit);
+  /// status or a signal). A clean exit is not a failure here: the transport judges whether it said Goodbye.
+  std::optional<std::string> poll_failure();
   /// Waits up to `timeout` for every process to end; returns the description of a failure, if any.
   std::optional<std::string> wait_all(std::chrono::milliseconds timeout);
   /// SIGTERM to every running group, SIGKILL after `grace`, and reaps them.
@@ -62,7 +62,7 @@ auto ProcessGroup::run_watched(Body&& body) -> decltype(body()) {
   std::future<Result> future = task.get_future();
   std::thread worker(std::move(task));
   while (future.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-    if (auto failure = poll_failure(true)) fail_now(*failure);  // clean exits: the transport judges them
+    if (auto failure = poll_failure()) fail_now(*failure);
   }
   worker.join();
   try {
@@ -73,7 +73,7 @@ auto ProcessGroup::run_watched(Body&& body) -> decltype(body()) {
     // Give a participant that crashed a moment to be reaped, so that the message can name it.
     std::string detail;
     for (int attempt = 0; attempt < 20 && detail.empty(); ++attempt) {
-      if (auto failure = poll_failure(true)) detail = *failure;
+      if (auto failure = poll_failure()) detail = *failure;
       else std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     terminate_all();
