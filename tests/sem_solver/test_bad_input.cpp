@@ -1,6 +1,8 @@
 // Bad input for the SEM: each gives a clear message naming what is wrong, and the executable exits non-zero.
 #include <catch2/catch.hpp>
 
+#include "../support/run_program.hpp"
+
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -32,30 +34,12 @@ degree = 4
 duration = 0.01
 )";
 
-struct ExecResult {
-  int exit_code = 0;
-  std::string output;
-};
+using cosim::testing::contains;
+using cosim::testing::ExecResult;
 
-// Runs build/bin/sem_solver on a configuration written to a file, capturing stderr.
 ExecResult run_sem_solver(const std::string& text, const std::string& name) {
-  const std::string dir = std::string(COSIM_BINARY_DIR) + "/test_bad_input";
-  std::system(("mkdir -p " + dir).c_str());
-  const std::string file = dir + "/" + name + ".toml";
-  std::ofstream(file) << text;
-  const std::string log = dir + "/" + name + ".log";
-  const std::string command = std::string(COSIM_BINARY_DIR) + "/bin/sem_solver " + file + " --output " + dir +
-                              "/out_" + name + " --quiet 2> " + log;
-  const int status = std::system(command.c_str());
-  ExecResult result;
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  result.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  std::printf("[%s] exit %d: %s", name.c_str(), result.exit_code, result.output.c_str());
-  return result;
+  return cosim::testing::run_on_config("sem_solver", "test_bad_input", text, name);
 }
-
-bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 }  // namespace
 
