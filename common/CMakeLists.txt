@@ -6,7 +6,7 @@ add_library(cosim::common ALIAS cosim_common)
 target_include_directories(cosim_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cosim_common
   PUBLIC cosim::options Eigen3::Eigen tomlplusplus::tomlplusplus
-  PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
+  PRIVATE hdf5::hdf5_cpp hdf5::hdf5 CLI11::CLI11)
 # The wire format and the transports are implementation details: only protocol.cpp and the transport
 # sources include msgpack.hpp / zmq.hpp, so both stay PRIVATE (physics code cannot include them).
 if(TARGET msgpackc-cxx)

@@ -7,7 +7,11 @@ add_library(cosim::coupler ALIAS cosim_coupler)
 target_include_directories(cosim_coupler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cosim_coupler PUBLIC cosim::common PRIVATE CHOLMOD::CHOLMOD)
 
-# The coupler executable. (The single-process driver, which links both solver libraries, comes with the
-# DEM participant.)
-add_executable(coupler app/coupler_main.cpp)
-target_link_libraries(coupler PRIVATE cosim::coupler CLI11::CLI11 Threads::Threads)
+# The coupler executable. Its single-process driver (app/single_process.cpp) is the one place that links both
+# solver libraries: `coupler run --single-process` runs the participants' command lines in threads.
+add_executable(coupler app/coupler_main.cpp app/single_process.cpp)
+target_link_libraries(coupler PRIVATE cosim::coupler cosim::sem cosim::dem CLI11::CLI11 Threads::Threads)
+
+# Round-trip latency of one coupling exchange over each transport (a benchmark, not a test).
+add_executable(exchange_bench bench/exchange_bench.cpp)
+target_link_libraries(exchange_bench PRIVATE cosim::common CLI11::CLI11 Threads::Threads)

@@ -9,7 +9,7 @@ target_include_directories(cosim_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cosim_dem PUBLIC cosim::common PRIVATE CGAL::CGAL hdf5::hdf5_cpp hdf5::hdf5)
 
 add_executable(dem_solver app/dem_solver_main.cpp)
-target_link_libraries(dem_solver PRIVATE cosim::dem CLI11::CLI11)
+target_link_libraries(dem_solver PRIVATE cosim::dem)
 
 add_executable(dem_calibrate app/dem_calibrate_main.cpp)
 target_link_libraries(dem_calibrate PRIVATE cosim::dem CLI11::CLI11)

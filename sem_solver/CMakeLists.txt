@@ -7,7 +7,7 @@ target_include_directories(cosim_sem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cosim_sem PUBLIC cosim::common)
 
 add_executable(sem_solver app/sem_solver_main.cpp)
-target_link_libraries(sem_solver PRIVATE cosim::sem CLI11::CLI11)
+target_link_libraries(sem_solver PRIVATE cosim::sem)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/sem_bench.cpp)
   add_executable(sem_bench bench/sem_bench.cpp)

@@ -68,4 +68,15 @@ CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document)
   return config;
 }
 
+std::string expand_command(std::string command, const std::map<std::string, std::string>& values) {
+  for (const auto& [key, value] : values) {
+    const std::string pattern = "{" + key + "}";
+    for (std::size_t at = command.find(pattern); at != std::string::npos;
+         at = command.find(pattern, at + value.size())) {
+      command.replace(at, pattern.size(), value);
+    }
+  }
+  return command;
+}
+
 }  // namespace cosim

@@ -9,6 +9,7 @@ namespace cosim {
 
 namespace {
 std::atomic<int> g_level{static_cast<int>(LogLevel::info)};
+thread_local int t_level = -1;  // < 0: this thread follows g_level
 const auto g_start = std::chrono::steady_clock::now();
 
 const char* level_name(LogLevel level) {
@@ -36,10 +37,11 @@ std::string format_duration(double seconds) {
 }  // namespace
 
 void set_log_level(LogLevel level) { g_level = static_cast<int>(level); }
-LogLevel log_level() { return static_cast<LogLevel>(g_level.load()); }
+void set_thread_log_level(LogLevel level) { t_level = static_cast<int>(level); }
+LogLevel log_level() { return static_cast<LogLevel>(t_level >= 0 ? t_level : g_level.load()); }
 
 void Logger::write(LogLevel level, const std::string& text) const {
-  if (static_cast<int>(level) < g_level.load()) return;
+  if (level < log_level()) return;
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - g_start).count();
   std::fprintf(stderr, "[%9.3f] [%s] %s: %s\n", elapsed, component_.c_str(), level_name(level), text.c_str());

@@ -6,16 +6,22 @@
 // It writes DIR/energy.h5 and DIR/energy.csv (each model's energies, the total, the balance and the interface
 // drift |C1 U1 + C2 U2|) and returns non-zero if anything failed. A participant that crashes, exits or stops
 // answering stops the whole run within seconds with a message naming it; no process is left behind.
+// `coupler run --single-process CONFIG` runs the same command lines' solvers in threads of this process over
+// the in-process transport (single_process.hpp).
 //
 //   build/bin/coupler run configs/lamb_coupled.toml --output results/lamb_coupled
 
 #include <CLI/CLI.hpp>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <thread>
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/coupling_config.hpp"
@@ -24,18 +30,12 @@
 #include "cosim/common/transport.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/coupler/process_group.hpp"
+#include "single_process.hpp"
 
 namespace {
 
-std::string substitute(std::string text, const std::map<std::string, std::string>& values) {
-  for (const auto& [key, value] : values) {
-    const std::string pattern = "{" + key + "}";
-    for (std::size_t at = text.find(pattern); at != std::string::npos; at = text.find(pattern, at + value.size())) {
-      text.replace(at, pattern.size(), value);
-    }
-  }
-  return text;
-}
+using cosim::coupler::CouplerResult;
+using cosim::coupler::CouplerSettings;
 
 // The directory of this executable ({bin} in participant command lines): the project's other executables
 // are built beside it.
@@ -45,7 +45,59 @@ std::string executable_directory() {
   return error ? std::string(".") : self.parent_path().string();
 }
 
-int run(const std::string& config_file, const std::string& output_directory) {
+// OpenMP threads per participant: the participants compute at the same time (each step they all predict and
+// compute their free accelerations, then exchange), so they share the cores. `requested` > 0 is the user's
+// choice; 0 means OMP_NUM_THREADS if the user set it (returns 0: leave it alone), else cores / participants.
+int participant_threads(int requested, std::size_t n_participants) {
+  if (requested > 0) return requested;
+  if (std::getenv("OMP_NUM_THREADS") != nullptr) return 0;
+  const unsigned cores = std::max(1U, std::thread::hardware_concurrency());
+  return static_cast<int>(std::max<std::size_t>(1, cores / std::max<std::size_t>(1, n_participants)));
+}
+
+CouplerSettings settings_of(const cosim::CouplingConfig& coupling) {
+  CouplerSettings settings;
+  settings.point_owner = coupling.point_owner;
+  settings.point_receiver = coupling.point_receiver;
+  settings.config_hash = coupling.config_hash;
+  settings.duration = coupling.duration;
+  settings.time_step = coupling.time_step;
+  settings.safety_factor = coupling.safety_factor;
+  settings.energy_every = coupling.energy_every;
+  settings.setup_timeout = coupling.setup_timeout;
+  settings.step_timeout = coupling.step_timeout;
+  return settings;
+}
+
+// The participants as processes, over ZeroMQ (or the transport [coupling].url names), each with `threads`
+// OpenMP threads (OMP_NUM_THREADS in its environment; 0: inherited unchanged).
+CouplerResult run_multi_process(const cosim::CouplingConfig& coupling, const CouplerSettings& settings,
+                                std::map<std::string, std::string> substitutions, int threads) {
+  const cosim::Logger logger("coupler");
+  if (threads > 0) ::setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);
+  const std::string url =
+      coupling.url == "auto" ? cosim::transport::default_url("run-" + std::to_string(::getpid())) : coupling.url;
+  auto endpoint = cosim::transport::make_bound_endpoint(url);
+  logger.info("listening on " + endpoint->address());
+  substitutions["url"] = endpoint->address();
+
+  cosim::coupler::ProcessGroup processes;
+  for (const auto& participant : coupling.participants) {
+    substitutions["name"] = participant.name;
+    const std::string command = cosim::expand_command(participant.command, substitutions);
+    logger.info("starting '" + participant.name + "': " + command);
+    processes.start(participant.name, command);
+  }
+  // The loop runs in a worker thread; this thread watches the participants' processes, so that one that
+  // dies before or during the run stops everything at once, whatever the loop is waiting for.
+  CouplerResult result =
+      processes.run_watched([&] { return cosim::coupler::run_coupling(*endpoint, settings); });
+  endpoint->close();
+  return result;
+}
+
+int run(const std::string& config_file, const std::string& output_directory, bool single_process,
+        int requested_threads) {
   const cosim::Logger logger("coupler");
   const auto document = cosim::ConfigDocument::parse_file(config_file);
   cosim::ConfigTable root = document->root();
@@ -56,42 +108,18 @@ int run(const std::string& config_file, const std::string& output_directory) {
     for (const auto& participant : coupling.participants) known = known || key == participant.name;
     if (!known) throw root.error(key, "unknown top-level table: expected [coupling] or a participant's section");
   }
-
-  const std::string url =
-      coupling.url == "auto" ? cosim::transport::default_url("run-" + std::to_string(::getpid())) : coupling.url;
-  auto endpoint = cosim::transport::make_bound_endpoint(url);
-  logger.info("listening on " + endpoint->address());
   cosim::make_directory(output_directory);
-
-  cosim::coupler::ProcessGroup processes;
-  for (const auto& participant : coupling.participants) {
-    const std::string command = substitute(participant.command, {{"bin", executable_directory()},
-                                                                 {"config", config_file},
-                                                                 {"url", endpoint->address()},
-                                                                 {"output", output_directory},
-                                                                 {"name", participant.name}});
-    logger.info("starting '" + participant.name + "': " + command);
-    processes.start(participant.name, command);
-  }
-
-  cosim::coupler::CouplerSettings settings;
-  settings.point_owner = coupling.point_owner;
-  settings.point_receiver = coupling.point_receiver;
-  settings.config_hash = coupling.config_hash;
-  settings.duration = coupling.duration;
-  settings.time_step = coupling.time_step;
-  settings.safety_factor = coupling.safety_factor;
-  settings.energy_every = coupling.energy_every;
-  settings.setup_timeout = coupling.setup_timeout;
-  settings.step_timeout = coupling.step_timeout;
-
-  // The loop runs in a worker thread; this thread watches the participants' processes, so that one that
-  // dies before or during the run stops everything at once, whatever the loop is waiting for.
-  const auto outcome = processes.run_watched([&] { return cosim::coupler::run_coupling(*endpoint, settings); });
-  endpoint->close();
-  const cosim::coupler::CouplerResult& result = outcome;
+  const std::map<std::string, std::string> substitutions{
+      {"bin", executable_directory()}, {"config", config_file}, {"output", output_directory}};
+  const CouplerSettings settings = settings_of(coupling);
+  const int threads = participant_threads(requested_threads, coupling.participants.size());
+  logger.info(threads > 0 ? "OpenMP threads per participant: " + std::to_string(threads)
+                          : std::string("OpenMP threads per participant: OMP_NUM_THREADS=") + std::getenv("OMP_NUM_THREADS"));
+  const CouplerResult result = single_process
+                                   ? cosim::coupler::run_single_process(coupling, settings, substitutions, threads)
+                                   : run_multi_process(coupling, settings, substitutions, threads);
   cosim::write_time_series(output_directory, "energy", result.energy,
-                           {{"program", "coupler"},
+                           {{"program", single_process ? "coupler (single process)" : "coupler"},
                             {"configuration", document->text()},
                             {"configuration_file", config_file},
                             {"time_step_s", cosim::format_number(result.time_step)},
@@ -117,9 +145,21 @@ int main(int argc, char** argv) {
     run_command->add_option("-o,--output", output_directory, "output directory (created if needed)")
         ->capture_default_str();
     run_command->add_flag("-q,--quiet", quiet, "print warnings and errors only");
+    int threads = 0;
+    run_command->add_option("--threads", threads,
+                            "OpenMP threads of each participant (0: OMP_NUM_THREADS if set, else the cores divided\n"
+                            "among the participants, which compute at the same time); a participant's own\n"
+                            "--threads wins")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    bool single_process = false;
+    run_command->add_flag("--single-process", single_process,
+                          "run the participants' solvers (sem_solver, dem_solver) in threads of this process over\n"
+                          "the in-process transport instead of as separate processes; same command lines, same\n"
+                          "outputs, same numbers");
     CLI11_PARSE(app, argc, argv);
     if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
-    return run(config_file, output_directory);
+    return run(config_file, output_directory, single_process, threads);
   } catch (const std::exception& error) {
     std::fprintf(stderr, "coupler: error: %s\n", error.what());
     return 1;

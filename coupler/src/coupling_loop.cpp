@@ -1,7 +1,9 @@
 #include "cosim/coupler/coupling_loop.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <sstream>
 
@@ -141,28 +143,46 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
   // One solve per time level k = 0..n_steps: level 0 constrains the initial accelerations.
   std::vector<double> rhs(n_rows), multipliers(n_rows);
   ProgressReporter progress(logger, static_cast<long>(result.n_steps), settings.progress_interval);
+  using Clock = std::chrono::steady_clock;
+  const auto seconds_since = [](Clock::time_point& mark) {
+    const Clock::time_point now = Clock::now();
+    const double elapsed = std::chrono::duration<double>(now - mark).count();
+    mark = now;
+    return elapsed;
+  };
+  CouplerTimings& timings = result.timings;
+  const Clock::time_point loop_start = Clock::now();
+  Clock::time_point mark = loop_start;
+  std::vector<protocol::FreeAcceleration> free_accelerations(participants.size());
   for (std::int64_t level = 0; level <= result.n_steps; ++level) {
+    for (std::size_t p = 0; p < participants.size(); ++p) {
+      const Bytes bytes = endpoint.receive_from(participants[p], settings.step_timeout);
+      timings.waiting_s += seconds_since(mark);
+      free_accelerations[p] = protocol::decode_step<protocol::FreeAcceleration>(bytes, participants[p], level,
+                                                                               static_cast<std::size_t>(n_rows));
+      timings.decoding_s += seconds_since(mark);
+    }
     std::fill(rhs.begin(), rhs.end(), 0.0);
-    double time = 0.0;
-    for (const std::string& name : participants) {
-      const auto g = protocol::decode_step<protocol::FreeAcceleration>(
-          endpoint.receive_from(name, settings.step_timeout), name, level, static_cast<std::size_t>(n_rows));
+    for (const auto& g : free_accelerations) {
       for (std::int64_t k = 0; k < n_rows; ++k) rhs[k] += g.values[k];
-      time = g.time_s;
     }
     system.solve(rhs.data(), multipliers.data());
     if (level == 1 || level == result.n_steps) {
       result.max_relative_residual =
           std::max(result.max_relative_residual, system.relative_residual(rhs.data(), multipliers.data()));
     }
+    timings.solving_s += seconds_since(mark);
     protocol::Multipliers message;
     message.step = level;
-    message.time_s = time;
+    message.time_s = free_accelerations.back().time_s;
     message.values = multipliers;
     for (const std::string& name : participants) protocol::send_message(endpoint, name, message);
+    timings.sending_s += seconds_since(mark);
     if (level % settings.energy_every == 0 || level == result.n_steps) record_energy(level);
-    progress.update(static_cast<long>(level), time);
+    progress.update(static_cast<long>(level), message.time_s);
+    timings.energy_s += seconds_since(mark);
   }
+  timings.loop_s = std::chrono::duration<double>(Clock::now() - loop_start).count();
   for (const std::string& name : participants) {
     protocol::receive_message<protocol::Goodbye>(endpoint, name, settings.setup_timeout, "at the end of the run");
     endpoint.expect_disconnect(name);
@@ -174,6 +194,14 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
     out << "max interface drift |C1 U1 + C2 U2| = " << result.max_drift << " m; max relative residual of H Lambda = S "
         << result.max_relative_residual;
     logger.info(out.str());
+    const double per_level = 1e6 / static_cast<double>(result.n_steps + 1);
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "time per level (us): %.1f in all = waiting %.1f + decoding %.2f + solving %.2f + sending %.2f + "
+                  "energy/progress %.2f",
+                  timings.loop_s * per_level, timings.waiting_s * per_level, timings.decoding_s * per_level,
+                  timings.solving_s * per_level, timings.sending_s * per_level, timings.energy_s * per_level);
+    logger.info(line);
   }
   return result;
 }

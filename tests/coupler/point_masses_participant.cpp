@@ -2,17 +2,57 @@
 // run` can be tested against a participant that is not a solver of this project (and made to crash or freeze).
 //
 //   point_masses_participant CONFIG --participant masses --connect URL [--crash-at LEVEL] [--freeze-at LEVEL]
+//                            [--envelope-version N | --malformed-hello]
 //
+// --envelope-version and --malformed-hello replace the Hello by a message of another schema version or by bytes
+// that are not MessagePack, then wait (5 s at most) for the coupler's answer and exit 1: the coupler must
+// refuse them with a message naming this participant.
 // Its section [NAME] of the coupled configuration: mass (kg/m), and points on a segment:
 //   x0, z0, x1, z1 (m), n_points.
 #include <CLI/CLI.hpp>
 
+#include <chrono>
 #include <cstdio>
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/coupling_config.hpp"
+#include "cosim/common/protocol.hpp"
 #include "cosim/common/transport.hpp"
 #include "point_masses.hpp"
+
+namespace {
+
+// Sends a Hello with its envelope's schema version patched to `envelope_version` (>= 0), or 0xc1 bytes (never
+// valid MessagePack), and reports what the coupler answers.
+void send_bad_hello(cosim::transport::Endpoint& endpoint, const std::string& name, const std::string& config_hash,
+                    int envelope_version) {
+  cosim::Bytes bytes{0xc1, 0xc1, 0xc1, 0xc1};
+  if (envelope_version >= 0) {
+    cosim::protocol::Hello hello;
+    hello.participant = name;
+    hello.role = cosim::protocol::Role::point_owner;
+    hello.config_hash = config_hash;
+    bytes = cosim::protocol::encode(hello);
+    // The envelope is [ "cosim", version, tag, body ]: 0x94, fixstr 0xa5 "cosim", then the version as a positive
+    // fixint at offset 7.
+    constexpr std::size_t version_offset = 7;
+    if (bytes.size() <= version_offset || bytes[0] != 0x94 || bytes[1] != 0xa5 ||
+        bytes[version_offset] != cosim::protocol::kSchemaVersion) {
+      throw cosim::Error("the envelope's layout is not the expected one: cannot patch its version");
+    }
+    bytes[version_offset] = static_cast<std::uint8_t>(envelope_version);
+  }
+  endpoint.send("coupler", bytes);
+  try {
+    const cosim::Bytes answer = endpoint.receive_from("coupler", std::chrono::milliseconds(5000));
+    std::fprintf(stderr, "point_masses_participant: the coupler answered a %s\n",
+                 cosim::protocol::to_string(cosim::protocol::type_of(cosim::protocol::decode(answer))).c_str());
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "point_masses_participant: no answer from the coupler: %s\n", error.what());
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   try {
@@ -24,6 +64,11 @@ int main(int argc, char** argv) {
     app.add_option("--connect", url, "coupler URL")->required();
     app.add_option("--crash-at", crash_at, "abort() after this time level");
     app.add_option("--freeze-at", freeze_at, "stop itself (SIGSTOP) after this time level");
+    int envelope_version = -1;
+    bool malformed_hello = false;
+    app.add_option("--envelope-version", envelope_version, "send a Hello whose envelope declares this schema version")
+        ->check(CLI::Range(0, 127));
+    app.add_flag("--malformed-hello", malformed_hello, "send bytes that are not a message instead of the Hello");
     CLI11_PARSE(app, argc, argv);
     const auto document = cosim::ConfigDocument::parse_file(config_file);
     cosim::ConfigTable root = document->root();
@@ -46,6 +91,10 @@ int main(int argc, char** argv) {
     masses.crash_at_level = crash_at;
     masses.freeze_at_level = freeze_at;
     auto endpoint = cosim::transport::make_connected_endpoint(url, name);
+    if (envelope_version >= 0 || malformed_hello) {
+      send_bad_hello(*endpoint, name, coupling.config_hash, envelope_version);
+      return 1;
+    }
     cosim::coupling::ParticipantOptions options;
     options.name = name;
     options.config_hash = coupling.config_hash;

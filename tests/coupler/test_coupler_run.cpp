@@ -11,6 +11,10 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <map>
+#include <vector>
+
+#include "cosim/common/output.hpp"
 
 namespace {
 
@@ -26,30 +30,39 @@ std::string read_file(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-RunOutcome coupler_run(const std::string& name, const std::string& masses_extra) {
+void replace_all(std::string& text, const std::string& from, const std::string& to) {
+  for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) {
+    text.replace(at, from.size(), to);
+  }
+}
+
+// Writes `config_text` to BINARY_DIR/test_coupler_run/NAME/NAME.toml and runs `coupler run FILE --output
+// DIR/out EXTRA` there, capturing what it prints.
+RunOutcome run_coupler_on(const std::string& name, const std::string& config_text, const std::string& extra) {
   const std::string bin = std::string(COSIM_BINARY_DIR) + "/bin/";  // participants: {bin} = the coupler's own
   RunOutcome outcome;
   outcome.directory = std::string(COSIM_BINARY_DIR) + "/test_coupler_run/" + name;
   std::system(("rm -rf " + outcome.directory + " && mkdir -p " + outcome.directory).c_str());
-  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/sem_point_masses.toml");
-  auto replace = [&](const std::string& from, const std::string& to) {
-    for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) {
-      text.replace(at, from.size(), to);
-    }
-  };
-  replace("@MASSES_EXTRA@", masses_extra);
   const std::string config = outcome.directory + "/" + name + ".toml";
-  std::ofstream(config) << text;
+  std::ofstream(config) << config_text;
   const std::string log = outcome.directory + "/coupler.log";
   // `timeout` bounds the test even if the coupler misbehaved.
   const std::string command = "timeout 120 " + bin + "coupler run " + config + " --output " + outcome.directory +
-                              "/out > " + log + " 2>&1";
+                              "/out " + extra + " > " + log + " 2>&1";
   const auto start = std::chrono::steady_clock::now();
   const int status = std::system(command.c_str());
   outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   outcome.output = read_file(log);
   return outcome;
+}
+
+// The SEM and the stand-in participant (tests/coupler/sem_point_masses.toml), `masses_extra` added to the
+// stand-in's command line.
+RunOutcome coupler_run(const std::string& name, const std::string& masses_extra) {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/sem_point_masses.toml");
+  replace_all(text, "@MASSES_EXTRA@", masses_extra);
+  return run_coupler_on(name, text, "");
 }
 
 // Processes whose command line mentions this run's directory (pgrep -f). The pattern's first character is
@@ -95,7 +108,7 @@ TEST_CASE("coupler run: a participant that crashes stops the run and is named", 
   std::printf("crash at level 100: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
   CHECK(run.exit_code == 1);
   CHECK(run.output.find("'masses'") != std::string::npos);
-  CHECK(run.seconds < 10.0);
+  CHECK(run.seconds < 5.0);
   CHECK(leftover_processes(run) == 0);
 }
 
@@ -105,6 +118,112 @@ TEST_CASE("coupler run: a participant that stops answering stops the run and is 
               run.output.c_str());
   CHECK(run.exit_code == 1);
   CHECK(run.output.find("lost its connection to 'masses'") != std::string::npos);
-  CHECK(run.seconds < 10.0);  // heartbeat timeout 0.8 s
+  CHECK(run.seconds < 5.0);  // heartbeat timeout 0.8 s
   CHECK(leftover_processes(run) == 0);
+}
+
+TEST_CASE("coupler run: a participant of another schema version is refused and named", "[integration][coupler]") {
+  const RunOutcome run = coupler_run("schema", "--envelope-version 2");
+  std::printf("Hello of schema version 2: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
+  CHECK(run.exit_code == 1);
+  CHECK(run.output.find("speaks version 2") != std::string::npos);
+  CHECK(run.output.find("'masses'") != std::string::npos);
+  CHECK(run.seconds < 5.0);
+  CHECK(leftover_processes(run) == 0);
+}
+
+TEST_CASE("coupler run: a malformed message stops the run and names its sender", "[integration][coupler]") {
+  const RunOutcome run = coupler_run("malformed", "--malformed-hello");
+  std::printf("malformed Hello: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
+  CHECK(run.exit_code == 1);
+  CHECK(run.output.find("malformed") != std::string::npos);
+  CHECK(run.output.find("'masses'") != std::string::npos);
+  CHECK(run.seconds < 5.0);
+  CHECK(leftover_processes(run) == 0);
+}
+
+namespace {
+
+struct Trace {
+  std::vector<double> t, ux, uz;
+};
+
+// Every receiver of the run in DIR/out/<participant>/seismograms.h5, and the coupler's energy record.
+std::map<std::string, std::vector<double>> run_record(const RunOutcome& run) {
+  std::map<std::string, std::vector<double>> record;
+  for (const auto& [participant, receivers] :
+       std::vector<std::pair<std::string, std::vector<std::string>>>{{"sem", {"x100", "x600"}}, {"dem", {"x300"}}}) {
+    for (const auto& receiver : receivers) {
+      const auto seismogram = cosim::read_seismogram(run.directory + "/out/" + participant + "/seismograms.h5", receiver);
+      record[participant + "." + receiver + ".ux"] = seismogram.ux;
+      record[participant + "." + receiver + ".uz"] = seismogram.uz;
+    }
+  }
+  std::ifstream csv(run.directory + "/out/energy.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  std::vector<std::string> names;
+  std::stringstream header_fields(header);
+  for (std::string name; std::getline(header_fields, name, ',');) names.push_back("energy." + name);
+  while (std::getline(csv, line)) {
+    std::stringstream fields(line);
+    std::size_t column = 0;
+    for (std::string value; std::getline(fields, value, ','); ++column) record[names.at(column)].push_back(std::stod(value));
+  }
+  return record;
+}
+
+}  // namespace
+
+TEST_CASE("coupler run --single-process: the same numbers as the multi-process run", "[integration][coupler]") {
+  const std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/lamb_coupled_tiny.toml");
+  const RunOutcome multi = run_coupler_on("tiny_multi", text, "--quiet");
+  const RunOutcome single = run_coupler_on("tiny_single", text, "--quiet --single-process");
+  std::printf("tiny coupled Lamb: multi-process exit %d in %.2f s, single-process exit %d in %.2f s\n",
+              multi.exit_code, multi.seconds, single.exit_code, single.seconds);
+  if (multi.exit_code != 0 || single.exit_code != 0) std::printf("%s\n%s\n", multi.output.c_str(), single.output.c_str());
+  REQUIRE(multi.exit_code == 0);
+  REQUIRE(single.exit_code == 0);
+  const auto expected = run_record(multi);
+  const auto actual = run_record(single);
+  REQUIRE(actual.size() == expected.size());
+  double max_u = 0.0, max_difference = 0.0;
+  std::size_t differing_values = 0;
+  for (const auto& [name, values] : expected) {
+    const auto& other = actual.at(name);
+    REQUIRE(other.size() == values.size());
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      if (name.rfind("energy.", 0) != 0) {
+        max_u = std::max(max_u, std::abs(values[k]));
+        max_difference = std::max(max_difference, std::abs(values[k] - other[k]));
+      }
+      if (values[k] != other[k]) ++differing_values;
+    }
+  }
+  std::printf("single vs multi-process: max |difference| %.3e m of max |u| %.3e m; %zu of the values differ at all "
+              "(seismograms and energy record)\n", max_difference, max_u, differing_values);
+  CHECK(max_u > 0.0);
+  CHECK(max_difference <= 1e-12 * max_u);  // the issue's bound; the aim, met today, is bit for bit:
+  CHECK(differing_values == 0);
+  CHECK(leftover_processes(multi) == 0);
+}
+
+TEST_CASE("coupler run --single-process: a failing participant stops the run and is named", "[integration][coupler]") {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/lamb_coupled_tiny.toml");
+  SECTION("a configuration error in a participant's section") {
+    replace_all(text, "spacing = 5.0", "spacing = -5.0");
+    const RunOutcome run = run_coupler_on("single_bad_dem", text, "--single-process");
+    std::printf("bad [dem] section: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
+    CHECK(run.exit_code == 1);
+    CHECK(run.output.find("dem.packing.spacing") != std::string::npos);
+    CHECK(run.output.find("participant 'dem'") != std::string::npos);
+    CHECK(run.seconds < 10.0);
+  }
+  SECTION("a participant that is not a built-in solver") {
+    replace_all(text, "{bin}/dem_solver", "{bin}/point_masses_participant");
+    const RunOutcome run = run_coupler_on("single_foreign", text, "--single-process");
+    std::printf("foreign participant: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
+    CHECK(run.exit_code == 1);
+    CHECK(run.output.find("not a built-in solver") != std::string::npos);
+  }
 }

@@ -26,6 +26,7 @@
 // Each participant's own configuration is the table named after it ([sem], [dem]).
 
 #include <chrono>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,6 +57,10 @@ struct CouplingConfig {
 };
 
 CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document);
+
+/// A participant's command line with every "{key}" replaced by values.at(key) (bin, config, url, output, name).
+/// Placeholders with no value are left as they are.
+std::string expand_command(std::string command, const std::map<std::string, std::string>& values);
 PartitionOfUnity parse_overlap(ConfigTable table);
 
 }  // namespace cosim

@@ -9,8 +9,13 @@ namespace cosim {
 
 enum class LogLevel { debug = 0, info = 1, warning = 2, error = 3, quiet = 4 };
 
-/// Sets the process-wide threshold (messages below it are dropped). Default: info.
+/// Sets the process-wide threshold (messages below it are dropped; default: info), for every thread that has
+/// not set its own.
 void set_log_level(LogLevel level);
+/// The calling thread's own level, overriding the process-wide one for this thread only: a solver running as a
+/// thread of `coupler run --single-process` keeps its --quiet to itself.
+void set_thread_log_level(LogLevel level);
+/// The level in force for the calling thread.
 LogLevel log_level();
 
 class Logger {

@@ -33,6 +33,16 @@ struct CouplerSettings {
   double progress_interval = 5.0;  ///< s of wall time between progress lines
 };
 
+/// Where the coupler's time goes in the time loop (wall seconds summed over the levels).
+struct CouplerTimings {
+  double waiting_s = 0.0;      ///< blocked in receive for the participants' free accelerations
+  double decoding_s = 0.0;     ///< decoding and validating them
+  double solving_s = 0.0;      ///< the right-hand side and the CHOLMOD solve of H Λ = S
+  double sending_s = 0.0;      ///< encoding and queueing the multipliers
+  double energy_s = 0.0;       ///< receiving and recording the energy reports
+  double loop_s = 0.0;         ///< the whole time loop
+};
+
 struct CouplerResult {
   double time_step = 0.0;
   std::int64_t n_steps = 0;
@@ -42,6 +52,7 @@ struct CouplerResult {
   double max_drift = 0.0;          ///< max over the run of max_k |Σ_i (C_i U_i)_k|, m
   double max_relative_residual = 0.0;  ///< of the H Λ = S solves checked (first and last step)
   std::vector<double> last_multipliers;
+  CouplerTimings timings;
 };
 
 /// Runs the coupler over a bound `endpoint` until every participant said Goodbye. On any error sends Abort
