@@ -1,9 +1,13 @@
 #include "cosim/common/coupled_participant.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <optional>
 
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
+#include "cosim/common/output.hpp"
+#include "cosim/common/protocol.hpp"
 #include "cosim/common/session.hpp"
 
 namespace cosim::coupling {
@@ -16,7 +20,66 @@ void CoupledModel::set_interface_points(const protocol::InterfacePoints& /*point
   throw Error("this model does not receive interface points (it is the point owner)");
 }
 
+void CoupledModel::save_state(StateArchive& /*archive*/) const {
+  throw Error("this model does not support checkpoints");
+}
+
+void CoupledModel::load_state(const StateArchive& /*archive*/) {
+  throw Error("this model does not support checkpoints (cannot restart it)");
+}
+
+std::string checkpoint_file(const std::string& directory, std::int64_t level) {
+  return directory + "/checkpoint_" + std::to_string(level) + ".h5";
+}
+
 namespace {
+
+// What identifies a participant's checkpoint besides the model's own state.
+void put_identity(StateArchive& archive, const ParticipantOptions& options, std::int64_t level, double time_step) {
+  archive.put_text("participant", options.name);
+  archive.put_text("config_hash", options.config_hash);
+  archive.put_integer("level", level);
+  archive.put("time_step", time_step);
+}
+
+void check_identity(const StateArchive& archive, const ParticipantOptions& options, std::int64_t level,
+                    double time_step) {
+  const std::string& file = archive.source();
+  if (archive.text("participant") != options.name) {
+    throw Error(file + ": a checkpoint of participant '" + archive.text("participant") + "', not of '" + options.name +
+                "'");
+  }
+  if (archive.text("config_hash") != options.config_hash) {
+    throw Error(file + ": written with a configuration whose hash is " + archive.text("config_hash") +
+                ", this run's is " + options.config_hash + ": a restart needs the configuration of the checkpoint");
+  }
+  if (archive.integer("level") != level) {
+    throw Error(file + ": holds time level " + std::to_string(archive.integer("level")) + ", the coupler resumes at " +
+                std::to_string(level));
+  }
+  if (archive.number("time_step") != time_step) {
+    throw Error(file + ": written with dt = " + format_number(archive.number("time_step")) + " s, the coupler now "
+                "sets dt = " + format_number(time_step) + " s");
+  }
+}
+
+// Writes checkpoint_<level>.h5 atomically and removes the ones older than the previous checkpoint (the
+// coupler may not have committed `level` yet if it crashes now: the previous one must stay).
+void write_checkpoint(const CoupledModel& model, const ParticipantOptions& options, std::int64_t level,
+                      double time_step, std::vector<std::int64_t>& written_levels) {
+  require(!options.checkpoint_directory.empty(), "participant '" + options.name + "' was asked for a checkpoint but "
+                                                 "has no checkpoint directory");
+  make_directory(options.checkpoint_directory);
+  StateArchive archive;
+  put_identity(archive, options, level, time_step);
+  model.save_state(archive);
+  archive.write_atomically(checkpoint_file(options.checkpoint_directory, level));
+  written_levels.push_back(level);
+  while (written_levels.size() > 2) {
+    std::remove(checkpoint_file(options.checkpoint_directory, written_levels.front()).c_str());
+    written_levels.erase(written_levels.begin());
+  }
+}
 
 protocol::InterfaceOperator to_message(const SparseTriplets& h, double stable_dt) {
   protocol::InterfaceOperator message;  // both triangles, as SparseTriplets holds them
@@ -59,6 +122,18 @@ ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const 
   const auto settings =
       protocol::receive_message<protocol::RunSettings>(endpoint, coupler, options.setup_timeout, "during setup");
   model.set_time_step(settings.time_step_s);
+  const std::int64_t start_level = settings.start_level;
+  std::vector<std::int64_t> written_levels;  // checkpoints of this run still on disk
+  if (start_level > 0) {
+    require(!options.checkpoint_directory.empty(),
+            "participant '" + options.name + "': the coupler resumes a run but this participant has no checkpoint "
+            "directory");
+    const StateArchive archive = StateArchive::read(checkpoint_file(options.checkpoint_directory, start_level));
+    check_identity(archive, options, start_level, settings.time_step_s);
+    model.load_state(archive);
+    written_levels.push_back(start_level);
+    logger.info("resumed from " + archive.source() + " (time level " + std::to_string(start_level) + ")");
+  }
 
   auto send_energy = [&](std::int64_t level, double time) {
     protocol::EnergyReport report;
@@ -71,6 +146,8 @@ ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const 
   };
   // One exchange per time level k = 0..n_steps (t = k dt). Level 0 constrains the initial acceleration, so
   // that both models start with the same interface kinematics; level k ≥ 1 is the step from (k−1) dt to k dt.
+  // The coupler may precede a level's Multipliers with a Checkpoint request for that level.
+  std::optional<protocol::Checkpoint> checkpoint;
   auto exchange = [&](std::int64_t level, double time) {
     protocol::FreeAcceleration free_acceleration;
     free_acceleration.step = level;
@@ -78,29 +155,51 @@ ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const 
     free_acceleration.values.resize(n_rows);
     model.interface_acceleration(free_acceleration.values.data());
     protocol::send_message(endpoint, coupler, free_acceleration);
-    const auto multipliers = protocol::decode_step<protocol::Multipliers>(
-        endpoint.receive_from(coupler, options.step_timeout), coupler, level, n_rows);
+    Bytes bytes = endpoint.receive_from(coupler, options.step_timeout);
+    checkpoint.reset();
+    if (protocol::peek_header(bytes, coupler).type_tag == static_cast<std::uint64_t>(protocol::MessageType::checkpoint)) {
+      checkpoint = protocol::decode_as<protocol::Checkpoint>(bytes, coupler);
+      if (checkpoint->step != level) {
+        throw protocol::ProtocolError("Checkpoint for level " + std::to_string(checkpoint->step) + " from '" + coupler +
+                                      "' arrived at level " + std::to_string(level));
+      }
+      bytes = endpoint.receive_from(coupler, options.step_timeout);
+    }
+    const auto multipliers = protocol::decode_step<protocol::Multipliers>(bytes, coupler, level, n_rows);
     model.apply_interface_multipliers(multipliers.values.data());
   };
   const bool reports = settings.energy_every > 0;
-  exchange(0, 0.0);
-  if (reports) send_energy(0, 0.0);
-  for (std::int64_t level = 1; level <= settings.n_steps; ++level) {
+  if (start_level == 0) {
+    exchange(0, 0.0);
+    if (reports) send_energy(0, 0.0);
+  }
+  ParticipantResult result{settings.n_steps, start_level, settings.time_step_s, false};
+  for (std::int64_t level = start_level + 1; level <= settings.n_steps; ++level) {
     const double time = static_cast<double>(level) * settings.time_step_s;
     model.predict();
     model.compute_free_acceleration();
     exchange(level, time);
     model.correct();
+    result.last_level = level;
     if (reports && (level % settings.energy_every == 0 || level == settings.n_steps)) {
       model.check_state();
       send_energy(level, time);
+    }
+    if (checkpoint) {
+      write_checkpoint(model, options, level, settings.time_step_s, written_levels);
+      protocol::send_message(endpoint, coupler, protocol::CheckpointWritten{level});
+      if (checkpoint->stop) {
+        result.stopped = true;
+        break;
+      }
     }
   }
   protocol::send_message(endpoint, coupler, protocol::Goodbye{});
   endpoint.expect_disconnect(coupler);
   endpoint.close();
-  logger.info("finished " + std::to_string(settings.n_steps) + " coupled steps");
-  return {settings.n_steps, settings.time_step_s};
+  logger.info(result.stopped ? "stopped after time level " + std::to_string(result.last_level) + " (checkpoint written)"
+                             : "finished " + std::to_string(settings.n_steps) + " coupled steps");
+  return result;
 }
 
 }  // namespace
@@ -118,7 +217,8 @@ ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, Coupled
 }
 
 ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::string& config_file,
-                                  const std::string& name, const std::string& url, CoupledModel& model) {
+                                  const std::string& name, const std::string& url, CoupledModel& model,
+                                  const std::string& output_directory) {
   const std::string address = url.empty() ? coupling.url : url;
   require(address != "auto", config_file + ": [coupling] url = \"auto\" is resolved by the coupler; start this "
                              "participant with --connect URL (coupler run passes it)");
@@ -128,6 +228,7 @@ ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::str
   options.config_hash = coupling.config_hash;
   options.setup_timeout = coupling.setup_timeout;
   options.step_timeout = coupling.step_timeout;
+  options.checkpoint_directory = output_directory + "/checkpoint";
   return run_coupled_participant(*endpoint, model, options);
 }
 

@@ -42,6 +42,8 @@ CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document)
       static_cast<long>(1000.0 * table.number_or("setup_timeout", 60.0, Range::positive(), "s")));
   config.step_timeout = std::chrono::milliseconds(
       static_cast<long>(1000.0 * table.number_or("step_timeout", 30.0, Range::positive(), "s")));
+  config.checkpoint_every = table.integer_or("checkpoint_every", 0, 0, 1000000000);
+  config.checkpoint_minutes = table.number_or("checkpoint_minutes", 0.0, Range::non_negative(), "min");
   config.overlap = parse_overlap(table.table("overlap"));
   ConfigTable participants = table.table("participants");
   config.point_owner = participants.string("point_owner");

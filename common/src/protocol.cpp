@@ -201,10 +201,20 @@ void encode_body(Encoder& e, const InterfaceOperator& m) {
   e.field("stable_dt", m.stable_dt_s);
 }
 void encode_body(Encoder& e, const RunSettings& m) {
-  e.header(RunSettings::kType, 3);
+  e.header(RunSettings::kType, 4);
   e.field("time_step", m.time_step_s);
   e.field("n_steps", m.n_steps);
   e.field("energy_every", m.energy_every);
+  e.field("start_level", m.start_level);
+}
+void encode_body(Encoder& e, const Checkpoint& m) {
+  e.header(Checkpoint::kType, 2);
+  e.field("step", m.step);
+  e.field("stop", std::int64_t{m.stop ? 1 : 0});
+}
+void encode_body(Encoder& e, const CheckpointWritten& m) {
+  e.header(CheckpointWritten::kType, 1);
+  e.field("step", m.step);
 }
 template <class StepMessage>
 void encode_step_body(Encoder& e, const StepMessage& m) {
@@ -500,8 +510,19 @@ Message decode_body(MessageType type, Body& b) {
       m.time_step_s = b.real("time_step");
       m.n_steps = b.integer("n_steps");
       m.energy_every = b.integer("energy_every");
+      m.start_level = b.integer("start_level");
       return m;
     }
+    case MessageType::checkpoint: {
+      Checkpoint m;
+      m.step = b.integer("step");
+      const std::int64_t stop = b.integer("stop");
+      if (stop != 0 && stop != 1) b.error("stop = " + std::to_string(stop) + " must be 0 or 1");
+      m.stop = stop == 1;
+      return m;
+    }
+    case MessageType::checkpoint_written:
+      return CheckpointWritten{b.integer("step")};
     case MessageType::free_acceleration:
     case MessageType::multipliers: {
       const std::int64_t step = b.integer("step");
@@ -528,7 +549,7 @@ Message decode_body(MessageType type, Body& b) {
   b.error("unhandled type");  // unreachable: the tag was checked by the caller
 }
 
-bool is_known_tag(std::uint64_t tag) { return tag >= 1 && tag <= 9; }
+bool is_known_tag(std::uint64_t tag) { return tag >= 1 && tag <= 11; }
 
 }  // namespace
 
@@ -559,6 +580,10 @@ std::string to_string(MessageType type) {
       return "Goodbye";
     case MessageType::run_settings:
       return "RunSettings";
+    case MessageType::checkpoint:
+      return "Checkpoint";
+    case MessageType::checkpoint_written:
+      return "CheckpointWritten";
   }
   return "MessageType(" + std::to_string(static_cast<unsigned>(type)) + ")";
 }
@@ -666,6 +691,18 @@ void RunSettings::validate(std::string_view sender) const {
   if (energy_every < 0) {
     fail(type_name, sender, "energy_every = " + std::to_string(energy_every) + " must be >= 0 (0: no EnergyReports)");
   }
+  if (start_level < 0 || start_level >= n_steps) {
+    fail(type_name, sender,
+         "start_level = " + std::to_string(start_level) + " must be >= 0 and < n_steps = " + std::to_string(n_steps));
+  }
+}
+
+void Checkpoint::validate(std::string_view sender) const {
+  if (step < 1) fail(to_string(kType), sender, "step = " + std::to_string(step) + " must be >= 1");
+}
+
+void CheckpointWritten::validate(std::string_view sender) const {
+  if (step < 1) fail(to_string(kType), sender, "step = " + std::to_string(step) + " must be >= 1");
 }
 
 void FreeAcceleration::validate(std::string_view sender) const {
@@ -720,7 +757,7 @@ Message decode(const Bytes& bytes, std::string_view sender) {
          "schema version " + std::to_string(header.schema_version) + ", this build speaks version " +
              std::to_string(kSchemaVersion) + " (build both sides from the same protocol.hpp)");
   }
-  if (!is_known_tag(header.type_tag)) fail(type_name, sender, "unknown type tag (known: 1 to 9)");
+  if (!is_known_tag(header.type_tag)) fail(type_name, sender, "unknown type tag (known: 1 to 11)");
   const auto type = static_cast<MessageType>(header.type_tag);
   Body body(items[3], type_name, sender);
   Message message = decode_body(type, body);
@@ -769,6 +806,8 @@ template EnergyReport decode_as<EnergyReport>(const Bytes&, std::string_view, st
 template Abort decode_as<Abort>(const Bytes&, std::string_view, std::string_view);
 template Goodbye decode_as<Goodbye>(const Bytes&, std::string_view, std::string_view);
 template RunSettings decode_as<RunSettings>(const Bytes&, std::string_view, std::string_view);
+template Checkpoint decode_as<Checkpoint>(const Bytes&, std::string_view, std::string_view);
+template CheckpointWritten decode_as<CheckpointWritten>(const Bytes&, std::string_view, std::string_view);
 template FreeAcceleration decode_step<FreeAcceleration>(const Bytes&, std::string_view, std::int64_t, std::size_t);
 template Multipliers decode_step<Multipliers>(const Bytes&, std::string_view, std::int64_t, std::size_t);
 

@@ -8,6 +8,9 @@
 // answering stops the whole run within seconds with a message naming it; no process is left behind.
 // `coupler run --single-process CONFIG` runs the same command lines' solvers in threads of this process over
 // the in-process transport (single_process.hpp).
+// Checkpoints ([coupling] checkpoint_every / checkpoint_minutes, and on SIGINT/SIGTERM, which then stops the
+// run with status 128 + signal) go to DIR/checkpoint and DIR/<participant>/checkpoint; `coupler run --restart
+// DIR CONFIG` resumes from the last committed one, bit for bit.
 //
 //   build/bin/coupler run configs/lamb_coupled.toml --output results/lamb_coupled
 
@@ -16,6 +19,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -36,6 +40,24 @@ namespace {
 
 using cosim::coupler::CouplerResult;
 using cosim::coupler::CouplerSettings;
+
+// SIGINT / SIGTERM: checkpoint at the next time level, then stop (a second signal kills: SA_RESETHAND).
+std::atomic<bool> g_stop_requested{false};
+std::atomic<int> g_stop_signal{0};
+
+extern "C" void request_stop(int signal) {
+  g_stop_signal = signal;
+  g_stop_requested = true;
+}
+
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = request_stop;
+  action.sa_flags = SA_RESTART | SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
 
 // The directory of this executable ({bin} in participant command lines): the project's other executables
 // are built beside it.
@@ -66,6 +88,9 @@ CouplerSettings settings_of(const cosim::CouplingConfig& coupling) {
   settings.energy_every = coupling.energy_every;
   settings.setup_timeout = coupling.setup_timeout;
   settings.step_timeout = coupling.step_timeout;
+  settings.checkpoint_every = coupling.checkpoint_every;
+  settings.checkpoint_interval = 60.0 * coupling.checkpoint_minutes;
+  settings.stop_requested = &g_stop_requested;
   return settings;
 }
 
@@ -97,7 +122,7 @@ CouplerResult run_multi_process(const cosim::CouplingConfig& coupling, const Cou
 }
 
 int run(const std::string& config_file, const std::string& output_directory, bool single_process,
-        int requested_threads) {
+        int requested_threads, bool restart) {
   const cosim::Logger logger("coupler");
   const auto document = cosim::ConfigDocument::parse_file(config_file);
   cosim::ConfigTable root = document->root();
@@ -111,7 +136,22 @@ int run(const std::string& config_file, const std::string& output_directory, boo
   cosim::make_directory(output_directory);
   const std::map<std::string, std::string> substitutions{
       {"bin", executable_directory()}, {"config", config_file}, {"output", output_directory}};
-  const CouplerSettings settings = settings_of(coupling);
+  CouplerSettings settings = settings_of(coupling);
+  settings.checkpoint_directory = output_directory + "/checkpoint";
+  if (restart) {
+    const std::string file = cosim::coupler::coupler_checkpoint_file(settings.checkpoint_directory);
+    if (!std::filesystem::exists(file)) {
+      throw cosim::Error("--restart " + output_directory + ": no committed checkpoint (" + file +
+                         " does not exist): nothing to resume");
+    }
+    settings.restart = cosim::StateArchive::read(file);
+    if (settings.restart->text("config_hash") != coupling.config_hash) {  // before starting anyone
+      throw cosim::Error(file + ": the checkpoint was written with a configuration whose hash is " +
+                         settings.restart->text("config_hash") + "; " + config_file + "'s is " + coupling.config_hash +
+                         ": a run can only be resumed with the configuration it started with");
+    }
+  }
+  install_stop_handlers();
   const int threads = participant_threads(requested_threads, coupling.participants.size());
   logger.info(threads > 0 ? "OpenMP threads per participant: " + std::to_string(threads)
                           : std::string("OpenMP threads per participant: OMP_NUM_THREADS=") + std::getenv("OMP_NUM_THREADS"));
@@ -125,6 +165,15 @@ int run(const std::string& config_file, const std::string& output_directory, boo
                             {"time_step_s", cosim::format_number(result.time_step)},
                             {"max_interface_drift_m", cosim::format_number(result.max_drift)}});
   logger.info("wrote " + output_directory + "/energy.h5 and energy.csv");
+  if (result.stopped) {
+    std::fprintf(stderr,
+                 "coupler: stopped by signal %d after time level %lld of %lld; checkpoint in %s/checkpoint; resume "
+                 "with: coupler run --restart %s %s\n",
+                 g_stop_signal.load(), static_cast<long long>(result.last_level),
+                 static_cast<long long>(result.n_steps), output_directory.c_str(), output_directory.c_str(),
+                 config_file.c_str());
+    return 128 + g_stop_signal.load();
+  }
   return 0;
 }
 
@@ -152,6 +201,11 @@ int main(int argc, char** argv) {
                             "--threads wins")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
+    std::string restart_directory;
+    run_command->add_option("--restart", restart_directory,
+                            "resume the run whose output directory DIR holds a committed checkpoint (DIR/checkpoint/);\n"
+                            "the outputs go to DIR again, complete from t = 0")
+        ->excludes("--output");
     bool single_process = false;
     run_command->add_flag("--single-process", single_process,
                           "run the participants' solvers (sem_solver, dem_solver) in threads of this process over\n"
@@ -159,7 +213,8 @@ int main(int argc, char** argv) {
                           "outputs, same numbers");
     CLI11_PARSE(app, argc, argv);
     if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
-    return run(config_file, output_directory, single_process, threads);
+    const bool restart = !restart_directory.empty();
+    return run(config_file, restart ? restart_directory : output_directory, single_process, threads, restart);
   } catch (const std::exception& error) {
     std::fprintf(stderr, "coupler: error: %s\n", error.what());
     return 1;

@@ -80,14 +80,36 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
   }
   result.n_steps = static_cast<std::int64_t>(std::ceil(settings.duration / result.time_step - 1e-9));
   logger.info("dt = " + format_number(result.time_step) + " s, " + std::to_string(result.n_steps) + " steps");
+  // Energy record: columns appear with the first reports (or come from the checkpoint).
+  std::vector<std::string> columns;
+  if (settings.restart) {
+    const StateArchive& archive = *settings.restart;
+    const std::string& file = archive.source();
+    if (archive.text("config_hash") != settings.config_hash) {
+      throw Error(file + ": the checkpoint was written with a configuration whose hash is " +
+                  archive.text("config_hash") + "; this configuration's is " + settings.config_hash +
+                  ": a run can only be resumed with the configuration it started with");
+    }
+    if (archive.number("time_step") != result.time_step || archive.integer("n_steps") != result.n_steps) {
+      throw Error(file + ": the checkpoint's run has dt = " + format_number(archive.number("time_step")) + " s and " +
+                  std::to_string(archive.integer("n_steps")) + " steps; the participants now give dt = " +
+                  format_number(result.time_step) + " s and " + std::to_string(result.n_steps) + " steps");
+    }
+    result.start_level = archive.integer("level");
+    result.last_checkpoint = result.start_level;
+    result.energy = archive.get_table("energy");
+    columns = result.energy.columns;
+    result.max_drift = archive.number("max_drift");
+    result.max_relative_residual = archive.number("max_relative_residual");
+    logger.info("resuming after time level " + std::to_string(result.start_level) + " from " + file);
+  }
   protocol::RunSettings run_settings;
   run_settings.time_step_s = result.time_step;
   run_settings.n_steps = result.n_steps;
   run_settings.energy_every = settings.energy_every;
+  run_settings.start_level = result.start_level;
   for (const std::string& name : participants) protocol::send_message(endpoint, name, run_settings);
 
-  // Energy record: columns appear with the first reports.
-  std::vector<std::string> columns;
   auto record_energy = [&](std::int64_t step) {
     std::map<std::string, protocol::EnergyReport> reports;
     for (const std::string& name : participants) {
@@ -153,8 +175,49 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
   CouplerTimings& timings = result.timings;
   const Clock::time_point loop_start = Clock::now();
   Clock::time_point mark = loop_start;
+  Clock::time_point last_checkpoint_time = loop_start;
+  // A checkpoint is taken after a level, never after level 0 or the last one.
+  auto checkpoint_due = [&](std::int64_t level) -> std::optional<protocol::Checkpoint> {
+    if (level == 0 || level >= result.n_steps) return std::nullopt;
+    const bool stop = settings.stop_requested != nullptr && settings.stop_requested->load();
+    const bool by_level = settings.checkpoint_every > 0 && level % settings.checkpoint_every == 0;
+    const bool by_clock = settings.checkpoint_interval > 0.0 &&
+                          std::chrono::duration<double>(Clock::now() - last_checkpoint_time).count() >=
+                              settings.checkpoint_interval;
+    if (!stop && !by_level && !by_clock) return std::nullopt;
+    if (settings.checkpoint_directory.empty()) {
+      throw Error("coupler: a checkpoint is due at level " + std::to_string(level) + " but no checkpoint directory "
+                  "was given");
+    }
+    return protocol::Checkpoint{level, stop};
+  };
+  auto commit_checkpoint = [&](const protocol::Checkpoint& checkpoint) {
+    for (const std::string& name : participants) {
+      const auto written = protocol::receive_message<protocol::CheckpointWritten>(
+          endpoint, name, settings.setup_timeout, "after the checkpoint of level " + std::to_string(checkpoint.step));
+      if (written.step != checkpoint.step) {
+        throw protocol::ProtocolError("CheckpointWritten from '" + name + "' is for level " +
+                                      std::to_string(written.step) + ", expected " + std::to_string(checkpoint.step));
+      }
+    }
+    make_directory(settings.checkpoint_directory);
+    StateArchive archive;
+    archive.put_text("config_hash", settings.config_hash);
+    archive.put_integer("level", checkpoint.step);
+    archive.put("time_step", result.time_step);
+    archive.put_integer("n_steps", result.n_steps);
+    archive.put_table("energy", result.energy);
+    archive.put("max_drift", result.max_drift);
+    archive.put("max_relative_residual", result.max_relative_residual);
+    archive.write_atomically(coupler_checkpoint_file(settings.checkpoint_directory));
+    result.last_checkpoint = checkpoint.step;
+    last_checkpoint_time = Clock::now();
+    logger.info("checkpoint of time level " + std::to_string(checkpoint.step) + " committed (" +
+                coupler_checkpoint_file(settings.checkpoint_directory) + ")");
+  };
   std::vector<protocol::FreeAcceleration> free_accelerations(participants.size());
-  for (std::int64_t level = 0; level <= result.n_steps; ++level) {
+  const std::int64_t first_level = result.start_level == 0 ? 0 : result.start_level + 1;
+  for (std::int64_t level = first_level; level <= result.n_steps; ++level) {
     for (std::size_t p = 0; p < participants.size(); ++p) {
       const Bytes bytes = endpoint.receive_from(participants[p], settings.step_timeout);
       timings.waiting_s += seconds_since(mark);
@@ -176,25 +239,40 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
     message.step = level;
     message.time_s = free_accelerations.back().time_s;
     message.values = multipliers;
-    for (const std::string& name : participants) protocol::send_message(endpoint, name, message);
+    const std::optional<protocol::Checkpoint> checkpoint = checkpoint_due(level);
+    for (const std::string& name : participants) {
+      if (checkpoint) protocol::send_message(endpoint, name, *checkpoint);
+      protocol::send_message(endpoint, name, message);
+    }
     timings.sending_s += seconds_since(mark);
     if (level % settings.energy_every == 0 || level == result.n_steps) record_energy(level);
     progress.update(static_cast<long>(level), message.time_s);
     timings.energy_s += seconds_since(mark);
+    result.last_level = level;
+    if (checkpoint) {
+      commit_checkpoint(*checkpoint);
+      if (checkpoint->stop) {
+        result.stopped = true;
+        logger.warning("stopped on request after time level " + std::to_string(level) + " of " +
+                       std::to_string(result.n_steps) + "; resume with `coupler run --restart DIR CONFIG`");
+        break;
+      }
+    }
+    mark = Clock::now();  // the checkpoint's time is not the loop's
   }
   timings.loop_s = std::chrono::duration<double>(Clock::now() - loop_start).count();
   for (const std::string& name : participants) {
     protocol::receive_message<protocol::Goodbye>(endpoint, name, settings.setup_timeout, "at the end of the run");
     endpoint.expect_disconnect(name);
   }
-  progress.finish(static_cast<long>(result.n_steps), static_cast<double>(result.n_steps) * result.time_step);
+  progress.finish(static_cast<long>(result.last_level), static_cast<double>(result.last_level) * result.time_step);
   result.last_multipliers = multipliers;
   {
     std::ostringstream out;
     out << "max interface drift |C1 U1 + C2 U2| = " << result.max_drift << " m; max relative residual of H Lambda = S "
         << result.max_relative_residual;
     logger.info(out.str());
-    const double per_level = 1e6 / static_cast<double>(result.n_steps + 1);
+    const double per_level = 1e6 / static_cast<double>(std::max<std::int64_t>(1, result.last_level - first_level + 1));
     char line[400];
     std::snprintf(line, sizeof line,
                   "time per level (us): %.1f in all = waiting %.1f + decoding %.2f + solving %.2f + sending %.2f + "
@@ -207,6 +285,10 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
 }
 
 }  // namespace
+
+std::string coupler_checkpoint_file(const std::string& checkpoint_directory) {
+  return checkpoint_directory + "/coupler.h5";
+}
 
 CouplerResult run_coupling(transport::Endpoint& endpoint, const CouplerSettings& settings) {
   try {

@@ -355,4 +355,82 @@ std::size_t DemModel::memory_bytes() const {
   return bytes;
 }
 
+void DemModel::save_state(StateArchive& archive, const std::string& prefix) const {
+  require(integrator_ != nullptr, "DemModel::save_state: call set_time_step() first");
+  archive.put(prefix + ".displacement", integrator_->displacement());
+  archive.put(prefix + ".velocity", integrator_->velocity());
+  archive.put(prefix + ".acceleration", integrator_->acceleration());
+  if (rotations_) {
+    archive.put(prefix + ".rotation", rotations_->displacement());
+    archive.put(prefix + ".angular_velocity", rotations_->velocity());
+    archive.put(prefix + ".angular_acceleration", rotations_->acceleration());
+  }
+  archive.put(prefix + ".force", force_);
+  archive.put(prefix + ".moment", moment_);
+  const auto& states = operator_.state();
+  archive.put_integers(prefix + ".link_state", std::vector<std::int64_t>(states.begin(), states.end()));
+  std::vector<std::int64_t> break_integers;
+  std::vector<double> break_reals;
+  for (const BreakEvent& event : break_events_) {
+    break_integers.insert(break_integers.end(), {static_cast<std::int64_t>(event.link), event.first, event.second,
+                                                 static_cast<std::int64_t>(event.step)});
+    break_reals.insert(break_reals.end(), {event.x, event.z, event.time});
+  }
+  archive.put_integers(prefix + ".break_events.integers", break_integers);
+  archive.put(prefix + ".break_events.reals", break_reals);
+  archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
+  archive.put(prefix + ".source_force_previous", source_force_previous_);
+  archive.put(prefix + ".source_work", source_work_);
+  archive.put(prefix + ".released", released_);
+  archive.put(prefix + ".time", time_);
+  archive.put_integer(prefix + ".step_index", step_index_);
+}
+
+void DemModel::load_state(const StateArchive& archive, const std::string& prefix) {
+  require(integrator_ != nullptr, "DemModel::load_state: call set_time_step() first");
+  const std::size_t n_dofs = integrator_->n_dofs();
+  integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
+  integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);
+  integrator_->acceleration() = archive.doubles(prefix + ".acceleration", n_dofs);
+  if (rotations_) {
+    const std::size_t n_rotations = rotations_->n_dofs();
+    rotations_->displacement() = archive.doubles(prefix + ".rotation", n_rotations);
+    rotations_->velocity() = archive.doubles(prefix + ".angular_velocity", n_rotations);
+    rotations_->acceleration() = archive.doubles(prefix + ".angular_acceleration", n_rotations);
+  }
+  force_ = archive.doubles(prefix + ".force", force_.size());
+  moment_ = archive.doubles(prefix + ".moment", moment_.size());
+  const auto& states = archive.integers(prefix + ".link_state");
+  std::vector<std::uint8_t> link_states(states.size());
+  for (std::size_t l = 0; l < states.size(); ++l) {
+    require(states[l] >= 0 && states[l] <= 255, archive.source() + ": link state out of range");
+    link_states[l] = static_cast<std::uint8_t>(states[l]);
+  }
+  operator_.set_states(link_states);
+  const auto& break_integers = archive.integers(prefix + ".break_events.integers");
+  const auto& break_reals = archive.doubles(prefix + ".break_events.reals");
+  require(break_integers.size() % 4 == 0 && break_reals.size() / 3 == break_integers.size() / 4 &&
+              break_reals.size() % 3 == 0,
+          archive.source() + ": inconsistent break events");
+  break_events_.clear();
+  for (std::size_t e = 0; e < break_integers.size() / 4; ++e) {
+    BreakEvent event;
+    event.link = static_cast<std::size_t>(break_integers[4 * e]);
+    event.first = static_cast<std::int32_t>(break_integers[4 * e + 1]);
+    event.second = static_cast<std::int32_t>(break_integers[4 * e + 2]);
+    event.step = static_cast<long>(break_integers[4 * e + 3]);
+    event.x = break_reals[3 * e];
+    event.z = break_reals[3 * e + 1];
+    event.time = break_reals[3 * e + 2];
+    break_events_.push_back(event);
+  }
+  const auto& source_increment = archive.doubles(prefix + ".source_increment", 2);
+  source_increment_ = {source_increment[0], source_increment[1]};
+  source_force_previous_ = archive.number(prefix + ".source_force_previous");
+  source_work_ = archive.number(prefix + ".source_work");
+  released_ = archive.number(prefix + ".released");
+  time_ = archive.number(prefix + ".time");
+  step_index_ = static_cast<long>(archive.integer(prefix + ".step_index"));
+}
+
 }  // namespace cosim::dem

@@ -151,6 +151,24 @@ void DemParticipant::check_state() const {
   model_->check_state(10.0 * max_work_ + 1e-30);
 }
 
+void DemParticipant::save_state(StateArchive& archive) const {
+  model_->save_state(archive, "dem");
+  archive.put("coupling.increment", increment_);
+  archive.put("coupling.multipliers_previous", multipliers_previous_);
+  archive.put("coupling.multiplier_work", multiplier_work_);
+  archive.put_seismograms("receivers", seismograms_);
+  archive.put("max_work", max_work_);
+}
+
+void DemParticipant::load_state(const StateArchive& archive) {
+  model_->load_state(archive, "dem");
+  increment_ = archive.doubles("coupling.increment", increment_.size());
+  multipliers_previous_ = archive.doubles("coupling.multipliers_previous", multipliers_previous_.size());
+  multiplier_work_ = archive.number("coupling.multiplier_work");
+  archive.get_seismograms("receivers", seismograms_);
+  max_work_ = archive.number("max_work");
+}
+
 void run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
                          const RunOptions& options) {
   const Logger logger(name);
@@ -160,7 +178,8 @@ void run_dem_participant(const std::string& config_file, const std::string& name
   DemParticipant participant(config, coupling.overlap);
   logger.info(std::to_string(participant.model().packing().x.size()) + " particles, " +
               std::to_string(participant.interface_particles().size()) + " carry multipliers");
-  const auto result = coupling::connect_and_run(coupling, config_file, name, url, participant);
+  const auto result =
+      coupling::connect_and_run(coupling, config_file, name, url, participant, options.output_directory);
   if (options.write_files) {
     const Attributes attributes{{"program", "dem_solver (coupled participant '" + name + "')"},
                                 {"configuration", config.text},

@@ -272,6 +272,18 @@ std::vector<std::size_t> LinkOperator::collect_new_breaks() {
   return links;
 }
 
+void LinkOperator::set_states(const std::vector<std::uint8_t>& states) {
+  require(states.size() == state_.size(), "link states: " + std::to_string(states.size()) + " given for " +
+                                              std::to_string(state_.size()) + " links");
+  n_broken_ = 0;
+  for (std::size_t l = 0; l < states.size(); ++l) {
+    require(states[l] == kIntact || states[l] == kNewlyBroken || states[l] == kBroken,
+            "link states: link " + std::to_string(l) + " has unknown state " + std::to_string(states[l]));
+    state_[l] = states[l];
+    if (states[l] != kIntact) ++n_broken_;
+  }
+}
+
 std::size_t LinkOperator::memory_bytes() const {
   return first_.capacity() * 8 + (nx_.capacity() + nz_.capacity() + half_length_.capacity() + kn_.capacity() +
                                   ks_.capacity() + critical_normal_.capacity() + critical_shear_.capacity()) *

@@ -398,4 +398,44 @@ std::size_t SemModel::memory_bytes() const {
   return bytes;
 }
 
+void SemModel::save_state(StateArchive& archive, const std::string& prefix) const {
+  require(integrator_ != nullptr, "SemModel::save_state: call set_time_step() first");
+  archive.put(prefix + ".displacement", integrator_->displacement());
+  archive.put(prefix + ".velocity", integrator_->velocity());
+  archive.put(prefix + ".acceleration", integrator_->acceleration());
+  archive.put(prefix + ".internal_force", internal_force_);
+  archive.put(prefix + ".absorbing_force_previous", absorbing_force_previous_);
+  archive.put(prefix + ".absorbing_increment", absorbing_increment_);
+  archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
+  archive.put(prefix + ".source_force_previous", source_force_previous_);
+  archive.put(prefix + ".absorbed_work", absorbed_work_);
+  archive.put(prefix + ".source_work", source_work_);
+  archive.put(prefix + ".interface_increment", interface_increment_);
+  archive.put(prefix + ".interface_force_previous", interface_force_previous_);
+  archive.put(prefix + ".multiplier_work", multiplier_work_);
+  archive.put(prefix + ".time", time_);
+  archive.put_integer(prefix + ".step_index", step_index_);
+}
+
+void SemModel::load_state(const StateArchive& archive, const std::string& prefix) {
+  require(integrator_ != nullptr, "SemModel::load_state: call set_time_step() first");
+  const std::size_t n_dofs = integrator_->n_dofs();
+  integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
+  integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);
+  integrator_->acceleration() = archive.doubles(prefix + ".acceleration", n_dofs);
+  internal_force_ = archive.doubles(prefix + ".internal_force", internal_force_.size());
+  absorbing_force_previous_ = archive.doubles(prefix + ".absorbing_force_previous", absorbing_force_previous_.size());
+  absorbing_increment_ = archive.doubles(prefix + ".absorbing_increment", absorbing_increment_.size());
+  const auto& source_increment = archive.doubles(prefix + ".source_increment", 2);
+  source_increment_ = {source_increment[0], source_increment[1]};
+  source_force_previous_ = archive.number(prefix + ".source_force_previous");
+  absorbed_work_ = archive.number(prefix + ".absorbed_work");
+  source_work_ = archive.number(prefix + ".source_work");
+  interface_increment_ = archive.doubles(prefix + ".interface_increment", interface_increment_.size());
+  interface_force_previous_ = archive.doubles(prefix + ".interface_force_previous", interface_force_previous_.size());
+  multiplier_work_ = archive.number(prefix + ".multiplier_work");
+  time_ = archive.number(prefix + ".time");
+  step_index_ = static_cast<long>(archive.integer(prefix + ".step_index"));
+}
+
 }  // namespace cosim::sem

@@ -62,4 +62,16 @@ void SemParticipant::check_state() const {
   model_.check_state(10.0 * max_source_work_ + 1e-30);
 }
 
+void SemParticipant::save_state(StateArchive& archive) const {
+  model_.save_state(archive, "sem");
+  archive.put_seismograms("receivers", seismograms_);
+  archive.put("max_source_work", max_source_work_);
+}
+
+void SemParticipant::load_state(const StateArchive& archive) {
+  model_.load_state(archive, "sem");
+  archive.get_seismograms("receivers", seismograms_);
+  max_source_work_ = archive.number("max_source_work");
+}
+
 }  // namespace cosim::sem

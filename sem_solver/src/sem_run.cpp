@@ -129,7 +129,8 @@ void run_sem_participant(const std::string& config_file, const std::string& name
   SemParticipant participant(config, coupling_options);
   logger.info("mesh with the hole: " + std::to_string(participant.model().mesh().n_elements()) + " elements, " +
               std::to_string(participant.model().mesh().n_points()) + " GLL points");
-  const auto result = coupling::connect_and_run(coupling, config_file, name, url, participant);
+  const auto result =
+      coupling::connect_and_run(coupling, config_file, name, url, participant, options.output_directory);
   if (options.write_files) {
     const Attributes attributes{{"program", "sem_solver (coupled participant '" + name + "')"},
                                 {"configuration", config.text},

@@ -195,11 +195,19 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
     CHECK(same_bits(out.stable_dt_s, in.stable_dt_s));
   }
   SECTION("RunSettings") {
-    const RunSettings in{1.0 / 3.0 * 1e-5, 20000, 10};
+    const RunSettings in{1.0 / 3.0 * 1e-5, 20000, 10, 4000};
     const auto out = decode_as<RunSettings>(encode(in), "coupler");
     CHECK(same_bits(out.time_step_s, in.time_step_s));
     CHECK(out.n_steps == 20000);
     CHECK(out.energy_every == 10);
+    CHECK(out.start_level == 4000);
+  }
+  SECTION("Checkpoint and CheckpointWritten") {
+    const auto request = decode_as<Checkpoint>(encode(Checkpoint{250, true}), "coupler");
+    CHECK(request.step == 250);
+    CHECK(request.stop);
+    CHECK_FALSE(decode_as<Checkpoint>(encode(Checkpoint{3, false})).stop);
+    CHECK(decode_as<CheckpointWritten>(encode(CheckpointWritten{250}), "dem").step == 250);
   }
   SECTION("FreeAcceleration and Multipliers") {
     const FreeAcceleration g{123456789012, 0.1 + 0.2, values};
@@ -239,9 +247,9 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
 }
 
 TEST_CASE("the envelope has the layout documented in docs/PROTOCOL.md", "[unit][protocol]") {
-  // [ "cosim", 1, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 1, fixint 8, fixmap(0).
+  // [ "cosim", 2, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 2 (the schema version), fixint 8, fixmap(0).
   const Bytes goodbye = encode(Goodbye{});
-  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x01, 0x08, 0x80};
+  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x02, 0x08, 0x80};
   CHECK(goodbye == expected);
   const Header header = peek_header(encode(Multipliers{3, 0.0, {1.0, 2.0}}));
   CHECK(header.schema_version == kSchemaVersion);
@@ -327,11 +335,21 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     CHECK(contains(text, "step = -1 is negative"));
   }
   SECTION("time step and run settings") {
-    const Fields settings = {{"time_step", 1e-5}, {"n_steps", std::int64_t{100}}, {"energy_every", std::int64_t{0}}};
+    const Fields settings = {{"time_step", 1e-5},
+                             {"n_steps", std::int64_t{100}},
+                             {"energy_every", std::int64_t{0}},
+                             {"start_level", std::int64_t{0}}};
     CHECK(decode_as<RunSettings>(craft(9, settings)).n_steps == 100);
     CHECK(contains(decode_error(craft(9, with(settings, "time_step", -1e-5))), "RunSettings from 'sem': time_step_s"));
     CHECK(contains(decode_error(craft(9, with(settings, "n_steps", std::int64_t{0}))), "n_steps = 0 must be >= 1"));
     CHECK(contains(decode_error(craft(9, with(settings, "energy_every", std::int64_t{-2}))), "energy_every = -2"));
+    CHECK(contains(decode_error(craft(9, with(settings, "start_level", std::int64_t{100}))),
+                   "start_level = 100 must be >= 0 and < n_steps = 100"));
+    CHECK(contains(decode_error(craft(10, {{"step", std::int64_t{0}}, {"stop", std::int64_t{0}}})),
+                   "Checkpoint from 'sem': step = 0 must be >= 1"));
+    CHECK(contains(decode_error(craft(10, {{"step", std::int64_t{5}}, {"stop", std::int64_t{2}}})),
+                   "stop = 2 must be 0 or 1"));
+    CHECK(contains(decode_error(craft(11, {{"step", std::int64_t{-1}}})), "CheckpointWritten from 'sem'"));
     auto text = decode_error(craft(kOperatorTag, with(valid_operator(), "stable_dt", -1e-5)));
     CHECK(contains(text, "stable_dt_s = -1.0000000000000001e-05 s must be finite and > 0"));
     text = decode_error(craft(kOperatorTag, with(valid_operator(), "stable_dt", 0.0)));
@@ -340,8 +358,9 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
   SECTION("wrong schema version, magic or type tag") {
     auto text = decode_error(craft(kFreeAccelerationTag, valid_acceleration(), kSchemaVersion + 1));
     CHECK(contains(text, "FreeAcceleration from 'sem'"));
-    CHECK(contains(text, "schema version 2, this build speaks version 1"));
-    CHECK(peek_header(craft(kFreeAccelerationTag, valid_acceleration(), 2)).schema_version == 2);
+    CHECK(contains(text, "schema version " + std::to_string(kSchemaVersion + 1) + ", this build speaks version " +
+                             std::to_string(kSchemaVersion)));
+    CHECK(peek_header(craft(kFreeAccelerationTag, valid_acceleration(), 7)).schema_version == 7);
     text = decode_error(craft(kFreeAccelerationTag, valid_acceleration(), kSchemaVersion, "cosmo"));
     CHECK(contains(text, "not a cosim envelope"));
     text = decode_error(craft(99, valid_acceleration()));

@@ -4,6 +4,10 @@
 #include <catch2/catch.hpp>
 
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <thread>
 
 #include <chrono>
 #include <cstdio>
@@ -123,10 +127,10 @@ TEST_CASE("coupler run: a participant that stops answering stops the run and is 
 }
 
 TEST_CASE("coupler run: a participant of another schema version is refused and named", "[integration][coupler]") {
-  const RunOutcome run = coupler_run("schema", "--envelope-version 2");
-  std::printf("Hello of schema version 2: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
+  const RunOutcome run = coupler_run("schema", "--envelope-version 99");
+  std::printf("Hello of schema version 99: exit %d after %.2f s\n%s", run.exit_code, run.seconds, run.output.c_str());
   CHECK(run.exit_code == 1);
-  CHECK(run.output.find("speaks version 2") != std::string::npos);
+  CHECK(run.output.find("speaks version 99") != std::string::npos);
   CHECK(run.output.find("'masses'") != std::string::npos);
   CHECK(run.seconds < 5.0);
   CHECK(leftover_processes(run) == 0);
@@ -226,4 +230,159 @@ TEST_CASE("coupler run --single-process: a failing participant stops the run and
     CHECK(run.exit_code == 1);
     CHECK(run.output.find("not a built-in solver") != std::string::npos);
   }
+}
+
+namespace {
+
+// `coupler run` started in the background (fork + /bin/sh -c), so that a test can act on the run meanwhile.
+struct BackgroundRun {
+  pid_t pid = -1;
+  std::chrono::steady_clock::time_point start;
+};
+
+BackgroundRun start_coupler(const std::string& arguments, const std::string& log) {
+  const std::string command = "exec " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run " + arguments + " > " + log +
+                              " 2>&1";
+  BackgroundRun run;
+  run.start = std::chrono::steady_clock::now();
+  std::fflush(nullptr);
+  run.pid = fork();
+  if (run.pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  return run;
+}
+
+int wait_exit_code(const BackgroundRun& run) {
+  int status = 0;
+  waitpid(run.pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Waits (at most 60 s) until `file` exists; false if the run ended first.
+bool wait_for_file(const BackgroundRun& run, const std::string& file) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (std::ifstream(file).good()) return true;
+    int status = 0;
+    if (waitpid(run.pid, &status, WNOHANG) == run.pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+// Compares two runs' records value by value; returns the number of values that differ at all.
+std::size_t count_differences(const RunOutcome& expected_run, const RunOutcome& actual_run) {
+  const auto expected = run_record(expected_run);
+  const auto actual = run_record(actual_run);
+  REQUIRE(actual.size() == expected.size());
+  std::size_t differing = 0;
+  for (const auto& [name, values] : expected) {
+    const auto& other = actual.at(name);
+    if (other.size() != values.size()) {
+      std::printf("  %s: %zu values, expected %zu\n", name.c_str(), other.size(), values.size());
+      differing += std::max(other.size(), values.size());
+      continue;
+    }
+    for (std::size_t k = 0; k < values.size(); ++k) differing += values[k] != other[k] ? 1 : 0;
+  }
+  return differing;
+}
+
+std::string restart_config_text() {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/lamb_coupled_tiny.toml");
+  replace_all(text, "duration = 0.3", "duration = 0.8");
+  replace_all(text, "step_timeout = 30.0", "step_timeout = 30.0\ncheckpoint_every = 150");
+  return text;
+}
+
+}  // namespace
+
+TEST_CASE("coupler run --restart: a run killed mid-run resumes bit for bit", "[integration][coupler][restart]") {
+  const std::string text = restart_config_text();
+  const RunOutcome reference = run_coupler_on("restart_reference", text, "--quiet");
+  REQUIRE(reference.exit_code == 0);
+
+  // The same run, its DEM killed with SIGKILL once the second checkpoint (level 300) is committed, at whatever
+  // level it has reached by then.
+  RunOutcome killed;
+  killed.directory = std::string(COSIM_BINARY_DIR) + "/test_coupler_run/restart_killed";
+  std::system(("rm -rf " + killed.directory + " && mkdir -p " + killed.directory).c_str());
+  const std::string config = killed.directory + "/restart_killed.toml";
+  std::ofstream(config) << text;
+  const std::string output = killed.directory + "/out";
+  const BackgroundRun run = start_coupler(config + " --output " + output + " --quiet", killed.directory + "/run.log");
+  REQUIRE(wait_for_file(run, output + "/dem/checkpoint/checkpoint_300.h5"));
+  const std::string kill = "pkill -KILL -f '[d]em_solver " + config + "'";
+  CHECK(std::system(kill.c_str()) == 0);
+  const int killed_status = wait_exit_code(run);
+  const std::string killed_log = read_file(killed.directory + "/run.log");
+  std::printf("killed run: coupler exit %d\n%s", killed_status, killed_log.c_str());
+  CHECK(killed_status == 1);
+  CHECK(killed_log.find("'dem'") != std::string::npos);
+  CHECK(leftover_processes(killed) == 0);
+
+  // Resume from the last committed checkpoint, in the same directory.
+  const auto start = std::chrono::steady_clock::now();
+  const int status = std::system(("timeout 120 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart " +
+                                  output + " " + config + " > " + killed.directory + "/restart.log 2>&1")
+                                     .c_str());
+  const std::string restart_log = read_file(killed.directory + "/restart.log");
+  std::printf("restart: exit %d after %.2f s\n%s", WIFEXITED(status) ? WEXITSTATUS(status) : -1,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), restart_log.c_str());
+  REQUIRE(WIFEXITED(status));
+  REQUIRE(WEXITSTATUS(status) == 0);
+  CHECK(restart_log.find("resuming after time level") != std::string::npos);
+  const std::size_t differing = count_differences(reference, killed);
+  std::printf("restarted vs uninterrupted run: %zu values differ (seismograms of both models and the energy record)\n",
+              differing);
+  CHECK(differing == 0);
+}
+
+TEST_CASE("coupler run: SIGTERM checkpoints and stops; --restart finishes bit for bit; another configuration is refused",
+          "[integration][coupler][restart]") {
+  const std::string text = restart_config_text();
+  const RunOutcome reference = run_coupler_on("signal_reference", text, "--quiet --single-process");
+  REQUIRE(reference.exit_code == 0);
+
+  RunOutcome stopped;
+  stopped.directory = std::string(COSIM_BINARY_DIR) + "/test_coupler_run/signal_stopped";
+  std::system(("rm -rf " + stopped.directory + " && mkdir -p " + stopped.directory).c_str());
+  const std::string config = stopped.directory + "/signal_stopped.toml";
+  std::ofstream(config) << text;
+  const std::string output = stopped.directory + "/out";
+  const BackgroundRun run = start_coupler(config + " --output " + output, stopped.directory + "/run.log");
+  REQUIRE(wait_for_file(run, output + "/checkpoint/coupler.h5"));
+  kill(run.pid, SIGTERM);
+  const int stop_status = wait_exit_code(run);
+  const double stop_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - run.start).count();
+  const std::string log = read_file(stopped.directory + "/run.log");
+  std::printf("SIGTERM: exit %d after %.2f s\n%s", stop_status, stop_seconds, log.substr(log.rfind("coupler:")).c_str());
+  CHECK(stop_status == 128 + SIGTERM);
+  CHECK(log.find("resume with: coupler run --restart") != std::string::npos);
+  CHECK(leftover_processes(stopped) == 0);
+
+  // Another configuration (a different source amplitude) must not resume this run.
+  std::string other = text;
+  replace_all(other, "amplitude = 2.0e5", "amplitude = 3.0e5");
+  const std::string other_config = stopped.directory + "/other.toml";
+  std::ofstream(other_config) << other;
+  const int refused = std::system(("timeout 60 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart " +
+                                   output + " " + other_config + " > " + stopped.directory + "/refused.log 2>&1")
+                                      .c_str());
+  const std::string refused_log = read_file(stopped.directory + "/refused.log");
+  std::printf("restart with another configuration: exit %d\n%s", WEXITSTATUS(refused), refused_log.c_str());
+  CHECK(WEXITSTATUS(refused) == 1);
+  CHECK(refused_log.find("can only be resumed with the configuration it started with") != std::string::npos);
+
+  // The multi-process run stopped by the signal, finished in a single process: still the same numbers.
+  const int status = std::system(("timeout 120 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart " +
+                                  output + " " + config + " --quiet --single-process > " + stopped.directory +
+                                  "/restart.log 2>&1")
+                                     .c_str());
+  REQUIRE(WEXITSTATUS(status) == 0);
+  const std::size_t differing = count_differences(reference, stopped);
+  std::printf("stopped by SIGTERM and resumed vs uninterrupted run: %zu values differ\n", differing);
+  CHECK(differing == 0);
 }

@@ -73,8 +73,12 @@ LoopRun run_loop(const std::string& url) {
   cosim::sem::SemParticipant sem(sem_config_value, {});
   cosim::testing::PointMasses masses(x, z, 5.0e4);  // 50 t per metre of thickness each, ~ one SEM element's mass
   std::exception_ptr sem_error, masses_error;
-  cosim::coupling::ParticipantOptions sem_options{"sem", hash};
-  cosim::coupling::ParticipantOptions masses_options{"masses", hash};
+  cosim::coupling::ParticipantOptions sem_options;
+  sem_options.name = "sem";
+  sem_options.config_hash = hash;
+  cosim::coupling::ParticipantOptions masses_options;
+  masses_options.name = "masses";
+  masses_options.config_hash = hash;
   std::thread sem_thread([&] {
     try {
       auto endpoint = cosim::transport::make_connected_endpoint(url, "sem");

@@ -8,13 +8,16 @@
 //   time level 0: send g_i of the initial acceleration, receive Λ, correct it (same initial kinematics);
 //   each step to level k: predict; free acceleration; send g_i = C_i ã_i; receive Λ; ã ← ã − M_i⁻¹ C_iᵀ Λ;
 //   correct; at level 0 and every `energy_every` levels (and the last): send EnergyReport (energies, C_i U_i);
-//   finally Goodbye. Any error: Abort to the coupler, then rethrow.
+//   if a Checkpoint came before the level's Λ: write checkpoint_<level>.h5, send CheckpointWritten (and with
+//   `stop`, end here); finally Goodbye. On a restart (RunSettings::start_level = k > 0) the state comes from
+//   checkpoint_<k>.h5 and the loop resumes at level k + 1. Any error: Abort to the coupler, then rethrow.
 
 #include <chrono>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "cosim/common/checkpoint.hpp"
 #include "cosim/common/coupling_config.hpp"
 #include "cosim/common/protocol.hpp"
 #include "cosim/common/sparse_triplets.hpp"
@@ -57,6 +60,12 @@ class CoupledModel {
   [[nodiscard]] virtual std::map<std::string, double> energies() const = 0;
   /// Throws cosim::Error if the state is not finite or has blown up.
   virtual void check_state() const {}
+
+  /// Checkpoints: everything this model (and what it records) needs to continue from the current time level
+  /// bit for bit as if it had never stopped. load_state() is called after set_time_step(). The defaults throw:
+  /// a model without checkpoints can still run, but not with checkpointing on.
+  virtual void save_state(StateArchive& archive) const;
+  virtual void load_state(const StateArchive& archive);
 };
 
 struct ParticipantOptions {
@@ -64,11 +73,16 @@ struct ParticipantOptions {
   std::string config_hash;  ///< configuration_hash() of the shared coupling configuration
   std::chrono::milliseconds setup_timeout{60000};  ///< handshake and setup messages
   std::chrono::milliseconds step_timeout{30000};   ///< waiting for the multipliers of one step
+  /// Where this participant's checkpoints go (checkpoint_<level>.h5, the last two kept) and are read from on a
+  /// restart. Empty: checkpoints are refused.
+  std::string checkpoint_directory;
 };
 
 struct ParticipantResult {
-  std::int64_t n_steps = 0;
+  std::int64_t n_steps = 0;      ///< the run's total (RunSettings::n_steps)
+  std::int64_t last_level = 0;   ///< the last time level computed (< n_steps if stopped after a checkpoint)
   double time_step = 0.0;
+  bool stopped = false;          ///< stopped early by the coupler (Checkpoint with stop), resumable
 };
 
 /// Runs `model` through a coupled run over `endpoint` (connected to the coupler). On any error sends Abort
@@ -76,10 +90,15 @@ struct ParticipantResult {
 ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
                                           const ParticipantOptions& options);
 
+/// The file of this participant's checkpoint of time level `level` in `directory`.
+std::string checkpoint_file(const std::string& directory, std::int64_t level);
+
 /// What a solver's `--participant NAME --connect URL` mode does: connects as `name` to `url` (the configuration's
 /// [coupling].url when empty; "auto" there is an error naming `config_file`: only the coupler resolves it), with
-/// the configuration's hash and timeouts, and runs `model` through the coupled run.
+/// the configuration's hash and timeouts, and runs `model` through the coupled run; its checkpoints go to
+/// `output_directory`/checkpoint.
 ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::string& config_file,
-                                  const std::string& name, const std::string& url, CoupledModel& model);
+                                  const std::string& name, const std::string& url, CoupledModel& model,
+                                  const std::string& output_directory);
 
 }  // namespace cosim::coupling

@@ -9,6 +9,8 @@
 //   url = "auto"              # "auto": ipc:///tmp/cosim-<run>.ipc; or tcp://127.0.0.1:PORT, inproc-hub://NAME
 //   setup_timeout = 60.0      # s, handshake and setup messages
 //   step_timeout = 30.0       # s, one exchange
+//   checkpoint_every = 0      # time levels between checkpoints (0: none); every participant and the coupler
+//   checkpoint_minutes = 0.0  # write one at the same level: also every this many minutes of wall time (0: no)
 //
 //   [coupling.overlap]        # the DEM patch and its bridging band (cosim::PartitionOfUnity)
 //   xmin = 300.0  xmax = 900.0  zmin = -400.0  zmax = 0.0   # m
@@ -49,6 +51,8 @@ struct CouplingConfig {
   std::string url = "auto";
   std::chrono::milliseconds setup_timeout{60000};
   std::chrono::milliseconds step_timeout{30000};
+  std::int64_t checkpoint_every = 0;  ///< time levels; 0: none by count
+  double checkpoint_minutes = 0.0;    ///< min of wall time; 0: none by the clock
   PartitionOfUnity overlap;
   std::vector<ParticipantCommand> participants;  ///< in file order
   std::string point_owner;

@@ -38,7 +38,7 @@ namespace cosim::protocol {
 /// Version of the message schema. Bump it whenever a field, a unit or the meaning of a message changes.
 /// The envelope layout [magic, version, type, body] itself never changes, so every version can read the
 /// version of every other and refuse it with a clear message.
-inline constexpr std::int64_t kSchemaVersion = 1;
+inline constexpr std::int64_t kSchemaVersion = 2;  // 2: checkpoints (Checkpoint, CheckpointWritten, start_level)
 
 /// First element of every envelope.
 inline constexpr std::string_view kMagic = "cosim";
@@ -72,6 +72,8 @@ enum class MessageType : std::uint8_t {
   abort = 7,
   goodbye = 8,
   run_settings = 9,
+  checkpoint = 10,
+  checkpoint_written = 11,
 };
 
 /// "Hello", "InterfacePoints", ... (the struct names); "MessageType(<n>)" for an unknown value.
@@ -139,7 +141,8 @@ struct InterfaceOperator {
 };
 
 /// The coupler's decision after setup, sent to every participant once both InterfaceOperators arrived: every
-/// participant runs with the same time step for the same number of steps, starting at rest at t = 0.
+/// participant runs with the same time step for the same number of steps, starting at rest at t = 0 or, on a
+/// restart, from its checkpoint of time level start_level.
 struct RunSettings {
   static constexpr MessageType kType = MessageType::run_settings;
   double time_step_s = 0.0;  ///< dt, s. Finite, > 0 (the coupler keeps it <= every participant's stable_dt_s).
@@ -147,6 +150,9 @@ struct RunSettings {
   /// A participant sends an EnergyReport at level 0, at every level k with k % energy_every == 0 and at the
   /// last level k = n_steps. 0: no EnergyReports. >= 0.
   std::int64_t energy_every = 0;
+  /// 0: a fresh start (level 0 is exchanged). k >= 1: resume after time level k from the participant's own
+  /// checkpoint of level k; levels k+1 .. n_steps are exchanged. 0 <= start_level < n_steps.
+  std::int64_t start_level = 0;
 
   void validate(std::string_view sender = {}) const;
 };
@@ -196,6 +202,26 @@ struct Abort {
   void validate(std::string_view sender = {}) const;
 };
 
+/// Sent by the coupler just before the Multipliers of time level `step`: once the participant has finished that
+/// level (corrected, and sent its EnergyReport if one is due), it writes a checkpoint of level `step` and
+/// answers CheckpointWritten. With `stop`, it then says Goodbye and ends (SIGINT/SIGTERM to the coupler).
+struct Checkpoint {
+  static constexpr MessageType kType = MessageType::checkpoint;
+  std::int64_t step = 0;  ///< Time level of the checkpoint, >= 1.
+  bool stop = false;      ///< End the run after writing it.
+
+  void validate(std::string_view sender = {}) const;
+};
+
+/// The participant's answer to Checkpoint: its checkpoint of level `step` is complete on disk (renamed into
+/// place), so the coupler may commit its own.
+struct CheckpointWritten {
+  static constexpr MessageType kType = MessageType::checkpoint_written;
+  std::int64_t step = 0;  ///< >= 1, the Checkpoint's.
+
+  void validate(std::string_view sender = {}) const;
+};
+
 /// Orderly end of a participant's run; it sends nothing afterwards and may close its connection.
 struct Goodbye {
   static constexpr MessageType kType = MessageType::goodbye;
@@ -203,7 +229,7 @@ struct Goodbye {
 };
 
 using Message = std::variant<Hello, InterfacePoints, InterfaceOperator, RunSettings, FreeAcceleration, Multipliers,
-                             EnergyReport, Abort, Goodbye>;
+                             EnergyReport, Abort, Goodbye, Checkpoint, CheckpointWritten>;
 
 MessageType type_of(const Message& message);
 

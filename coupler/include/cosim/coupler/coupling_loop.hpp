@@ -10,11 +10,13 @@
 //   every energy_every steps: receive EnergyReports; record energies and the drift max |Σ C_i U_i|
 //   receive Goodbye from every participant
 
+#include <atomic>
 #include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "cosim/common/checkpoint.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/common/transport.hpp"
 
@@ -31,6 +33,15 @@ struct CouplerSettings {
   std::chrono::milliseconds setup_timeout{60000};
   std::chrono::milliseconds step_timeout{30000};
   double progress_interval = 5.0;  ///< s of wall time between progress lines
+
+  // Checkpoints (every participant and the coupler at the same time level; see docs/COUPLING.md).
+  std::int64_t checkpoint_every = 0;  ///< time levels between checkpoints; 0: none by level count
+  double checkpoint_interval = 0.0;   ///< s of wall time between checkpoints; 0: none by the clock
+  std::string checkpoint_directory;   ///< where coupler.h5 goes; empty: no checkpoints (a stop request fails)
+  /// Set asynchronously (SIGINT/SIGTERM): checkpoint at the next level, then stop. May be null.
+  const std::atomic<bool>* stop_requested = nullptr;
+  /// A restart: the coupler's own checkpoint (read_coupler_checkpoint); the run resumes after its level.
+  std::optional<StateArchive> restart;
 };
 
 /// Where the coupler's time goes in the time loop (wall seconds summed over the levels).
@@ -53,7 +64,14 @@ struct CouplerResult {
   double max_relative_residual = 0.0;  ///< of the H Λ = S solves checked (first and last step)
   std::vector<double> last_multipliers;
   CouplerTimings timings;
+  std::int64_t start_level = 0;        ///< 0, or the checkpoint level a restart resumed from
+  std::int64_t last_level = 0;         ///< the last level computed (n_steps unless stopped)
+  std::int64_t last_checkpoint = 0;    ///< the last committed checkpoint's level (0: none)
+  bool stopped = false;                ///< stopped after a checkpoint on request (resumable with --restart)
 };
+
+/// DIR/coupler.h5: the coupler's checkpoint; its presence commits the participants' checkpoint of its level.
+std::string coupler_checkpoint_file(const std::string& checkpoint_directory);
 
 /// Runs the coupler over a bound `endpoint` until every participant said Goodbye. On any error sends Abort
 /// to every participant (best effort) and rethrows.

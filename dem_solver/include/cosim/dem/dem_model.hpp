@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "cosim/common/checkpoint.hpp"
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/material.hpp"
 #include "cosim/common/problem_config.hpp"
@@ -90,6 +91,12 @@ class DemModel {
   /// Throws cosim::Error naming step, time, particle and position when the state is not finite or the
   /// mechanical energy exceeds `energy_bound` (J/m).
   void check_state(double energy_bound) const;
+
+  /// Everything that evolves in time (u, v, a, rotations, forces, link states, break events, the work sums,
+  /// t, the step count), under "<prefix>.*", so that a run continued from load_state() is bit for bit the
+  /// uninterrupted one. load_state() needs set_time_step() first and checks lengths against this packing.
+  void save_state(StateArchive& archive, const std::string& prefix) const;
+  void load_state(const StateArchive& archive, const std::string& prefix);
 
   [[nodiscard]] const Packing& packing() const { return packing_; }
   [[nodiscard]] const LinkOperator& link_operator() const { return operator_; }

@@ -32,6 +32,8 @@ class DemParticipant final : public coupling::CoupledModel {
   void interface_displacement(double* out) const override;
   [[nodiscard]] std::map<std::string, double> energies() const override;
   void check_state() const override;
+  void save_state(StateArchive& archive) const override;
+  void load_state(const StateArchive& archive) override;
 
   [[nodiscard]] const DemModel& model() const { return *model_; }
   [[nodiscard]] const std::vector<std::size_t>& interface_particles() const { return interface_particles_; }

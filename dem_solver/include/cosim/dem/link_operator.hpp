@@ -58,6 +58,8 @@ class LinkOperator {
   /// Links broken since the previous call (state kNewlyBroken), marked kBroken.
   std::vector<std::size_t> collect_new_breaks();
   [[nodiscard]] std::size_t n_broken() const { return n_broken_; }
+  /// Restores every link's state (kIntact, kNewlyBroken, kBroken), e.g. from a checkpoint; recounts n_broken().
+  void set_states(const std::vector<std::uint8_t>& states);
 
   [[nodiscard]] bool has_rotations() const { return has_rotations_; }
   [[nodiscard]] bool breakable() const { return thresholds_.enabled(); }

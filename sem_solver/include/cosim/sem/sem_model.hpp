@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "cosim/common/checkpoint.hpp"
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/partition_of_unity.hpp"
 #include "cosim/common/sparse_triplets.hpp"
@@ -102,6 +103,12 @@ class SemModel {
   /// Throws cosim::Error naming step, time and the place of the largest displacement when the state is
   /// not finite or its mechanical energy exceeds `energy_bound` (J/m).
   void check_state(double energy_bound) const;
+
+  /// Everything that evolves in time (u, v, a, K u, the work sums and their previous terms, t, the step
+  /// count), under "<prefix>.*", so that a run continued from load_state() is bit for bit the uninterrupted
+  /// one. load_state() needs set_time_step() first and checks every array's length against this model.
+  void save_state(StateArchive& archive, const std::string& prefix) const;
+  void load_state(const StateArchive& archive, const std::string& prefix);
 
   [[nodiscard]] const SpectralMesh& mesh() const { return *mesh_; }
   [[nodiscard]] const ElasticOperator& elastic_operator() const { return *operator_; }

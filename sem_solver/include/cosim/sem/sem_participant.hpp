@@ -30,6 +30,8 @@ class SemParticipant final : public coupling::CoupledModel {
   void interface_displacement(double* out) const override { model_.interface_displacement(out); }
   [[nodiscard]] std::map<std::string, double> energies() const override;
   void check_state() const override;
+  void save_state(StateArchive& archive) const override;
+  void load_state(const StateArchive& archive) override;
 
   [[nodiscard]] const SemModel& model() const { return model_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
