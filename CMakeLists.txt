@@ -56,7 +56,9 @@ if(COSIM_NATIVE_ARCH)
 endif()
 target_compile_options(cosim_options INTERFACE $<$<CONFIG:Release>:-O3>)
 if(COSIM_SANITIZE)
-  target_compile_options(cosim_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # GCC 12 reports many false -Wmaybe-uninitialized under the sanitizers' instrumentation (inside libstdc++).
+  target_compile_options(cosim_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   target_link_options(cosim_options INTERFACE -fsanitize=address,undefined)
 endif()
 if(COSIM_OPENMP)
