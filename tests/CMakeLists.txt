@@ -24,7 +24,7 @@ else()
   cosim_add_test_folder(common cosim::common msgpack-cxx)
 endif()
 cosim_add_test_folder(sem_solver cosim::sem)
-cosim_add_test_folder(coupler cosim::coupler cosim::sem)
+cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
 cosim_add_test_folder(dem_solver cosim::dem)
 
 # Tests that run the executables (bad input, --help) need them built.
