@@ -1,7 +1,11 @@
 #include "cosim/sem/sem_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <utility>
+
+#include "cosim/common/coupling_config.hpp"
 
 namespace cosim::sem {
 
@@ -41,6 +45,7 @@ RectangleMeshConfig parse_mesh(ConfigTable table) {
 namespace {
 
 SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool standalone) {
+  // standalone: a whole sem_solver file; otherwise the SEM's section of a coupled file.
   SemConfig config;
   config.source_file = document.file();
   config.text = document.text();
@@ -50,8 +55,49 @@ SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.receivers = parse_receivers(root.table_array("receivers", false));
   if (standalone) config.time = parse_time(root.table("time"));
   config.output = parse_output(root.optional_table("output"));
+  if (!standalone) {
+    if (auto coupling = root.optional_table("coupling")) {
+      const std::string role = coupling->choice_or("role", "point_receiver", {"point_receiver", "point_owner"});
+      config.coupling_role = role == "point_owner" ? protocol::Role::point_owner : protocol::Role::point_receiver;
+      coupling->finish();
+    }
+  }
   root.finish();
   return config;
+}
+
+// The role against [coupling.participants] and, for the patch (point owner), the mesh against P.
+void check_coupling_role(ConfigTable& section, const SemConfig& config, const CouplingConfig& coupling,
+                         const std::string& name) {
+  const bool named_owner = coupling.point_owner == name;
+  const bool is_owner = config.coupling_role == protocol::Role::point_owner;
+  if (is_owner && !named_owner) {
+    throw section.table("coupling").error("role", "[coupling.participants] point_owner = \"" + coupling.point_owner +
+                                                      "\", not '" + name + "': the two must agree");
+  }
+  if (named_owner && !is_owner) {
+    throw section.error("", "[coupling.participants] point_owner = \"" + name +
+                                "\" names this SEM: make it the patch with [" + name +
+                                ".coupling] role = \"point_owner\"");
+  }
+  if (!is_owner) return;
+  ConfigTable mesh = section.table("mesh");
+  const RectangleMeshConfig& m = config.mesh;
+  const PartitionOfUnity& patch = coupling.overlap;
+  const double tolerance = 1e-9 * std::max(m.xmax - m.xmin, m.zmax - m.zmin);
+  const std::pair<const char*, std::pair<double, double>> bounds[] = {
+      {"xmin", {m.xmin, patch.xmin}}, {"xmax", {m.xmax, patch.xmax}},
+      {"zmin", {m.zmin, patch.zmin}}, {"zmax", {m.zmax, patch.zmax}}};
+  for (const auto& [key, values] : bounds) {
+    if (std::abs(values.first - values.second) > tolerance) {
+      throw mesh.error(key, std::string("a point-owner SEM is the patch P of [coupling.overlap]: expected ") + key +
+                                " = " + format_number(values.second) + " m");
+    }
+  }
+  if (!m.absorbing.empty()) {
+    throw mesh.error("absorbing", "a point-owner SEM has no absorbing edge (the patch's edges are coupled to the "
+                                  "other model, or free): set absorbing = []");
+  }
 }
 
 }  // namespace
@@ -63,11 +109,12 @@ SemConfig parse_sem_config(const ConfigDocument& document) {
 
 SemConfig parse_sem_section(const ConfigDocument& document, const std::string& section) {
   ConfigTable root = document.root();
+  const CouplingConfig coupling = parse_coupling(root.table("coupling"), document);
   ConfigTable table = root.table(section);
   SemConfig config = parse_tables(table, document, false);
+  check_coupling_role(table, config, coupling, section);
   // The coupler owns the clock: the duration is the coupling's (dt comes with RunSettings).
-  ConfigTable coupling = root.table("coupling");
-  config.time.duration = coupling.number("duration", Range::positive(), "s");
+  config.time.duration = coupling.duration;
   return config;
 }
 

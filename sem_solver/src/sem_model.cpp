@@ -7,6 +7,7 @@
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/partition_of_unity.hpp"
+#include "cosim/sem/patch_coupling.hpp"
 
 namespace cosim::sem {
 
@@ -27,7 +28,13 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   const RectangleMeshConfig& m = config.mesh;
   std::vector<bool> removed;
   OperatorOptions options;
-  if (coupling.overlap) {
+  if (coupling.overlap && coupling.role == protocol::Role::point_owner) {
+    // The SEM is the patch itself: no hole, α2 at every GLL point.
+    const PartitionOfUnity pu = *coupling.overlap;
+    pu.validate();
+    const double tolerance = 1e-9 * std::max(m.xmax - m.xmin, m.zmax - m.zmin);
+    options.weight = [pu, tolerance](double x, double z) { return patch_weight(pu, x, z, tolerance); };
+  } else if (coupling.overlap) {
     const PartitionOfUnity& pu = *coupling.overlap;
     pu.validate();
     // Remove the elements lying entirely in the DEM-only region. The depth below Γ2 is a minimum of linear
@@ -284,6 +291,25 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
       }
     }
     interface_weights_.push_back(std::move(weights));
+  }
+  interface_increment_.assign(n_interface_rows(), 0.0);
+  interface_force_previous_.assign(n_interface_rows(), 0.0);
+  multiplier_work_ = 0.0;
+}
+
+void SemModel::set_interface_nodes(const std::vector<int>& points) {
+  require(!points.empty(), "SemModel::set_interface_nodes: need at least one point");
+  std::vector<int> sorted = points;
+  std::sort(sorted.begin(), sorted.end());
+  require(std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end(),
+          "SemModel::set_interface_nodes: a GLL point is listed twice (its two rows would make H singular)");
+  interface_weights_.clear();
+  for (const int point : points) {
+    require(point >= 0 && point < mesh_->n_points(), "SemModel::set_interface_nodes: point " +
+                                                         std::to_string(point) + " is not a GLL point of the mesh");
+    require(operator_->absorbing_damping()[2 * static_cast<std::size_t>(point)] == 0.0,
+            "SemModel::set_interface_nodes: GLL point " + std::to_string(point) + " lies on a Stacey absorbing edge");
+    interface_weights_.push_back(PointWeights{{{point, -1.0}}});
   }
   interface_increment_.assign(n_interface_rows(), 0.0);
   interface_force_previous_.assign(n_interface_rows(), 0.0);

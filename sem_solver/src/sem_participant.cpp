@@ -3,16 +3,37 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cosim/common/error.hpp"
+#include "cosim/sem/patch_coupling.hpp"
+
 namespace cosim::sem {
 
 SemParticipant::SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling)
-    : config_(config), model_(config, coupling) {
+    : config_(config), role_(coupling.role), model_(config, coupling) {
+  if (role_ == protocol::Role::point_owner) {
+    require(coupling.overlap.has_value(), "SemParticipant: a point owner needs the overlap ([coupling.overlap])");
+    const RectangleMeshConfig& m = config.mesh;
+    const double tolerance = 1e-9 * std::max(m.xmax - m.xmin, m.zmax - m.zmin);
+    interface_nodes_ = select_patch_interface(model_.mesh(), *coupling.overlap, tolerance, config.source_file).points;
+    model_.set_interface_nodes(interface_nodes_);
+  }
   for (const Receiver& receiver : model_.receivers()) {
     seismograms_.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
   }
 }
 
+protocol::InterfacePoints SemParticipant::interface_points() const {
+  require(role_ == protocol::Role::point_owner, "SemParticipant: only a point owner has interface points to send");
+  protocol::InterfacePoints points;
+  for (const int g : interface_nodes_) {
+    points.x_m.push_back(model_.mesh().x()[static_cast<std::size_t>(g)]);
+    points.z_m.push_back(model_.mesh().z()[static_cast<std::size_t>(g)]);
+  }
+  return points;
+}
+
 void SemParticipant::set_interface_points(const protocol::InterfacePoints& points) {
+  require(role_ == protocol::Role::point_receiver, "SemParticipant: a point owner does not receive interface points");
   model_.set_interface_points(points.x_m, points.z_m);
 }
 

@@ -126,9 +126,13 @@ void run_sem_participant(const std::string& config_file, const std::string& name
   const SemConfig config = parse_sem_section(*document, name);
   SemCouplingOptions coupling_options;
   coupling_options.overlap = coupling.overlap;
+  coupling_options.role = config.coupling_role;
   SemParticipant participant(config, coupling_options);
-  logger.info("mesh with the hole: " + std::to_string(participant.model().mesh().n_elements()) + " elements, " +
-              std::to_string(participant.model().mesh().n_points()) + " GLL points");
+  const bool owner = config.coupling_role == protocol::Role::point_owner;
+  logger.info(std::string(owner ? "patch mesh (point owner): " : "mesh with the hole: ") +
+              std::to_string(participant.model().mesh().n_elements()) + " elements, " +
+              std::to_string(participant.model().mesh().n_points()) + " GLL points" +
+              (owner ? ", " + std::to_string(participant.interface_nodes().size()) + " carry multipliers" : ""));
   const auto result = coupling::connect_and_run(coupling, config_file, name, url, participant);
   if (options.write_files) {
     const Attributes attributes{{"program", "sem_solver (coupled participant '" + name + "')"},

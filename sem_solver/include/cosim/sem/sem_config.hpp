@@ -19,6 +19,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/problem_config.hpp"
+#include "cosim/common/protocol.hpp"
 
 namespace cosim::sem {
 
@@ -39,13 +40,21 @@ struct SemConfig {
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;
+  /// Coupled runs only ([NAME.coupling] role): point_receiver (default: the SEM around the patch P of
+  /// [coupling.overlap], with a hole, interpolating at the owner's points) or point_owner (the SEM is the patch
+  /// itself: α2-weighted, its GLL points on Γ1 ∪ Γ2 carry the multipliers; docs/COUPLING.md).
+  protocol::Role coupling_role = protocol::Role::point_receiver;
 };
 
 /// Parses and validates a whole SEM configuration; unknown tables or keys are errors.
 SemConfig parse_sem_config(const ConfigDocument& document);
 SemConfig load_sem_config(const std::string& file);
 /// The SEM's section `[section]` of a coupled configuration (common/coupling_config.hpp): the same tables as a
-/// standalone file except [time], which belongs to the coupler.
+/// standalone file except [time], which belongs to the coupler, plus an optional
+///   [section.coupling]
+///   role = "point_receiver"      # or "point_owner": this SEM is the patch P of [coupling.overlap]
+/// A point owner must be the one named by [coupling.participants] point_owner (and the point owner must say
+/// role = "point_owner"), its mesh must be exactly P and have no absorbing edge (P's edges are coupled or free).
 SemConfig parse_sem_section(const ConfigDocument& document, const std::string& section);
 
 /// The resolved configuration as TOML (defaults filled in, the time step actually used, derived values as

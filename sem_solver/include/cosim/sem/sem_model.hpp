@@ -20,6 +20,7 @@
 
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/partition_of_unity.hpp"
+#include "cosim/common/protocol.hpp"
 #include "cosim/common/sparse_triplets.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/elastic_operator.hpp"
@@ -47,9 +48,11 @@ struct TimeStepLimits {
 
 /// What the coupled problem adds to a standalone SEM model.
 struct SemCouplingOptions {
-  /// The bridging zone: elements lying entirely in its DEM-only region are removed (the SEM's hole) and α1
-  /// weights the mass and stiffness integrands at every GLL point.
+  /// The bridging zone. Point receiver (the SEM around the patch): elements lying entirely in its DEM-only
+  /// region are removed (the SEM's hole) and α1 weights the mass and stiffness integrands at every GLL point.
+  /// Point owner (the SEM is the patch P, patch_coupling.hpp): no hole, α2 = 1 − α1 weights them instead.
   std::optional<PartitionOfUnity> overlap;
+  protocol::Role role = protocol::Role::point_receiver;
 };
 
 class SemModel {
@@ -86,6 +89,9 @@ class SemModel {
   /// row 2i+c interpolates component c at point i, (C1 u)_{2i+c} = Σ_g φ_g(x_i) u_{2g+c}. Throws
   /// cosim::Error naming a point outside the (holed) mesh or on a Stacey edge.
   void set_interface_points(const std::vector<double>& x, const std::vector<double>& z);
+  /// Point owner: the multipliers sit on these GLL points (global indices) and C2 = −selection,
+  /// (C2 u)_{2i+c} = −u_{2 p_i + c}; everything below then holds with these rows (H2 = diag(1/M)).
+  void set_interface_nodes(const std::vector<int>& points);
   [[nodiscard]] std::size_t n_interface_rows() const { return 2 * interface_weights_.size(); }
   /// H1 = C1 M1⁻¹ C1ᵀ (m/kg), both triangles: H1(2i+c, 2j+c) = Σ_g φ_g(x_i) φ_g(x_j) / M_g.
   [[nodiscard]] SparseTriplets interface_operator() const;

@@ -1,6 +1,10 @@
 #pragma once
-// The SEM as a participant of a coupled run: SemModel behind the CoupledModel interface (point receiver:
-// it interpolates at the DEM's interface points). Records the receivers as a standalone run does.
+// The SEM as a participant of a coupled run: SemModel behind the CoupledModel interface, in either role
+// (SemCouplingOptions::role):
+//   point receiver (default): the SEM around the patch, with a hole; it interpolates at the owner's points (C1);
+//   point owner: the SEM is the patch (patch_coupling.hpp), in place of the DEM; its GLL points on Γ1 ∪ Γ2
+//   carry the multipliers, C2 = −selection, H2 = diag(1/m) with the α2-weighted lumped masses.
+// Records the receivers as a standalone run does.
 
 #include <vector>
 
@@ -14,7 +18,10 @@ class SemParticipant final : public coupling::CoupledModel {
  public:
   SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling);
 
-  [[nodiscard]] protocol::Role role() const override { return protocol::Role::point_receiver; }
+  [[nodiscard]] protocol::Role role() const override { return role_; }
+  /// Point owner only: the coordinates of interface_nodes(), m.
+  [[nodiscard]] protocol::InterfacePoints interface_points() const override;
+  /// Point receiver only: builds C1 at the owner's points.
   void set_interface_points(const protocol::InterfacePoints& points) override;
   [[nodiscard]] SparseTriplets interface_operator() const override { return model_.interface_operator(); }
   /// 0.98 × 2/sqrt(λ_max(M⁻¹K)) (the same margin as a standalone run).
@@ -32,13 +39,17 @@ class SemParticipant final : public coupling::CoupledModel {
   void check_state() const override;
 
   [[nodiscard]] const SemModel& model() const { return model_; }
+  /// Point owner: the GLL points (global indices) that carry the multipliers; empty for a point receiver.
+  [[nodiscard]] const std::vector<int>& interface_nodes() const { return interface_nodes_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
 
  private:
   void record_receivers();
 
   SemConfig config_;
+  protocol::Role role_;
   SemModel model_;
+  std::vector<int> interface_nodes_;
   std::vector<Seismogram> seismograms_;
   mutable double max_source_work_ = 0.0;
 };

@@ -1,0 +1,175 @@
+#pragma once
+// Test support: run a coupled Lamb configuration with `coupler run` (separate processes, as a user would) and
+// score it: the interface drift and the global energy balance from DIR/energy.csv, and the relative L2 misfits
+// of the coupled seismograms against the monolithic SEM of the same mesh and against Lamb's exact solution.
+// Shared by the coupled Lamb tests (tests/coupler/test_lamb_coupled.cpp, test_lamb_swapping.cpp).
+
+#include <sys/wait.h>
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cosim/common/lamb_analytic.hpp"
+#include "cosim/common/output.hpp"
+#include "cosim/sem/sem_run.hpp"
+
+namespace cosim::testing {
+
+/// ‖values − exact‖₂ / ‖exact‖₂ over the samples.
+inline double relative_l2(const std::vector<double>& values, const std::vector<double>& exact) {
+  double difference = 0.0, norm = 0.0;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    difference += (values[i] - exact[i]) * (values[i] - exact[i]);
+    norm += exact[i] * exact[i];
+  }
+  return std::sqrt(difference / norm);
+}
+
+/// Linear interpolation of (t, u) at the times `at`.
+inline std::vector<double> resample(const std::vector<double>& t, const std::vector<double>& u,
+                                    const std::vector<double>& at) {
+  std::vector<double> out(at.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    while (k + 2 < t.size() && t[k + 1] < at[i]) ++k;
+    const double s = std::clamp((at[i] - t[k]) / (t[k + 1] - t[k]), 0.0, 1.0);
+    out[i] = (1.0 - s) * u[k] + s * u[k + 1];
+  }
+  return out;
+}
+
+inline void report_target(const char* what, double misfit, double target) {
+  std::printf("  %s: %.2f %% (target %.0f %%: %s)\n", what, 100.0 * misfit, 100.0 * target,
+              misfit <= target ? "met" : "MISSED");
+}
+
+/// Misfits of one coupled receiver; vs_mono_* are negative when the monolithic run has no such receiver.
+struct ReceiverMisfits {
+  std::string participant, name;
+  double vs_mono_uz = -1.0, vs_mono_ux = -1.0, vs_exact_uz = 0.0, vs_exact_ux = 0.0;
+};
+
+struct CoupledLambScore {
+  double max_drift_m = 0.0;             ///< max over the energy reports of max |C1 U1 + C2 U2|
+  double max_receiver_displacement_m = 0.0;  ///< max |u| over the scored coupled seismograms
+  double balance_ratio = 0.0;           ///< max |energy balance| / max |source work|
+  double wall_seconds = 0.0;            ///< of `coupler run`
+  std::vector<ReceiverMisfits> receivers;
+
+  [[nodiscard]] const ReceiverMisfits& at(const std::string& name) const {
+    const auto it = std::find_if(receivers.begin(), receivers.end(), [&](const auto& r) { return r.name == name; });
+    REQUIRE(it != receivers.end());
+    return *it;
+  }
+};
+
+/// A receiver to score: `name` in DIR/<participant>/seismograms.h5.
+struct ScoredReceiver {
+  std::string participant, name;
+};
+
+/// Runs `coupler run` on configs/<config_name> (into BINARY_DIR/<folder>/<config_name>), the monolithic SEM of
+/// configs/<mono_config_name>, and scores `receivers`. Prints every number. `source_participant` is the one
+/// whose source_work column normalises the energy balance.
+inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const std::string& mono_config_name,
+                                         const std::vector<ScoredReceiver>& receivers,
+                                         const std::string& folder = "test_lamb_coupled",
+                                         const std::string& source_participant = "sem") {
+  const std::string source = COSIM_SOURCE_DIR;
+  const std::string output = std::string(COSIM_BINARY_DIR) + "/" + folder + "/" + config_name;
+  const std::string command = "rm -rf " + output + " && timeout 900 " + std::string(COSIM_BINARY_DIR) +
+                              "/bin/coupler run " + source + "/configs/" + config_name + " --output " + output +
+                              " --quiet";
+  CoupledLambScore score;
+  const auto start = std::chrono::steady_clock::now();
+  const int status = std::system(command.c_str());
+  score.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  REQUIRE(WIFEXITED(status));
+  REQUIRE(WEXITSTATUS(status) == 0);
+
+  // Energy record: the drift column and the balance of both models together.
+  std::ifstream csv(output + "/energy.csv");
+  REQUIRE(csv.good());
+  std::string header, line;
+  std::getline(csv, header);
+  std::vector<std::string> names;
+  {
+    std::stringstream fields(header);
+    for (std::string name; std::getline(fields, name, ',');) names.push_back(name);
+  }
+  auto column = [&](const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    REQUIRE(it != names.end());
+    return static_cast<std::size_t>(it - names.begin());
+  };
+  const std::size_t drift_column = column("drift"), balance_column = column("balance");
+  const std::size_t work_column = column(source_participant + ".source_work");
+  double max_balance = 0.0, max_work = 0.0;
+  std::size_t n_rows = 0;
+  while (std::getline(csv, line)) {
+    std::vector<double> row;
+    std::stringstream fields(line);
+    // strtod, not stod: the first wave front brings subnormal numbers (1e-321), which stod refuses.
+    for (std::string value; std::getline(fields, value, ',');) row.push_back(std::strtod(value.c_str(), nullptr));
+    score.max_drift_m = std::max(score.max_drift_m, row[drift_column]);
+    max_balance = std::max(max_balance, std::abs(row[balance_column]));
+    max_work = std::max(max_work, std::abs(row[work_column]));
+    ++n_rows;
+  }
+  REQUIRE(n_rows > 0);
+  REQUIRE(max_work > 0.0);
+  score.balance_ratio = max_balance / max_work;
+
+  // Monolithic SEM of the same mesh without the hole, and the exact solution.
+  const auto mono_config = cosim::sem::load_sem_config(source + "/configs/" + mono_config_name);
+  cosim::sem::RunOptions options;
+  options.write_files = false;
+  const auto mono = cosim::sem::run_sem(mono_config, options);
+  const cosim::analytic::ElasticHalfSpace half_space{mono_config.material.density, mono_config.material.p_wave_speed,
+                                                     mono_config.material.s_wave_speed};
+  for (const ScoredReceiver& receiver : receivers) {
+    const cosim::Seismogram coupled =
+        cosim::read_seismogram(output + "/" + receiver.participant + "/seismograms.h5", receiver.name);
+    for (std::size_t i = 0; i < coupled.time.size(); ++i) {
+      score.max_receiver_displacement_m =
+          std::max({score.max_receiver_displacement_m, std::abs(coupled.ux[i]), std::abs(coupled.uz[i])});
+    }
+    const auto exact = cosim::analytic::lamb_surface_displacement(half_space, mono_config.source->time_function,
+                                                                  coupled.x, coupled.time);
+    ReceiverMisfits m;
+    m.participant = receiver.participant;
+    m.name = receiver.name;
+    m.vs_exact_uz = relative_l2(coupled.uz, exact.uz);
+    m.vs_exact_ux = relative_l2(coupled.ux, exact.ux);
+    const auto mono_it = std::find_if(mono.seismograms.begin(), mono.seismograms.end(),
+                                      [&](const cosim::Seismogram& s) { return s.name == receiver.name; });
+    if (mono_it != mono.seismograms.end()) {
+      m.vs_mono_uz = relative_l2(coupled.uz, resample(mono_it->time, mono_it->uz, coupled.time));
+      m.vs_mono_ux = relative_l2(coupled.ux, resample(mono_it->time, mono_it->ux, coupled.time));
+    }
+    score.receivers.push_back(m);
+  }
+
+  std::printf("coupled Lamb (%s): coupler run %.1f s wall; max drift |C1 U1 + C2 U2| %.3e m = %.2e max|u| "
+              "(max|u| %.3e m at the scored receivers); max |energy balance| / source work %.3e\n",
+              config_name.c_str(), score.wall_seconds, score.max_drift_m,
+              score.max_drift_m / score.max_receiver_displacement_m, score.max_receiver_displacement_m,
+              score.balance_ratio);
+  for (const ReceiverMisfits& m : score.receivers) {
+    std::printf("  %s (%s): vs monolithic SEM uz %.2f %%, ux %.2f %%; vs Lamb uz %.2f %%, ux %.2f %%\n",
+                m.name.c_str(), m.participant.c_str(), 100.0 * m.vs_mono_uz, 100.0 * m.vs_mono_ux,
+                100.0 * m.vs_exact_uz, 100.0 * m.vs_exact_ux);
+  }
+  return score;
+}
+
+}  // namespace cosim::testing
