@@ -306,7 +306,9 @@ CoupledRun run_coupled(WaveType wave, const CrossingGeometry& g, int band_elemen
     return std::thread([&model, name, &error, &url, &hash] {
       try {
         auto endpoint = cosim::transport::make_connected_endpoint(url, name);
-        cosim::coupling::ParticipantOptions options{name, hash};
+        cosim::coupling::ParticipantOptions options;
+        options.name = name;
+        options.config_hash = hash;
         options.setup_timeout = std::chrono::milliseconds(300000);
         options.step_timeout = std::chrono::milliseconds(60000);
         cosim::coupling::run_coupled_participant(*endpoint, model, options);
