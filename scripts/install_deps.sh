@@ -15,6 +15,7 @@ packages=(
   libcli11-dev
   libcgal-dev
   python3-numpy python3-matplotlib python3-h5py
+  clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz_protocol.sh)
 )
 
 missing=()

@@ -61,6 +61,14 @@ TimeConfig parse_time(ConfigTable table) {
   return time;
 }
 
+SnapshotConfig parse_snapshots(std::optional<ConfigTable> table) {
+  SnapshotConfig snapshots;
+  if (!table) return snapshots;
+  snapshots.every = static_cast<int>(table->integer("every", 0, 100000000));
+  table->finish();
+  return snapshots;
+}
+
 OutputConfig parse_output(std::optional<ConfigTable> table) {
   OutputConfig output;
   if (!table) return output;

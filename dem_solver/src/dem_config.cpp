@@ -94,13 +94,6 @@ BreakingThresholds parse_breaking(std::optional<ConfigTable> table, PackingType 
   return breaking;
 }
 
-SnapshotConfig parse_snapshots(std::optional<ConfigTable> table) {
-  SnapshotConfig snapshots;
-  if (!table) return snapshots;
-  snapshots.every = static_cast<int>(table->integer("every", 0, 100000000));
-  table->finish();
-  return snapshots;
-}
 
 }  // namespace
 

@@ -74,6 +74,7 @@ void DemParticipant::set_time_step(double time_step) {
     s.uz.clear();
   }
   record_receivers();
+  initial_snapshot_due_ = snapshots_ != nullptr;  // a fresh start is at rest at t = 0 (docs/PROTOCOL.md)
 }
 
 void DemParticipant::predict() {
@@ -114,6 +115,17 @@ void DemParticipant::apply_interface_multipliers(const double* multipliers) {
 void DemParticipant::correct() {
   model_->correct();
   if (model_->step_index() % config_.output.seismogram_every == 0) record_receivers();
+  if (snapshots_ == nullptr) return;
+  const auto& states = model_->link_operator().state();
+  if (initial_snapshot_due_) {
+    const std::vector<double> rest(model_->integrator().displacement().size(), 0.0);
+    snapshots_->write(0, 0.0, rest, rest, std::vector<std::uint8_t>(states.size(), 0));
+    initial_snapshot_due_ = false;
+  }
+  if (model_->step_index() % snapshot_every_ == 0) {
+    snapshots_->write(model_->step_index(), model_->time(), model_->integrator().displacement(),
+                      model_->integrator().velocity(), states);
+  }
 }
 
 void DemParticipant::record_receivers() {
@@ -167,6 +179,10 @@ void DemParticipant::load_state(const StateArchive& archive) {
   multiplier_work_ = archive.number("coupling.multiplier_work");
   archive.get_seismograms("receivers", seismograms_);
   max_work_ = archive.number("max_work");
+  if (snapshots_ != nullptr) {
+    snapshots_->resume_after(model_->step_index());  // the snapshots written after the checkpoint are dropped
+    initial_snapshot_due_ = false;
+  }
 }
 
 void run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
@@ -176,17 +192,26 @@ void run_dem_participant(const std::string& config_file, const std::string& name
   const CouplingConfig coupling = parse_coupling(document->root().table("coupling"), *document);
   const DemConfig config = parse_dem_section(*document, name);
   DemParticipant participant(config, coupling.overlap);
+  const Attributes attributes{{"program", "dem_solver (coupled participant '" + name + "')"},
+                              {"configuration", config.text},
+                              {"configuration_file", config.source_file}};
+  std::unique_ptr<SnapshotWriter> snapshots;
+  if (options.write_files && config.snapshots.every > 0) {
+    snapshots = std::make_unique<SnapshotWriter>(options.output_directory, participant.model().packing(), attributes);
+    participant.set_snapshots(snapshots.get(), config.snapshots.every);
+  }
   logger.info(std::to_string(participant.model().packing().x.size()) + " particles, " +
               std::to_string(participant.interface_particles().size()) + " carry multipliers");
   const auto result =
       coupling::connect_and_run(coupling, config_file, name, url, participant, options.output_directory);
   if (options.write_files) {
-    const Attributes attributes{{"program", "dem_solver (coupled participant '" + name + "')"},
-                                {"configuration", config.text},
-                                {"configuration_file", config.source_file},
-                                {"time_step_s", format_number(result.time_step)}};
-    write_seismograms(options.output_directory, participant.seismograms(), attributes);
-    logger.info("wrote " + options.output_directory + "/seismograms.h5 and receivers/*.csv");
+    Attributes with_dt = attributes;
+    with_dt["time_step_s"] = format_number(result.time_step);
+    write_seismograms(options.output_directory, participant.seismograms(), with_dt);
+    write_broken_links(options.output_directory, participant.model().break_events(), with_dt);
+    logger.info("wrote " + options.output_directory + "/seismograms.h5, receivers/*.csv, broken_links.h5/.csv" +
+                (snapshots ? ", snapshots.h5 + snapshots.xdmf (" + std::to_string(snapshots->n_snapshots()) + ")"
+                           : ""));
   }
 }
 

@@ -3,11 +3,13 @@
 #include <H5Cpp.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
 
 #include "cosim/common/error.hpp"
+#include "cosim/common/snapshot_series.hpp"
 #include "cosim/common/xdmf.hpp"
 #include "cosim/dem/dem_model.hpp"
 
@@ -29,122 +31,107 @@ void write_string_attribute(H5::H5Object& object, const std::string& name, const
   attribute.write(type, value);
 }
 
-std::string step_name(long step) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "step_%08ld", step);
-  return buffer;
-}
-
 }  // namespace
 
 struct SnapshotWriter::Impl {
-  std::string directory;
-  std::string h5_path;
-  H5::H5File file;
-  std::size_t n_particles = 0;
-  std::size_t n_links = 0;
-  std::vector<double> reference;  // n × 2
-  std::vector<xdmf::Grid> particle_grids, link_grids;
-};
+  Impl(const std::string& directory, const Packing& packing_, Attributes attributes_)
+      : packing(packing_),
+        attributes(std::move(attributes_)),
+        n_particles(packing_.n_particles()),
+        n_links(packing_.n_links()),
+        series(directory, "snapshots", {"particles", "links"},
+               [n = n_particles, nl = n_links](const std::string& h5, const std::string& group, double time) {
+                 xdmf::Grid particles;
+                 particles.name = "particles_" + group;
+                 particles.time = time;
+                 particles.topology = xdmf::Topology::polyvertex;
+                 particles.n_elements = n;
+                 particles.nodes_per_element = 1;
+                 particles.connectivity = {h5 + ":/mesh/vertices", {n}, xdmf::NumberType::int32};
+                 particles.geometry = {h5 + ":/" + group + "/position", {n, 2}, xdmf::NumberType::float64};
+                 particles.attributes.push_back(
+                     {"displacement", xdmf::Center::node, {h5 + ":/" + group + "/displacement", {n, 3}}});
+                 particles.attributes.push_back(
+                     {"velocity", xdmf::Center::node, {h5 + ":/" + group + "/velocity", {n, 3}}});
+                 particles.attributes.push_back({"mass", xdmf::Center::node, {h5 + ":/mesh/mass", {n}}});
+                 xdmf::Grid links;
+                 links.name = "links_" + group;
+                 links.time = time;
+                 links.topology = xdmf::Topology::polyline;
+                 links.n_elements = nl;
+                 links.nodes_per_element = 2;
+                 links.connectivity = {h5 + ":/mesh/links", {nl, 2}, xdmf::NumberType::int32};
+                 links.geometry = particles.geometry;
+                 links.attributes.push_back({"broken", xdmf::Center::cell,
+                                             {h5 + ":/" + group + "/broken", {nl}, xdmf::NumberType::uint8}});
+                 return std::vector<xdmf::Grid>{particles, links};
+               }) {}
 
-SnapshotWriter::SnapshotWriter(const std::string& directory, const Packing& packing, const Attributes& attributes)
-    : impl_(std::make_unique<Impl>()) {
-  make_directory(directory);
-  impl_->directory = directory;
-  impl_->h5_path = directory + "/snapshots.h5";
-  impl_->n_particles = packing.n_particles();
-  impl_->n_links = packing.n_links();
-  try {
-    H5::Exception::dontPrint();
-    impl_->file = H5::H5File(impl_->h5_path, H5F_ACC_TRUNC);
-    H5::Group root = impl_->file.openGroup("/");
-    for (const auto& [name, value] : attributes) write_string_attribute(root, name, value);
-    write_string_attribute(root, "units", "positions and displacements in m (x, z; z up), velocities in m/s, time in s");
-    H5::Group mesh = impl_->file.createGroup("/mesh");
-    const std::size_t n = impl_->n_particles;
-    const std::size_t nl = impl_->n_links;
+  void create_file() {
+    Attributes all = attributes;
+    all["units"] = "positions and displacements in m (x, z; z up), velocities in m/s, time in s";
+    series.create(all);
+    const std::size_t n = n_particles;
     std::vector<std::int32_t> vertices(n);
     for (std::size_t i = 0; i < n; ++i) vertices[i] = static_cast<std::int32_t>(i);
-    write_dataset(mesh, "vertices", vertices, {n}, H5::PredType::NATIVE_INT32);
-    std::vector<std::int32_t> links(2 * nl);
-    for (std::size_t l = 0; l < nl; ++l) {
+    series.put_mesh("vertices", vertices, {n});
+    std::vector<std::int32_t> links(2 * n_links);
+    for (std::size_t l = 0; l < n_links; ++l) {
       links[2 * l] = packing.first[l];
       links[2 * l + 1] = packing.second[l];
     }
-    write_dataset(mesh, "links", links, {nl, 2}, H5::PredType::NATIVE_INT32);
-    impl_->reference.resize(2 * n);
+    series.put_mesh("links", links, {n_links, 2});
+    std::vector<double> reference(2 * n);
     for (std::size_t i = 0; i < n; ++i) {
-      impl_->reference[2 * i] = packing.x[i];
-      impl_->reference[2 * i + 1] = packing.z[i];
+      reference[2 * i] = packing.x[i];
+      reference[2 * i + 1] = packing.z[i];
     }
-    write_dataset(mesh, "reference", impl_->reference, {n, 2}, H5::PredType::NATIVE_DOUBLE);
-    write_dataset(mesh, "mass", packing.mass, {n}, H5::PredType::NATIVE_DOUBLE);
-  } catch (const H5::Exception& error) {
-    throw Error("cannot write '" + impl_->h5_path + "': " + error.getDetailMsg());
+    series.put_mesh("reference", reference, {n, 2});
+    series.put_mesh("mass", packing.mass, {n});
   }
-}
+
+  const Packing& packing;
+  Attributes attributes;
+  std::size_t n_particles = 0;
+  std::size_t n_links = 0;
+  SnapshotSeries series;
+};
+
+SnapshotWriter::SnapshotWriter(const std::string& directory, const Packing& packing, const Attributes& attributes)
+    : impl_(std::make_unique<Impl>(directory, packing, attributes)) {}
 
 SnapshotWriter::~SnapshotWriter() = default;
 
-std::size_t SnapshotWriter::n_snapshots() const { return impl_->particle_grids.size(); }
+std::size_t SnapshotWriter::n_snapshots() const { return impl_->series.n_snapshots(); }
+
+void SnapshotWriter::resume_after(long step) {
+  if (std::filesystem::exists(impl_->series.h5_path())) impl_->series.open_for_restart(step);
+}
 
 void SnapshotWriter::write(long step, double time, const std::vector<double>& displacement,
                            const std::vector<double>& velocity, const std::vector<std::uint8_t>& link_state) {
+  if (!impl_->series.is_open()) impl_->create_file();
   const std::size_t n = impl_->n_particles;
   const std::size_t nl = impl_->n_links;
-  const std::string name = step_name(step);
-  try {
-    H5::Group group = impl_->file.createGroup("/" + name);
-    const H5::DataSpace scalar(H5S_SCALAR);
-    group.createAttribute("time", H5::PredType::NATIVE_DOUBLE, scalar).write(H5::PredType::NATIVE_DOUBLE, &time);
-    const std::int64_t step64 = step;
-    group.createAttribute("step", H5::PredType::NATIVE_INT64, scalar).write(H5::PredType::NATIVE_INT64, &step64);
-    std::vector<double> position(2 * n), u3(3 * n), v3(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-      position[2 * i] = impl_->reference[2 * i] + displacement[2 * i];
-      position[2 * i + 1] = impl_->reference[2 * i + 1] + displacement[2 * i + 1];
-      u3[3 * i] = displacement[2 * i];
-      u3[3 * i + 1] = displacement[2 * i + 1];
-      u3[3 * i + 2] = 0.0;
-      v3[3 * i] = velocity[2 * i];
-      v3[3 * i + 1] = velocity[2 * i + 1];
-      v3[3 * i + 2] = 0.0;
-    }
-    write_dataset(group, "position", position, {n, 2}, H5::PredType::NATIVE_DOUBLE);
-    write_dataset(group, "displacement", u3, {n, 3}, H5::PredType::NATIVE_DOUBLE);
-    write_dataset(group, "velocity", v3, {n, 3}, H5::PredType::NATIVE_DOUBLE);
-    std::vector<std::uint8_t> broken(nl);
-    for (std::size_t l = 0; l < nl; ++l) broken[l] = link_state[l] == 0 ? 0 : 1;
-    write_dataset(group, "broken", broken, {nl}, H5::PredType::NATIVE_UINT8);
-    impl_->file.flush(H5F_SCOPE_GLOBAL);
-  } catch (const H5::Exception& error) {
-    throw Error("cannot write '" + impl_->h5_path + "': " + error.getDetailMsg());
+  std::vector<double> position(2 * n), u3(3 * n), v3(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    position[2 * i] = impl_->packing.x[i] + displacement[2 * i];
+    position[2 * i + 1] = impl_->packing.z[i] + displacement[2 * i + 1];
+    u3[3 * i] = displacement[2 * i];
+    u3[3 * i + 1] = displacement[2 * i + 1];
+    u3[3 * i + 2] = 0.0;
+    v3[3 * i] = velocity[2 * i];
+    v3[3 * i + 1] = velocity[2 * i + 1];
+    v3[3 * i + 2] = 0.0;
   }
-  const std::string h5 = "snapshots.h5:/";
-  xdmf::Grid particles;
-  particles.name = "particles_" + name;
-  particles.time = time;
-  particles.topology = xdmf::Topology::polyvertex;
-  particles.n_elements = n;
-  particles.nodes_per_element = 1;
-  particles.connectivity = {h5 + "mesh/vertices", {n}, xdmf::NumberType::int32};
-  particles.geometry = {h5 + name + "/position", {n, 2}, xdmf::NumberType::float64};
-  particles.attributes.push_back({"displacement", xdmf::Center::node, {h5 + name + "/displacement", {n, 3}}});
-  particles.attributes.push_back({"velocity", xdmf::Center::node, {h5 + name + "/velocity", {n, 3}}});
-  particles.attributes.push_back({"mass", xdmf::Center::node, {h5 + "mesh/mass", {n}}});
-  impl_->particle_grids.push_back(particles);
-  xdmf::Grid links;
-  links.name = "links_" + name;
-  links.time = time;
-  links.topology = xdmf::Topology::polyline;
-  links.n_elements = nl;
-  links.nodes_per_element = 2;
-  links.connectivity = {h5 + "mesh/links", {nl, 2}, xdmf::NumberType::int32};
-  links.geometry = particles.geometry;
-  links.attributes.push_back({"broken", xdmf::Center::cell, {h5 + name + "/broken", {nl}, xdmf::NumberType::uint8}});
-  impl_->link_grids.push_back(links);
-  xdmf::write(impl_->directory + "/snapshots.xdmf",
-              {xdmf::Collection{"particles", impl_->particle_grids}, xdmf::Collection{"links", impl_->link_grids}});
+  std::vector<std::uint8_t> broken(nl);
+  for (std::size_t l = 0; l < nl; ++l) broken[l] = link_state[l] == 0 ? 0 : 1;
+  impl_->series.begin(step, time);
+  impl_->series.put("position", position, {n, 2});
+  impl_->series.put("displacement", u3, {n, 3});
+  impl_->series.put("velocity", v3, {n, 3});
+  impl_->series.put("broken", broken, {nl});
+  impl_->series.end();
 }
 
 void write_broken_links(const std::string& directory, const std::vector<BreakEvent>& events,

@@ -55,6 +55,7 @@ SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.receivers = parse_receivers(root.table_array("receivers", false));
   if (standalone) config.time = parse_time(root.table("time"));
   config.output = parse_output(root.optional_table("output"));
+  config.snapshots = parse_snapshots(root.optional_table("snapshots"));
   if (!standalone) {
     if (auto coupling = root.optional_table("coupling")) {
       const std::string role = coupling->choice_or("role", "point_receiver", {"point_receiver", "point_owner"});
@@ -133,7 +134,9 @@ std::string to_toml(const SemConfig& config, double time_step) {
   for (std::size_t i = 0; i < m.absorbing.size(); ++i) out << (i > 0 ? ", " : "") << '"' << m.absorbing[i] << '"';
   out << "]\n\n";
   if (config.source) out << to_toml(*config.source) << "\n";
-  out << to_toml(config.time, time_step) << "\n" << to_toml(config.output) << "\n" << to_toml(config.receivers);
+  out << to_toml(config.time, time_step) << "\n" << to_toml(config.output) << "\n";
+  if (config.snapshots.every > 0) out << "[snapshots]\nevery = " << config.snapshots.every << "\n\n";
+  out << to_toml(config.receivers);
   return out.str();
 }
 

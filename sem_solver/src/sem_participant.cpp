@@ -48,11 +48,22 @@ void SemParticipant::set_time_step(double time_step) {
   }
   max_source_work_ = 0.0;
   record_receivers();
+  initial_snapshot_due_ = snapshots_ != nullptr;  // a fresh start is at rest at t = 0 (docs/PROTOCOL.md)
 }
 
 void SemParticipant::correct() {
   model_.correct();
   if (model_.step_index() % config_.output.seismogram_every == 0) record_receivers();
+  if (snapshots_ == nullptr) return;
+  if (initial_snapshot_due_) {
+    const std::vector<double> rest(model_.integrator().displacement().size(), 0.0);
+    snapshots_->write(0, 0.0, rest, rest);
+    initial_snapshot_due_ = false;
+  }
+  if (model_.step_index() % snapshot_every_ == 0) {
+    snapshots_->write(model_.step_index(), model_.time(), model_.integrator().displacement(),
+                      model_.integrator().velocity());
+  }
 }
 
 void SemParticipant::record_receivers() {
@@ -93,6 +104,10 @@ void SemParticipant::load_state(const StateArchive& archive) {
   model_.load_state(archive, "sem");
   archive.get_seismograms("receivers", seismograms_);
   max_source_work_ = archive.number("max_source_work");
+  if (snapshots_ != nullptr) {
+    snapshots_->resume_after(model_.step_index());  // the snapshots written after the checkpoint are dropped
+    initial_snapshot_due_ = false;
+  }
 }
 
 }  // namespace cosim::sem

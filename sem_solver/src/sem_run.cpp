@@ -1,5 +1,7 @@
 #include "cosim/sem/sem_run.hpp"
 
+#include "cosim/sem/snapshot.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -90,13 +92,26 @@ RunResult run_sem(const SemConfig& config, const RunOptions& options) {
     model.check_state(10.0 * std::max(initial_energy, max_source_work) + 1e-300);
   };
 
+  std::unique_ptr<SnapshotWriter> snapshots;
+  if (options.write_files && config.snapshots.every > 0) {
+    snapshots = std::make_unique<SnapshotWriter>(
+        options.output_directory, model.mesh(),
+        Attributes{{"program", "sem_solver"}, {"configuration", config.text}, {"configuration_file", config.source_file}});
+  }
+  auto write_snapshot = [&]() {
+    if (snapshots) snapshots->write(model.step_index(), model.time(), model.integrator().displacement(),
+                                    model.integrator().velocity());
+  };
+
   record_receivers();
   record_energy();
+  write_snapshot();
   ProgressReporter progress(logger, result.n_steps, config.output.progress_interval);
   for (long n = 1; n <= result.n_steps; ++n) {
     model.step();
     if (n % config.output.seismogram_every == 0) record_receivers();
     if (n % config.output.energy_every == 0 || n == result.n_steps) record_energy();
+    if (snapshots && (n % config.snapshots.every == 0 || n == result.n_steps)) write_snapshot();
     progress.update(n, model.time());
   }
   progress.finish(result.n_steps, model.time());
@@ -110,7 +125,8 @@ RunResult run_sem(const SemConfig& config, const RunOptions& options) {
                                 {"time_step_s", format_number(dt)}};
     write_seismograms(options.output_directory, result.seismograms, attributes);
     write_time_series(options.output_directory, "energy", result.energy, attributes);
-    logger.info("wrote " + options.output_directory + "/seismograms.h5, receivers/*.csv, energy.h5, energy.csv");
+    logger.info("wrote " + options.output_directory + "/seismograms.h5, receivers/*.csv, energy.h5, energy.csv" +
+                (snapshots ? ", snapshots.h5 + snapshots.xdmf (" + std::to_string(snapshots->n_snapshots()) + ")" : ""));
   }
   return result;
 }
@@ -128,6 +144,15 @@ void run_sem_participant(const std::string& config_file, const std::string& name
   coupling_options.overlap = coupling.overlap;
   coupling_options.role = config.coupling_role;
   SemParticipant participant(config, coupling_options);
+  std::unique_ptr<SnapshotWriter> snapshots;
+  if (options.write_files && config.snapshots.every > 0) {
+    snapshots = std::make_unique<SnapshotWriter>(
+        options.output_directory, participant.model().mesh(),
+        Attributes{{"program", "sem_solver (coupled participant '" + name + "')"},
+                   {"configuration", config.text},
+                   {"configuration_file", config.source_file}});
+    participant.set_snapshots(snapshots.get(), config.snapshots.every);
+  }
   const bool owner = config.coupling_role == protocol::Role::point_owner;
   logger.info(std::string(owner ? "patch mesh (point owner): " : "mesh with the hole: ") +
               std::to_string(participant.model().mesh().n_elements()) + " elements, " +

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "cosim/common/output.hpp"
+#include "../support/run_program.hpp"
 
 namespace {
 
@@ -294,6 +295,8 @@ std::string restart_config_text() {
   std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/lamb_coupled_tiny.toml");
   replace_all(text, "duration = 0.3", "duration = 0.8");
   replace_all(text, "step_timeout = 30.0", "step_timeout = 30.0\ncheckpoint_every = 150");
+  // Snapshots every 100 steps: the restarted run must leave the same series, none lost, none twice.
+  text += "\n[sem.snapshots]\nevery = 100\n\n[dem.snapshots]\nevery = 100\n";
   return text;
 }
 
@@ -338,6 +341,11 @@ TEST_CASE("coupler run --restart: a run killed mid-run resumes bit for bit", "[i
   std::printf("restarted vs uninterrupted run: %zu values differ (seismograms of both models and the energy record)\n",
               differing);
   CHECK(differing == 0);
+  // The field snapshots (ParaView): a valid XDMF time series, the same as the uninterrupted run's.
+  for (const char* model : {"sem", "dem"}) {
+    const std::string file = "/out/" + std::string(model) + "/snapshots.xdmf";
+    CHECK(cosim::testing::check_xdmf(killed.directory + file + " --same-as " + reference.directory + file) == 0);
+  }
 }
 
 TEST_CASE("coupler run: SIGTERM checkpoints and stops; --restart finishes bit for bit; another configuration is refused",
@@ -385,4 +393,8 @@ TEST_CASE("coupler run: SIGTERM checkpoints and stops; --restart finishes bit fo
   const std::size_t differing = count_differences(reference, stopped);
   std::printf("stopped by SIGTERM and resumed vs uninterrupted run: %zu values differ\n", differing);
   CHECK(differing == 0);
+  for (const char* model : {"sem", "dem"}) {
+    const std::string file = "/out/" + std::string(model) + "/snapshots.xdmf";
+    CHECK(cosim::testing::check_xdmf(stopped.directory + file + " --same-as " + reference.directory + file) == 0);
+  }
 }

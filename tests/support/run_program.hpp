@@ -40,4 +40,15 @@ inline ExecResult run_on_config(const std::string& program, const std::string& f
 
 inline bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
+/// Runs tests/tools/check_xdmf.py (Debian's /usr/bin/python3, h5py) on `arguments` ("FILE.xdmf [--same-as
+/// OTHER.xdmf]"): the XDMF parsed as XML, every dataset it names checked against the HDF5 file. Prints what it
+/// says; returns its exit status.
+inline int check_xdmf(const std::string& arguments) {
+  const std::string command =
+      "/usr/bin/python3 " + std::string(COSIM_SOURCE_DIR) + "/tests/tools/check_xdmf.py " + arguments + " 2>&1";
+  std::fflush(nullptr);
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 }  // namespace cosim::testing

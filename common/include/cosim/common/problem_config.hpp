@@ -44,6 +44,11 @@ struct TimeConfig {
   double courant_number = 0.3;          ///< dt_auto = courant_number · (smallest spacing / vp)
 };
 
+/// [snapshots]: field snapshots for ParaView (HDF5 + XDMF) every this many steps; 0: none.
+struct SnapshotConfig {
+  int every = 0;
+};
+
 struct OutputConfig {
   int seismogram_every = 1;       ///< record receivers every this many steps
   int energy_every = 10;          ///< record the energy every this many steps
@@ -51,6 +56,7 @@ struct OutputConfig {
 };
 
 Material parse_material(ConfigTable table);
+SnapshotConfig parse_snapshots(std::optional<ConfigTable> table);
 PointForceSource parse_source(ConfigTable table);
 std::vector<Receiver> parse_receivers(std::vector<ConfigTable> tables);
 TimeConfig parse_time(ConfigTable table);

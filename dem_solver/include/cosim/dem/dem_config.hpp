@@ -67,10 +67,6 @@ struct PackingConfig {
   CalibrationConfig calibration;   ///< voronoi
 };
 
-struct SnapshotConfig {
-  int every = 0;  ///< steps between snapshots; 0: none
-};
-
 struct DemConfig {
   std::string source_file;  ///< where it was read from (for messages and provenance)
   std::string text;         ///< the configuration text as read

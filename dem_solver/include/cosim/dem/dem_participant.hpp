@@ -12,6 +12,7 @@
 #include "cosim/common/partition_of_unity.hpp"
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/snapshot.hpp"
 
 namespace cosim::dem {
 
@@ -35,6 +36,12 @@ class DemParticipant final : public coupling::CoupledModel {
   void save_state(StateArchive& archive) const override;
   void load_state(const StateArchive& archive) override;
 
+  /// Writes a particle snapshot every `every` steps (and at t = 0) to `writer` (owned by the driver; null: none).
+  void set_snapshots(SnapshotWriter* writer, int every) {
+    snapshots_ = writer;
+    snapshot_every_ = every;
+  }
+
   [[nodiscard]] const DemModel& model() const { return *model_; }
   [[nodiscard]] const std::vector<std::size_t>& interface_particles() const { return interface_particles_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
@@ -50,6 +57,9 @@ class DemParticipant final : public coupling::CoupledModel {
   double multiplier_work_ = 0.0;
   std::vector<Seismogram> seismograms_;
   mutable double max_work_ = 0.0;
+  SnapshotWriter* snapshots_ = nullptr;
+  int snapshot_every_ = 0;
+  bool initial_snapshot_due_ = false;
 };
 
 }  // namespace cosim::dem

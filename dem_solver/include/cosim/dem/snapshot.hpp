@@ -28,7 +28,10 @@ class SnapshotWriter {
   SnapshotWriter(const SnapshotWriter&) = delete;
   SnapshotWriter& operator=(const SnapshotWriter&) = delete;
 
-  /// Writes one snapshot and rewrites the XDMF file (so a run that stops early stays readable).
+  /// A resumed run: keeps the snapshots up to `step` of the file the interrupted run wrote (if it wrote one).
+  void resume_after(long step);
+  /// Writes one snapshot (creating the file at the first one) and rewrites the XDMF file (so a run that stops
+  /// early stays readable).
   void write(long step, double time, const std::vector<double>& displacement, const std::vector<double>& velocity,
              const std::vector<std::uint8_t>& link_state);
   [[nodiscard]] std::size_t n_snapshots() const;

@@ -40,6 +40,7 @@ struct SemConfig {
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;
+  SnapshotConfig snapshots;  ///< [snapshots] every = K: displacement and velocity fields (HDF5 + XDMF)
   /// Coupled runs only ([NAME.coupling] role): point_receiver (default: the SEM around the patch P of
   /// [coupling.overlap], with a hole, interpolating at the owner's points) or point_owner (the SEM is the patch
   /// itself: α2-weighted, its GLL points on Γ1 ∪ Γ2 carry the multipliers; docs/COUPLING.md).

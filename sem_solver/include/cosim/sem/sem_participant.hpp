@@ -11,6 +11,7 @@
 #include "cosim/common/coupled_participant.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/sem/sem_model.hpp"
+#include "cosim/sem/snapshot.hpp"
 
 namespace cosim::sem {
 
@@ -40,6 +41,12 @@ class SemParticipant final : public coupling::CoupledModel {
   void save_state(StateArchive& archive) const override;
   void load_state(const StateArchive& archive) override;
 
+  /// Writes a field snapshot every `every` steps (and at t = 0) to `writer` (owned by the driver; null: none).
+  void set_snapshots(SnapshotWriter* writer, int every) {
+    snapshots_ = writer;
+    snapshot_every_ = every;
+  }
+
   [[nodiscard]] const SemModel& model() const { return model_; }
   /// Point owner: the GLL points (global indices) that carry the multipliers; empty for a point receiver.
   [[nodiscard]] const std::vector<int>& interface_nodes() const { return interface_nodes_; }
@@ -54,6 +61,9 @@ class SemParticipant final : public coupling::CoupledModel {
   std::vector<int> interface_nodes_;
   std::vector<Seismogram> seismograms_;
   mutable double max_source_work_ = 0.0;
+  SnapshotWriter* snapshots_ = nullptr;
+  int snapshot_every_ = 0;
+  bool initial_snapshot_due_ = false;
 };
 
 }  // namespace cosim::sem

@@ -1,0 +1,41 @@
+#pragma once
+// SEM field snapshots: DIR/snapshots.h5 and its XDMF index DIR/snapshots.xdmf (ParaView: open the .xdmf with
+// the XDMF reader; one temporal collection "sem"; common/snapshot_series.hpp).
+//
+//   /mesh/points         float64 [n × 2]        the global GLL points (x, z), m (drawn as X, Y)
+//   /mesh/cells          int32 [E·N² × 4]       every element sub-divided into its N × N GLL cells (quads,
+//                                               counter-clockwise), indices into points
+//   /mesh/element        int32 [E·N²]           the element each cell belongs to
+//   /step_NNNNNNNN/      attributes time (s), step
+//     displacement       float64 [n × 3]        (ux, uz, 0), m
+//     velocity           float64 [n × 3]        (vx, vz, 0), m/s
+
+#include <string>
+#include <vector>
+
+#include "cosim/common/output.hpp"
+#include "cosim/common/snapshot_series.hpp"
+#include "cosim/sem/mesh.hpp"
+
+namespace cosim::sem {
+
+class SnapshotWriter {
+ public:
+  SnapshotWriter(const std::string& directory, const SpectralMesh& mesh, Attributes attributes);
+
+  /// A resumed run: keeps the snapshots up to `step` of the file the interrupted run wrote (if it wrote one).
+  void resume_after(long step);
+  /// Writes one snapshot (creating the file at the first one) and rewrites the XDMF index.
+  void write(long step, double time, const std::vector<double>& displacement, const std::vector<double>& velocity);
+  [[nodiscard]] std::size_t n_snapshots() const { return series_.n_snapshots(); }
+
+ private:
+  void create_file();
+
+  const SpectralMesh& mesh_;
+  Attributes attributes_;
+  std::size_t n_cells_ = 0;
+  SnapshotSeries series_;
+};
+
+}  // namespace cosim::sem
