@@ -46,3 +46,37 @@ TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at 
   CHECK(m.vs_exact_uz <= 0.03);
   CHECK(m.vs_exact_ux <= 0.03);
 }
+
+TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (verifications 1 3 4)",
+          "[integration][coupler][lamb]") {
+  // configs/lamb_coupled.toml at its default resolution (SEM 20 m / N = 4 in the 4 km box, 5 m lattice patch
+  // [300, 900] x [-400, 0], band 60 m, alpha = 1/2) against configs/lamb_sem.toml and Lamb: ~25 s + 16 s here.
+  const auto score = cosim::testing::run_coupled_lamb("lamb_coupled.toml", "lamb_sem.toml",
+                                                      {{"sem", "x250"}, {"dem", "x500"}, {"sem", "x1000"},
+                                                       {"sem", "x1500"}});
+  std::printf("reference problem: drift %.3e m of max |u| %.3e m; balance %.3e of the source work\n",
+              score.max_drift_m, score.max_receiver_displacement_m, score.balance_ratio);
+  CHECK(score.max_drift_m <= 1e-10 * score.max_receiver_displacement_m);  // measured ~1e-18 m of ~1e-5 m
+  CHECK(score.balance_ratio <= 1e-3);                                     // measured 1.4e-4
+  for (const char* name : {"x1000", "x1500"}) {
+    const auto& m = score.at(name);
+    std::printf("%s, coupled against monolithic SEM and against Lamb:\n", name);
+    report_target("vs monolithic uz", m.vs_mono_uz, 0.02);
+    report_target("vs monolithic ux", m.vs_mono_ux, 0.02);
+    if (std::string(name) == "x1000") {
+      report_target("vs Lamb uz", m.vs_exact_uz, 0.03);
+      report_target("vs Lamb ux", m.vs_exact_ux, 0.03);
+    }
+  }
+  const auto& x1000 = score.at("x1000");
+  const auto& x1500 = score.at("x1500");
+  // Against Lamb at x1000: the 3 % target, met (measured 2.71 / 2.65 %).
+  CHECK(x1000.vs_exact_uz <= 0.03);
+  CHECK(x1000.vs_exact_ux <= 0.03);
+  // Against the monolithic SEM: the 2 % target is MISSED at x1000 (2.30 / 2.25 %) and at its limit at x1500
+  // (2.00 / 2.03 %): the coupling zone's reflection (docs/COUPLING.md). Regression bounds ~15 % above.
+  CHECK(x1000.vs_mono_uz <= 0.0265);
+  CHECK(x1000.vs_mono_ux <= 0.0265);
+  CHECK(x1500.vs_mono_uz <= 0.0235);
+  CHECK(x1500.vs_mono_ux <= 0.0235);
+}
