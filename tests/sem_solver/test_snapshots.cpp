@@ -45,7 +45,9 @@ every = 40
   const auto run = cosim::testing::run_on_config("sem_solver", "test_snapshots", text, "sem_snapshots");
   REQUIRE(run.exit_code == 0);
   const std::string directory = std::string(COSIM_BINARY_DIR) + "/test_snapshots/out_sem_snapshots";
-  CHECK(cosim::testing::check_xdmf(directory + "/snapshots.xdmf") == 0);
+  // With ParaView installed (optional: Debian packages paraview python3-paraview xvfb), it also loads the series in
+  // ParaView, checks the times, points and cells it reads, and renders the last snapshot.
+  CHECK(cosim::testing::check_xdmf(directory + "/snapshots.xdmf --render " + directory + "/snapshot.png") == 0);
   // 10 × 5 elements of degree 3: 450 GLL cells on 31 × 16 points; the last snapshot carries the wave.
   H5::H5File file(directory + "/snapshots.h5", H5F_ACC_RDONLY);
   hsize_t cells[2] = {0, 0};

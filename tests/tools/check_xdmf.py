@@ -8,7 +8,8 @@ each DataItem names an HDF5 dataset that exists with the declared dimensions and
 connectivity indexes existing geometry points, that node- and cell-centred attributes have one row per point or
 element, and that the times increase. --same-as: the other file indexes the same times, and every dataset it names
 holds the same values (bit for bit). --render: if ParaView's pvpython is installed, loads the file with ParaView's
-XDMF reader and renders the last time to PNG (skipped, and said so, if pvpython is absent). Prints a summary;
+XDMF reader, checks that it reads the declared numbers of times, points and cells, and renders the last time to
+PNG (skipped, and said so, if ParaView is absent). Prints a summary;
 exit status 1 with the first problem found.
 """
 import argparse
@@ -61,6 +62,7 @@ def check(xdmf_path):
     if root.tag != "Xdmf":
         raise Problem(f"root element {root.tag}, expected Xdmf")
     summary, content = [], {}
+    last_points, last_cells, n_times = 0, 0, 0
     collections = root.findall("./Domain/Grid")
     if not collections:
         raise Problem("no grid in the domain")
@@ -97,28 +99,64 @@ def check(xdmf_path):
                                   f"needs {rows}")
                 content[(collection.get("Name"), times[-1], attribute.get("Name"))] = data[()]
             content[(collection.get("Name"), times[-1], "geometry")] = points[()]
+        last_points += n_points
+        last_cells += n_elements
+        n_times = max(n_times, len(times))
         if any(b <= a for a, b in zip(times, times[1:])):
             raise Problem(f"collection {collection.get('Name')}: times do not increase: {times}")
         summary.append(f"{collection.get('Name')}: {len(times)} times from {times[0]:.6g} to {times[-1]:.6g} s")
     for h5 in files.values():
         h5.close()
-    return summary, content
+    return summary, content, (n_times, last_points, last_cells)
 
 
-def render(xdmf_path, png):
-    pvpython = shutil.which("pvpython")
-    if pvpython is None:
-        print("render: pvpython (Debian package paraview) is not installed: not rendered")
+def paraview_command():
+    """pvpython or pvbatch (Debian: python3-paraview, paraview), under xvfb-run when there is no display."""
+    for name in ("pvbatch", "pvbatch3.11", "pvpython"):
+        program = shutil.which(name)
+        if program:
+            if not os.environ.get("DISPLAY") and shutil.which("xvfb-run"):
+                return ["xvfb-run", "-a", program]
+            return [program]
+    return None
+
+
+def render(xdmf_path, png, expected):
+    command = paraview_command()
+    if command is None:
+        print("render: ParaView (pvbatch/pvpython: Debian packages paraview, python3-paraview) is not installed: "
+              "not rendered")
         return
-    script = ("from paraview.simple import *\n"
-              f"reader = XDMFReader(FileNames=[{os.path.abspath(xdmf_path)!r}])\n"
-              "reader.UpdatePipeline(max(reader.TimestepValues) if reader.TimestepValues else 0.0)\n"
-              "view = GetActiveViewOrCreate('RenderView'); Show(reader, view); ResetCamera(view)\n"
-              f"SaveScreenshot({os.path.abspath(png)!r}, view, ImageResolution=[640, 480])\n")
-    result = subprocess.run([pvpython, "-c", script], capture_output=True, text=True, timeout=300)
-    if result.returncode != 0 or not os.path.exists(png):
-        raise Problem(f"pvpython could not render the file: {result.stderr[-2000:]}")
-    print(f"render: ParaView loaded the file and rendered {png}")
+    script = f"""
+from paraview.simple import *
+reader = XDMFReader(FileNames=[{os.path.abspath(xdmf_path)!r}])
+times = list(reader.TimestepValues) or [0.0]
+reader.UpdatePipeline(times[-1])
+info = reader.GetDataInformation()
+print("PARAVIEW", len(times), info.GetNumberOfPoints(), info.GetNumberOfCells())
+view = GetActiveViewOrCreate('RenderView')
+view.ViewTime = times[-1]
+display = Show(reader, view)
+arrays = reader.PointData.keys()
+if arrays:
+    ColorBy(display, ('POINTS', arrays[0], 'Magnitude'))
+    display.RescaleTransferFunctionToDataRange(True, False)
+ResetCamera(view)
+SaveScreenshot({os.path.abspath(png)!r}, view, ImageResolution=[800, 450])
+"""
+    with open(png + ".py", "w") as file:
+        file.write(script)
+    result = subprocess.run(command + [png + ".py"], capture_output=True, text=True, timeout=600)
+    line = next((l for l in result.stdout.splitlines() if l.startswith("PARAVIEW")), None)
+    if result.returncode != 0 or line is None or not os.path.exists(png):
+        raise Problem(f"ParaView could not load and render the file: {result.stderr[-1500:]}")
+    n_times, n_points, n_cells = (int(v) for v in line.split()[1:])
+    # ParaView merges the collections of one file into a multiblock: its totals are the sums over collections.
+    if (n_times, n_points, n_cells) != expected:
+        raise Problem(f"ParaView reads {n_times} times, {n_points} points, {n_cells} cells; the file declares "
+                      f"{expected}")
+    print(f"render: ParaView ({os.path.basename(command[-1])}) read {n_times} times, {n_points} points, {n_cells} "
+          f"cells, as declared; rendered the last time to {png}")
 
 
 def main():
@@ -128,10 +166,10 @@ def main():
     parser.add_argument("--render")
     args = parser.parse_args()
     try:
-        summary, content = check(args.xdmf)
+        summary, content, expected = check(args.xdmf)
         print(f"{args.xdmf}: " + "; ".join(summary) + f"; {len(content)} datasets checked")
         if args.same_as:
-            _, other = check(args.same_as)
+            _, other, _ = check(args.same_as)
             if sorted(other) != sorted(content):
                 raise Problem(f"{args.same_as} indexes other grids or times than {args.xdmf}")
             differing = [key for key in content if not np.array_equal(content[key], other[key])]
@@ -139,7 +177,7 @@ def main():
                 raise Problem(f"{len(differing)} datasets differ from {args.same_as}, e.g. {differing[0]}")
             print(f"same as {args.same_as}: {len(content)} datasets identical")
         if args.render:
-            render(args.xdmf, args.render)
+            render(args.xdmf, args.render, expected)
     except (Problem, OSError, ET.ParseError, KeyError, ValueError) as error:
         print(f"check_xdmf: {args.xdmf}: {error}", file=sys.stderr)
         return 1
