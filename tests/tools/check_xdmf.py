@@ -146,7 +146,12 @@ SaveScreenshot({os.path.abspath(png)!r}, view, ImageResolution=[800, 450])
 """
     with open(png + ".py", "w") as file:
         file.write(script)
-    result = subprocess.run(command + [png + ".py"], capture_output=True, text=True, timeout=600)
+    # xvfb-run -a sometimes starts the client before its X server accepts connections ("bad X server
+    # connection"): try a few times.
+    for attempt in range(4):
+        result = subprocess.run(command + [png + ".py"], capture_output=True, text=True, timeout=600)
+        if result.returncode == 0 or "bad X server connection" not in result.stderr:
+            break
     line = next((l for l in result.stdout.splitlines() if l.startswith("PARAVIEW")), None)
     if result.returncode != 0 or line is None or not os.path.exists(png):
         raise Problem(f"ParaView could not load and render the file: {result.stderr[-1500:]}")
