@@ -15,6 +15,7 @@ packages=(
   libcli11-dev
   libcgal-dev
   python3-numpy python3-matplotlib python3-h5py
+  gmsh                                          # the Gmsh mesh tests (tests/sem_solver/test_gmsh_run.cpp)
 )
 
 missing=()

@@ -291,6 +291,22 @@ std::vector<std::string> ConfigTable::string_array_or(const std::string& key,
   return values;
 }
 
+std::vector<std::string> ConfigTable::string_array_or(const std::string& key,
+                                                      const std::vector<std::string>& fallback) {
+  const toml::node* found = node(key);
+  if (found == nullptr) return fallback;
+  const toml::array* array = found->as_array();
+  if (array == nullptr) throw error(key, "wrong type: expected an array of strings");
+  std::vector<std::string> values;
+  for (const toml::node& element : *array) {
+    if (!element.is_string()) throw error(key, "wrong type: expected an array of strings");
+    const std::string value = *element.value<std::string>();
+    if (value.empty()) throw error(key, "expected non-empty strings");
+    values.push_back(value);
+  }
+  return values;
+}
+
 ConfigTable ConfigTable::table(const std::string& key) {
   const toml::node* found = node(key);
   if (found == nullptr) throw error("", "missing required table [" + key_path(key) + "]");

@@ -18,6 +18,8 @@ std::string to_string(BoundaryTag tag) {
     case BoundaryTag::bottom: return "bottom";
     case BoundaryTag::top: return "top";
     case BoundaryTag::interior_hole: return "interior_hole";
+    case BoundaryTag::absorbing: return "absorbing";
+    case BoundaryTag::free_surface: return "free_surface";
   }
   return "unknown";
 }
@@ -40,6 +42,16 @@ void shape(double xi, double eta, double* n, double* dn_dxi, double* dn_deta) {
   dn_deta[3] = 0.25 * (1 - xi);
 }
 
+// 1-D quadratic Lagrange polynomials on the nodes −1, 0, +1 and their derivatives.
+void quadratic(double s, double* l, double* dl) {
+  l[0] = 0.5 * s * (s - 1.0);
+  l[1] = (1.0 - s) * (1.0 + s);
+  l[2] = 0.5 * s * (s + 1.0);
+  dl[0] = s - 0.5;
+  dl[1] = -2.0 * s;
+  dl[2] = s + 0.5;
+}
+
 std::string fmt(double v) {
   std::ostringstream s;
   s.precision(10);
@@ -49,14 +61,63 @@ std::string fmt(double v) {
 
 }  // namespace
 
+MapPoint QuadMesh::map(int element, double xi, double eta) const {
+  const auto& v = elements[static_cast<std::size_t>(element)];
+  MapPoint p;
+  if (curved_nodes.empty()) {
+    double n[4];
+    double dn_dxi[4];
+    double dn_deta[4];
+    shape(xi, eta, n, dn_dxi, dn_deta);
+    for (int a = 0; a < 4; ++a) {
+      const auto& c = vertices[static_cast<std::size_t>(v[a])];
+      p.x += n[a] * c[0];
+      p.z += n[a] * c[1];
+      p.x_xi += dn_dxi[a] * c[0];
+      p.x_eta += dn_deta[a] * c[0];
+      p.z_xi += dn_dxi[a] * c[1];
+      p.z_eta += dn_deta[a] * c[1];
+    }
+    return p;
+  }
+  // 9-node Lagrange quad: node (a, b) of the 3×3 grid (a along ξ, b along η, 0/1/2 at −1/0/+1).
+  const auto& mid = curved_nodes[static_cast<std::size_t>(element)];
+  const std::array<double, 2>* grid[3][3] = {
+      {&vertices[static_cast<std::size_t>(v[0])], &mid[3], &vertices[static_cast<std::size_t>(v[3])]},
+      {&mid[0], &mid[4], &mid[2]},
+      {&vertices[static_cast<std::size_t>(v[1])], &mid[1], &vertices[static_cast<std::size_t>(v[2])]}};
+  double lx[3], dlx[3], lz[3], dlz[3];
+  quadratic(xi, lx, dlx);
+  quadratic(eta, lz, dlz);
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      const auto& c = *grid[a][b];
+      const double n = lx[a] * lz[b];
+      const double n_xi = dlx[a] * lz[b];
+      const double n_eta = lx[a] * dlz[b];
+      p.x += n * c[0];
+      p.z += n * c[1];
+      p.x_xi += n_xi * c[0];
+      p.x_eta += n_eta * c[0];
+      p.z_xi += n_xi * c[1];
+      p.z_eta += n_eta * c[1];
+    }
+  }
+  return p;
+}
+
 void QuadMesh::validate() const {
   const int nv = n_vertices();
+  if (!curved_nodes.empty() && curved_nodes.size() != elements.size())
+    throw Error("QuadMesh: " + std::to_string(curved_nodes.size()) + " curved-node sets for " +
+                std::to_string(elements.size()) + " elements");
   for (int e = 0; e < n_elements(); ++e) {
     for (int a = 0; a < 4; ++a) {
       if (!(elements[e][a] >= 0 && elements[e][a] < nv))
         throw Error("QuadMesh: element " + std::to_string(e) + " refers to vertex " + std::to_string(elements[e][a]) +
                     " but the mesh has " + std::to_string(nv) + " vertices");
     }
+    if (!curved_nodes.empty()) continue;  // checked at the GLL points by SpectralMesh
     // For a bilinear map J(ξ,η) is bilinear, so positivity at the 4 corners implies positivity inside.
     for (int a = 0; a < 4; ++a) {
       const auto& p = vertices[elements[e][a]];
@@ -218,88 +279,101 @@ void SpectralMesh::compute_geometry() {
     auto& eb = element_bbox_[e];
     eb = {*std::min_element(vx, vx + 4), *std::max_element(vx, vx + 4), *std::min_element(vz, vz + 4),
           *std::max_element(vz, vz + 4)};
+    bool straight = true;  // curved nodes (if any) at their bilinear positions
+    if (quad_.is_curved()) {
+      // The patch lies in the convex hull of its Bézier control net: per direction, the control point of
+      // the middle node m between end nodes a, b is 2m − (a + b)/2.
+      const auto& mid = quad_.curved_nodes[static_cast<std::size_t>(e)];
+      const double ref[5][2] = {{0, -1}, {1, 0}, {0, 1}, {-1, 0}, {0, 0}};
+      const double size0 = std::max(eb[1] - eb[0], eb[3] - eb[2]);
+      for (int k = 0; k < 5; ++k) {
+        double n[4], dn_dxi[4], dn_deta[4];
+        shape(ref[k][0], ref[k][1], n, dn_dxi, dn_deta);
+        for (int c = 0; c < 2; ++c) {
+          double bilinear = 0.0;  // where node k would be on the bilinear element
+          for (int a = 0; a < 4; ++a) bilinear += n[a] * (c == 0 ? vx[a] : vz[a]);
+          straight = straight && std::abs(mid[k][c] - bilinear) <= 1e-13 * size0;
+        }
+      }
+      auto grow = [&](double x, double z) {
+        eb[0] = std::min(eb[0], x);
+        eb[1] = std::max(eb[1], x);
+        eb[2] = std::min(eb[2], z);
+        eb[3] = std::max(eb[3], z);
+      };
+      const auto& v = quad_.elements[e];
+      const std::array<double, 2> corner[4] = {quad_.vertices[v[0]], quad_.vertices[v[1]], quad_.vertices[v[2]],
+                                               quad_.vertices[v[3]]};
+      // Lagrange grid L[a][b] (a along ξ, b along η) → Bézier net B = T L Tᵀ with T = [[1,0,0],[-½,2,-½],[0,0,1]].
+      const std::array<double, 2> grid[3][3] = {{corner[0], mid[3], corner[3]},
+                                                {mid[0], mid[4], mid[2]},
+                                                {corner[1], mid[1], corner[2]}};
+      const double t[3][3] = {{1, 0, 0}, {-0.5, 2, -0.5}, {0, 0, 1}};
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) {
+          double bx = 0.0, bz = 0.0;
+          for (int p = 0; p < 3; ++p) {
+            for (int q = 0; q < 3; ++q) {
+              bx += t[a][p] * t[b][q] * grid[p][q][0];
+              bz += t[a][p] * t[b][q] * grid[p][q][1];
+            }
+          }
+          grow(bx, bz);
+        }
+      }
+    }
     bbox_[0] = std::min(bbox_[0], eb[0]);
     bbox_[1] = std::max(bbox_[1], eb[1]);
     bbox_[2] = std::min(bbox_[2], eb[2]);
     bbox_[3] = std::max(bbox_[3], eb[3]);
     const double size = std::max(eb[1] - eb[0], eb[3] - eb[2]);
     const double tol = 1e-13 * size;
-    axis_aligned_[e] = (std::abs(vz[1] - vz[0]) <= tol && std::abs(vx[2] - vx[1]) <= tol &&
+    axis_aligned_[e] = (straight && std::abs(vz[1] - vz[0]) <= tol && std::abs(vx[2] - vx[1]) <= tol &&
                         std::abs(vz[3] - vz[2]) <= tol && std::abs(vx[0] - vx[3]) <= tol && vx[1] > vx[0] &&
                         vz[3] > vz[0])
                            ? 1
                            : 0;
     for (int j = 0; j < np; ++j) {
       for (int i = 0; i < np; ++i) {
-        double sh[4];
-        double dxi[4];
-        double deta[4];
-        shape(basis_.nodes[i], basis_.nodes[j], sh, dxi, deta);
-        double x = 0, z = 0, x_xi = 0, x_eta = 0, z_xi = 0, z_eta = 0;
-        for (int a = 0; a < 4; ++a) {
-          x += sh[a] * vx[a];
-          z += sh[a] * vz[a];
-          x_xi += dxi[a] * vx[a];
-          x_eta += deta[a] * vx[a];
-          z_xi += dxi[a] * vz[a];
-          z_eta += deta[a] * vz[a];
+        const MapPoint p = quad_.map(e, basis_.nodes[i], basis_.nodes[j]);
+        const double jac = p.jacobian();
+        if (!(jac > 0.0)) {
+          throw Error("SpectralMesh: element " + std::to_string(e) + " is inverted or degenerate: Jacobian " +
+                      fmt(jac) + " m^2 at GLL point (i, j) = (" + std::to_string(i) + ", " + std::to_string(j) +
+                      "), (x, z) = (" + fmt(p.x) + ", " + fmt(p.z) + ") m (degree " + std::to_string(np - 1) + ")");
         }
-        const double jac = x_xi * z_eta - x_eta * z_xi;
         const std::size_t q = static_cast<std::size_t>(e) * npe + j * np + i;
-        // Corners/edges are shared: every element computes the same bilinear-map value along a shared
-        // straight edge up to round-off; the last writer wins, which is deterministic.
+        // Corners/edges are shared: every element computes the same map value along a shared edge (the same
+        // 2 or 3 nodes) up to round-off; the last writer wins, which is deterministic.
         const int g = ibool_[q];
-        x_[g] = x;
-        z_[g] = z;
+        x_[g] = p.x;
+        z_[g] = p.z;
         jac_[q] = jac;
         jw_[q] = jac * basis_.weights[i] * basis_.weights[j];
-        xix_[q] = z_eta / jac;
-        xiz_[q] = -x_eta / jac;
-        etax_[q] = -z_xi / jac;
-        etaz_[q] = x_xi / jac;
+        xix_[q] = p.z_eta / jac;
+        xiz_[q] = -p.x_eta / jac;
+        etax_[q] = -p.z_xi / jac;
+        etaz_[q] = p.x_xi / jac;
       }
     }
   }
 }
 
 std::array<double, 2> SpectralMesh::map_to_physical(int element, double xi, double eta) const {
-  double sh[4];
-  double dxi[4];
-  double deta[4];
-  shape(xi, eta, sh, dxi, deta);
-  double x = 0, z = 0;
-  for (int a = 0; a < 4; ++a) {
-    x += sh[a] * quad_.vertices[quad_.elements[element][a]][0];
-    z += sh[a] * quad_.vertices[quad_.elements[element][a]][1];
-  }
-  return {x, z};
+  const MapPoint p = quad_.map(element, xi, eta);
+  return {p.x, p.z};
 }
 
 bool SpectralMesh::inverse_map(int element, double x, double z, double& xi, double& eta) const {
-  double vx[4];
-  double vz[4];
-  for (int a = 0; a < 4; ++a) {
-    vx[a] = quad_.vertices[quad_.elements[element][a]][0];
-    vz[a] = quad_.vertices[quad_.elements[element][a]][1];
-  }
   const auto& eb = element_bbox_[element];
   const double size = std::max(eb[1] - eb[0], eb[3] - eb[2]);
   xi = 0.0;
   eta = 0.0;
   for (int it = 0; it < 50; ++it) {
-    double sh[4];
-    double dxi[4];
-    double deta[4];
-    shape(xi, eta, sh, dxi, deta);
-    double fx = -x, fz = -z, a = 0, b = 0, c = 0, d = 0;
-    for (int k = 0; k < 4; ++k) {
-      fx += sh[k] * vx[k];
-      fz += sh[k] * vz[k];
-      a += dxi[k] * vx[k];
-      b += deta[k] * vx[k];
-      c += dxi[k] * vz[k];
-      d += deta[k] * vz[k];
-    }
+    const MapPoint p = quad_.map(element, xi, eta);
+    const double fx = p.x - x;
+    const double fz = p.z - z;
+    const double a = p.x_xi, b = p.x_eta, c = p.z_xi, d = p.z_eta;
     const double det = a * d - b * c;
     if (!(std::abs(det) > 0.0)) return false;
     const double dx = (d * fx - b * fz) / det;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 #include <utility>
 
@@ -23,8 +24,13 @@ int divide_exactly(ConfigTable& table, double length, double element_size, const
   return static_cast<int>(rounded);
 }
 
-RectangleMeshConfig parse_mesh(ConfigTable table) {
+RectangleMeshConfig parse_mesh(ConfigTable table, std::optional<GmshMeshConfig>& gmsh) {
   RectangleMeshConfig mesh;
+  if (table.choice_or("type", "structured", {"structured", "gmsh"}) == "gmsh") {
+    gmsh = parse_gmsh_mesh_config(table);
+    mesh.degree = gmsh->degree;
+    return mesh;
+  }
   mesh.xmin = table.number("xmin", Range::any(), "m");
   mesh.xmax = table.number("xmax", Range::any(), "m");
   mesh.zmin = table.number("zmin", Range::any(), "m");
@@ -50,7 +56,7 @@ SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.source_file = document.file();
   config.text = document.text();
   config.material = parse_material(root.table("material"));
-  config.mesh = parse_mesh(root.table("mesh"));
+  config.mesh = parse_mesh(root.table("mesh"), config.gmsh_mesh);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
   if (standalone) config.time = parse_time(root.table("time"));
@@ -112,6 +118,10 @@ SemConfig parse_sem_section(const ConfigDocument& document, const std::string& s
   const CouplingConfig coupling = parse_coupling(root.table("coupling"), document);
   ConfigTable table = root.table(section);
   SemConfig config = parse_tables(table, document, false);
+  if (config.gmsh_mesh) {
+    throw table.table("mesh").error("type", "Gmsh meshes are supported in standalone sem_solver runs only (the coupled "
+                                            "problem cuts its hole in a structured mesh): use the structured mesher");
+  }
   check_coupling_role(table, config, coupling, section);
   // The coupler owns the clock: the duration is the coupling's (dt comes with RunSettings).
   config.time.duration = coupling.duration;
@@ -123,15 +133,27 @@ SemConfig load_sem_config(const std::string& file) { return parse_sem_config(*Co
 std::string to_toml(const SemConfig& config, double time_step) {
   std::ostringstream out;
   const RectangleMeshConfig& m = config.mesh;
-  out << "# resolved configuration of " << config.source_file << "\n"
-      << to_toml(config.material) << "\n[mesh]\n"
-      << "xmin = " << format_number(m.xmin) << "\nxmax = " << format_number(m.xmax) << "\nzmin = "
-      << format_number(m.zmin) << "\nzmax = " << format_number(m.zmax) << "\n"
-      << "element_size = " << format_number((m.xmax - m.xmin) / m.n_elements_x) << "  # m: " << m.n_elements_x
-      << " x " << m.n_elements_z << " elements\n"
-      << "degree = " << m.degree << "\nabsorbing = [";
-  for (std::size_t i = 0; i < m.absorbing.size(); ++i) out << (i > 0 ? ", " : "") << '"' << m.absorbing[i] << '"';
-  out << "]\n\n";
+  out << "# resolved configuration of " << config.source_file << "\n" << to_toml(config.material) << "\n[mesh]\n";
+  if (config.gmsh_mesh) {
+    const GmshMeshConfig& g = *config.gmsh_mesh;
+    auto list = [&](const std::vector<std::string>& names) {
+      std::string text;
+      for (std::size_t i = 0; i < names.size(); ++i) text += (i > 0 ? ", \"" : "\"") + names[i] + '"';
+      return "[" + text + "]";
+    };
+    out << "type = \"gmsh\"\nfile = \"" << std::filesystem::absolute(g.path).string() << "\"  # as written: " << g.file
+        << "; " << g.mesh->mesh.n_elements() << " quadrangles of order " << g.mesh->order << ", "
+        << (g.mesh->binary ? "binary" : "ASCII") << "\ndegree = " << g.degree << "\nabsorbing = "
+        << list(g.groups.absorbing) << "\nfree_surface = " << list(g.groups.free_surface) << "\n\n";
+  } else {
+    out << "xmin = " << format_number(m.xmin) << "\nxmax = " << format_number(m.xmax) << "\nzmin = "
+        << format_number(m.zmin) << "\nzmax = " << format_number(m.zmax) << "\n"
+        << "element_size = " << format_number((m.xmax - m.xmin) / m.n_elements_x) << "  # m: " << m.n_elements_x
+        << " x " << m.n_elements_z << " elements\n"
+        << "degree = " << m.degree << "\nabsorbing = [";
+    for (std::size_t i = 0; i < m.absorbing.size(); ++i) out << (i > 0 ? ", " : "") << '"' << m.absorbing[i] << '"';
+    out << "]\n\n";
+  }
   if (config.source) out << to_toml(*config.source) << "\n";
   out << to_toml(config.time, time_step) << "\n" << to_toml(config.output) << "\n" << to_toml(config.receivers);
   return out.str();

@@ -26,6 +26,7 @@ BoundaryTag tag_from_name(const std::string& name) {
 SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
     : source_(config.source), receivers_(config.receivers) {
   const RectangleMeshConfig& m = config.mesh;
+  require(!(config.gmsh_mesh && coupling.overlap), config.source_file + ": a Gmsh mesh cannot be coupled (yet)");
   std::vector<bool> removed;
   OperatorOptions options;
   if (coupling.overlap && coupling.role == protocol::Role::point_owner) {
@@ -64,9 +65,14 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
       return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);
     };
   }
-  mesh_ = std::make_unique<SpectralMesh>(
-      make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z, removed), m.degree);
-  for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
+  if (config.gmsh_mesh) {  // gmsh_mesh.hpp: edges already classified by their physical curves
+    mesh_ = std::make_unique<SpectralMesh>(config.gmsh_mesh->mesh->mesh, m.degree);
+    options.absorbing = {BoundaryTag::absorbing};
+  } else {
+    mesh_ = std::make_unique<SpectralMesh>(
+        make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z, removed), m.degree);
+    for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
+  }
   operator_ = std::make_unique<ElasticOperator>(*mesh_, config.material, options);
 
   auto locate = [&](double x, double z, const std::string& what) {

@@ -75,6 +75,8 @@ class ConfigTable {
   std::vector<double> number_array(const std::string& key, std::size_t expected_size, const Range& range);
   std::vector<std::string> string_array_or(const std::string& key, const std::vector<std::string>& fallback,
                                            const std::vector<std::string>& choices);
+  /// An array of non-empty strings, each free (names chosen by the user, e.g. Gmsh physical groups).
+  std::vector<std::string> string_array_or(const std::string& key, const std::vector<std::string>& fallback);
 
   ConfigTable table(const std::string& key);
   std::optional<ConfigTable> optional_table(const std::string& key);

@@ -4,6 +4,9 @@
 // Reference element [−1, 1]²: vertex 0 = (−1,−1), 1 = (+1,−1), 2 = (+1,+1), 3 = (−1,+1) (counter-clockwise).
 // Local edges: 0 = v0→v1 (η = −1), 1 = v1→v2 (ξ = +1), 2 = v2→v3 (η = +1), 3 = v3→v0 (ξ = −1).
 // GLL points of element e are numbered p = j*(N+1) + i, i along ξ and j along η.
+// Geometry: bilinear from the 4 vertices, or, when QuadMesh::curved_nodes is not empty, the biquadratic map
+// of a 9-node Lagrange quad (Gmsh type 10 node order: the 4 vertices, the midpoints of local edges 0..3, the
+// centre), so that GLL points lie on curved edges.
 
 #include <array>
 #include <cstddef>
@@ -16,10 +19,11 @@
 
 namespace cosim::sem {
 
-/// What a boundary edge is. `interior_hole` marks the edges exposed by removing elements.
-enum class BoundaryTag { left, right, bottom, top, interior_hole };
+/// What a boundary edge is. `interior_hole` marks the edges exposed by removing elements; `absorbing` and
+/// `free_surface` are the edges of an unstructured (Gmsh) mesh, classified by their physical groups.
+enum class BoundaryTag { left, right, bottom, top, interior_hole, absorbing, free_surface };
 
-/// "left", "right", "bottom", "top", "interior_hole".
+/// "left", "right", "bottom", "top", "interior_hole", "absorbing", "free_surface".
 std::string to_string(BoundaryTag tag);
 
 struct BoundaryEdge {
@@ -28,18 +32,33 @@ struct BoundaryEdge {
   BoundaryTag tag = BoundaryTag::left;
 };
 
-/// A mesh of 4-node (bilinear) quadrilaterals, as it could be read from Gmsh.
+/// The geometric map of an element at one reference point: position (m) and its reference derivatives.
+struct MapPoint {
+  double x = 0.0, z = 0.0;
+  double x_xi = 0.0, x_eta = 0.0, z_xi = 0.0, z_eta = 0.0;
+  [[nodiscard]] double jacobian() const { return x_xi * z_eta - x_eta * z_xi; }
+};
+
+/// A mesh of quadrilaterals: 4-node (bilinear) or, with curved_nodes, 9-node (biquadratic) ones (gmsh_mesh.hpp
+/// reads both from Gmsh). Topology (point sharing) comes from the 4 vertices only.
 struct QuadMesh {
   std::vector<std::array<double, 2>> vertices;  ///< (x, z) of each vertex, m
   std::vector<std::array<int, 4>> elements;     ///< 4 vertex indices per element, counter-clockwise
   std::vector<BoundaryEdge> boundary_edges;     ///< tagged boundary edges
+  /// Empty (bilinear elements) or one entry per element: (x, z) of the midpoints of local edges 0..3 and of
+  /// the centre, m. Two elements sharing an edge must give it the same midpoint.
+  std::vector<std::array<std::array<double, 2>, 5>> curved_nodes;
 
   int n_vertices() const { return static_cast<int>(vertices.size()); }
   int n_elements() const { return static_cast<int>(elements.size()); }
+  bool is_curved() const { return !curved_nodes.empty(); }
 
-  /// Checks indices and that every element has a positive Jacobian at its 4 corners (which for a bilinear
-  /// quad means positive everywhere) and edges refer to existing elements. Throws cosim::Error naming the
-  /// first offending element.
+  /// Bilinear or biquadratic map of `element` at reference (ξ, η) ∈ [−1, 1]².
+  MapPoint map(int element, double xi, double eta) const;
+
+  /// Checks indices, that edges refer to existing elements and, for bilinear elements, a positive Jacobian at
+  /// the 4 corners (which for a bilinear quad means positive everywhere). Curved elements are checked at
+  /// their GLL points by SpectralMesh. Throws cosim::Error naming the first offending element.
   void validate() const;
 };
 
@@ -53,7 +72,8 @@ QuadMesh make_rectangle_mesh(double xmin, double xmax, double zmin, double zmax,
 
 /// Spectral-element discretisation of a QuadMesh at polynomial degree N: global numbering of GLL points
 /// (shared between elements by topology, not by coordinate comparison), coordinates, geometric factors
-/// and point location.
+/// and point location. Throws cosim::Error naming the element, the GLL point and its position when the
+/// Jacobian is not positive at a GLL point (an inverted or degenerate element).
 class SpectralMesh {
  public:
   SpectralMesh(QuadMesh mesh, int degree);
@@ -88,7 +108,7 @@ class SpectralMesh {
   /// Jacobian is constant, to round-off): the operator uses a cheaper kernel for those.
   bool is_axis_aligned(int element) const { return axis_aligned_[element] != 0; }
 
-  /// Bilinear map of element e at reference (ξ, η).
+  /// Geometric map (bilinear or biquadratic) of element e at reference (ξ, η).
   std::array<double, 2> map_to_physical(int element, double xi, double eta) const;
 
   struct Location {
@@ -96,7 +116,7 @@ class SpectralMesh {
     double xi = 0.0;
     double eta = 0.0;
   };
-  /// Element containing (x, z) and the reference coordinates (Newton inversion of the bilinear map).
+  /// Element containing (x, z) and the reference coordinates (Newton inversion of the geometric map).
   /// A point on an edge shared by several elements resolves to the lowest element index. Throws
   /// cosim::Error naming the point and the mesh bounding box when the point is outside the mesh (this
   /// includes holes).

@@ -10,6 +10,14 @@
 //   degree = 4                    # GLL polynomial degree, 1..10
 //   absorbing = ["left", "right", "bottom"]   # Stacey edges; the others are free
 //
+// or a Gmsh mesh (gmsh_mesh.hpp: the keys, what is supported and checked):
+//   [mesh]
+//   type = "gmsh"                 # default "structured" (the keys above)
+//   file = "topography.msh"       # MSH 4.1, ASCII or binary, relative to this file
+//   degree = 4
+//   absorbing = ["absorbing"]     # physical curves with Stacey edges
+//   free_surface = ["free_surface"]
+//
 // plus the shared [material], [source] (optional), [time], [[receivers]], [output] tables
 // (common/include/cosim/common/problem_config.hpp).
 
@@ -20,6 +28,7 @@
 #include "cosim/common/config.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/common/protocol.hpp"
+#include "cosim/sem/gmsh_mesh.hpp"
 
 namespace cosim::sem {
 
@@ -35,7 +44,8 @@ struct SemConfig {
   std::string source_file;         ///< where it was read from (for messages and provenance)
   std::string text;                ///< the configuration text as read
   Material material;
-  RectangleMeshConfig mesh;
+  RectangleMeshConfig mesh;  ///< the structured mesh; with gmsh_mesh set, only its degree is meaningful
+  std::optional<GmshMeshConfig> gmsh_mesh;  ///< [mesh] type = "gmsh" (standalone runs only)
   std::optional<PointForceSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;

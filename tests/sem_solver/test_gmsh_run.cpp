@@ -1,0 +1,296 @@
+// The SEM on meshes made by the `gmsh` command: curved (order-2) quadrangles under a sinusoidal free surface
+// (the example configs/gmsh_topography.{geo,toml}) conserve energy, closed or with Stacey edges; a flat Gmsh
+// mesh equal to a structured one gives the structured run's seismograms; Gmsh's ASCII and binary outputs read
+// the same. Needs gmsh (scripts/install_deps.sh installs it): without it these tests fail, they never skip.
+#include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "cosim/common/config.hpp"
+#include "cosim/sem/gmsh_mesh.hpp"
+#include "cosim/sem/sem_model.hpp"
+#include "cosim/sem/sem_run.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kDir = fs::path(COSIM_BINARY_DIR) / "test_gmsh_run";
+
+void require_gmsh() {
+  static const bool found = std::system("command -v gmsh > /dev/null 2>&1") == 0;
+  if (!found) {
+    FAIL("the `gmsh` command is not installed: install it (apt-get install -y --no-install-recommends gmsh, or "
+         "sudo bash scripts/install_deps.sh) to run the Gmsh tests");
+  }
+}
+
+// Runs gmsh on `geo` (a file) and writes `msh`; `extra` e.g. "-bin". Fails the test with gmsh's log on error.
+void run_gmsh(const fs::path& geo, const fs::path& msh, const std::string& extra = "") {
+  require_gmsh();
+  const fs::path log = msh.string() + ".log";
+  const std::string command = "gmsh -2 -format msh41 " + extra + " -o '" + msh.string() + "' '" + geo.string() +
+                              "' > '" + log.string() + "' 2>&1";
+  const int status = std::system(command.c_str());
+  if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) {
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    FAIL("gmsh failed (" << command << "):\n" << text);
+  }
+}
+
+std::string read_file(const fs::path& file) {
+  std::ifstream in(file);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+cosim::sem::SemConfig config_in(const fs::path& file, const std::string& text) {
+  std::ofstream(file) << text;
+  return cosim::sem::load_sem_config(file.string());
+}
+
+const char* kMaterial = R"(
+[material]
+density = 2200.0
+young_modulus = 18.8e9
+poisson_ratio = 0.25
+)";
+
+// ½ vᵀMv + ½ uᵀKu − dt²/8 aᵀMa, the exact invariant of central differences without damping or force
+// (test_sem_model.cpp).
+double shadow_energy(const cosim::sem::SemModel& model) {
+  const auto& a = model.integrator().acceleration();
+  const auto& m = model.elastic_operator().mass();
+  double ama = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) ama += a[i] * a[i] * m[i / 2];
+  const double dt = model.time_step();
+  return model.energy().total_mechanical() - dt * dt / 8.0 * ama;
+}
+
+// The example's mesh, generated from configs/gmsh_topography.geo into kDir next to a copy of the example.
+fs::path topography_config() {
+  fs::create_directories(kDir);
+  const fs::path msh = kDir / "gmsh_topography.msh";
+  if (!fs::exists(msh)) run_gmsh(fs::path(COSIM_SOURCE_DIR) / "configs" / "gmsh_topography.geo", msh);
+  const fs::path config = kDir / "gmsh_topography.toml";
+  fs::copy_file(fs::path(COSIM_SOURCE_DIR) / "configs" / "gmsh_topography.toml", config,
+                fs::copy_options::overwrite_existing);
+  return config;
+}
+
+}  // namespace
+
+TEST_CASE("Gmsh topography (order 2): the example mesh, ASCII and binary, and its energy balance with Stacey edges",
+          "[integration][gmsh]") {
+  const fs::path file = topography_config();
+  cosim::sem::SemConfig config = cosim::sem::load_sem_config(file.string());
+  const cosim::sem::GmshMesh& mesh = *config.gmsh_mesh->mesh;
+  int n_free = 0, n_absorbing = 0;
+  for (const auto& edge : mesh.mesh.boundary_edges) (edge.tag == cosim::sem::BoundaryTag::free_surface ? n_free : n_absorbing)++;
+  std::printf("gmsh_topography.msh: %d quadrangles of order %d, %d vertices; %d free and %d absorbing edges\n",
+              mesh.mesh.n_elements(), mesh.order, mesh.mesh.n_vertices(), n_free, n_absorbing);
+  CHECK(mesh.order == 2);
+  CHECK(mesh.mesh.n_elements() > 50);
+  CHECK(n_free > 10);
+
+  // Gmsh's binary output of the same geometry reads to the same mesh.
+  const fs::path binary = kDir / "gmsh_topography.bin.msh";
+  run_gmsh(fs::path(COSIM_SOURCE_DIR) / "configs" / "gmsh_topography.geo", binary, "-bin");
+  const cosim::sem::GmshMesh from_binary = cosim::sem::read_gmsh_mesh(binary.string(), config.gmsh_mesh->groups, 4);
+  CHECK(from_binary.binary);
+  REQUIRE(from_binary.mesh.vertices.size() == mesh.mesh.vertices.size());
+  REQUIRE(from_binary.mesh.curved_nodes.size() == mesh.mesh.curved_nodes.size());
+  CHECK(from_binary.mesh.elements == mesh.mesh.elements);
+  CHECK(from_binary.element_tags == mesh.element_tags);
+  CHECK(from_binary.mesh.boundary_edges.size() == mesh.mesh.boundary_edges.size());
+  // The ASCII file carries 16 significant digits, the binary one all 17: equal to ~1e-16 relative.
+  double difference = 0.0;
+  for (std::size_t v = 0; v < mesh.mesh.vertices.size(); ++v) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      difference = std::max(difference, std::abs(from_binary.mesh.vertices[v][c] - mesh.mesh.vertices[v][c]));
+    }
+  }
+  for (std::size_t e = 0; e < mesh.mesh.curved_nodes.size(); ++e) {
+    for (std::size_t k = 0; k < 5; ++k) {
+      for (std::size_t c = 0; c < 2; ++c) {
+        difference =
+            std::max(difference, std::abs(from_binary.mesh.curved_nodes[e][k][c] - mesh.mesh.curved_nodes[e][k][c]));
+      }
+    }
+  }
+  std::printf("  ASCII and binary Gmsh files: same topology, node coordinates within %.2e m\n", difference);
+  CHECK(difference < 1e-9);
+
+  // GLL points of the free edges lie on the surface z = 30 sin(2π x / 400) up to the quadratic interpolation
+  // of Gmsh's spline (a few cm at most on ~40 m edges).
+  const cosim::sem::SemModel geometry(config);
+  const auto& sm = geometry.mesh();
+  const int n = sm.degree();
+  double off_surface = 0.0;
+  for (const auto& edge : mesh.mesh.boundary_edges) {
+    if (edge.tag != cosim::sem::BoundaryTag::free_surface) continue;
+    for (int k = 0; k <= n; ++k) {
+      const int i = edge.local_edge == 0 ? k : edge.local_edge == 1 ? n : edge.local_edge == 2 ? n - k : 0;
+      const int j = edge.local_edge == 0 ? 0 : edge.local_edge == 1 ? k : edge.local_edge == 2 ? n : n - k;
+      const auto g = static_cast<std::size_t>(sm.global_index(edge.element, i, j));
+      off_surface = std::max(off_surface, std::abs(sm.z()[g] - 30.0 * std::sin(2.0 * M_PI * sm.x()[g] / 400.0)));
+    }
+  }
+  // Quadratic interpolation of the sinusoid on 40 m edges: about f'''(x) (h/2)^3 / (9 sqrt 3) = 0.06 m.
+  std::printf("  max distance (in z) of the free-edge GLL points from the sinusoid: %.3e m\n", off_surface);
+  CHECK(off_surface < 0.1);
+
+  config.output.energy_every = 1;
+  cosim::sem::RunOptions options;
+  options.write_files = false;
+  const cosim::sem::RunResult result = cosim::sem::run_sem(config, options);
+  const auto& balance = result.energy.column("balance");
+  const auto& work = result.energy.column("source_work");
+  const auto& absorbed = result.energy.column("absorbed");
+  const double max_work = *std::max_element(work.begin(), work.end());
+  double worst = 0.0;
+  for (double b : balance) worst = std::max(worst, std::abs(b));
+  std::printf("  Stacey run: %ld steps of %.4g s; source work %.6e J/m, absorbed %.6e J/m; "
+              "max |E_k + E_s + W_abs - W_src| / W_src = %.3e\n",
+              result.n_steps, result.time_step, work.back(), absorbed.back(), worst / max_work);
+  for (const auto& s : result.seismograms) {
+    double peak = 0.0;
+    for (std::size_t k = 0; k < s.uz.size(); ++k) peak = std::max(peak, std::hypot(s.ux[k], s.uz[k]));
+    std::printf("  receiver %-6s (%g, %g): peak |u| %.4e m\n", s.name.c_str(), s.x, s.z, peak);
+    CHECK(peak > 0.0);
+  }
+  // Same bound as the structured absorbing box (test_sem_model.cpp): O(dt²) of the trapezoidal work sums.
+  CHECK(worst / max_work < 2e-3);
+  CHECK(absorbed.back() > 0.5 * max_work);
+}
+
+TEST_CASE("Gmsh topography (order 2), closed and free: the discrete energy is conserved to round-off",
+          "[integration][gmsh]") {
+  const fs::path file = topography_config();
+  // Every edge free: the absorbing sides and bottom of the example become free too (names are just names).
+  std::string text = read_file(file);
+  const std::string from = "absorbing = [\"absorbing\"]";
+  text.replace(text.find(from), from.size(), "absorbing = []");
+  const std::string free_from = "free_surface = [\"free_surface\"]";
+  text.replace(text.find(free_from), free_from.size(), "free_surface = [\"free_surface\", \"absorbing\"]");
+  cosim::sem::SemConfig config = config_in(kDir / "gmsh_topography_closed.toml", text);
+  // No force: the body starts from a Gaussian displacement bump (40 m wide) centred under the surface, at rest,
+  // so every step is free of external work.
+  config.source.reset();
+  cosim::sem::SemModel model(config);
+  const double dt = cosim::sem::choose_time_step(config.time, model.time_step_limits(), "closed");
+  model.set_time_step(dt);
+  const auto& x = model.mesh().x();
+  const auto& z = model.mesh().z();
+  std::vector<double> u(2 * x.size(), 0.0), v(2 * x.size(), 0.0);
+  for (std::size_t p = 0; p < x.size(); ++p) {
+    const double r2 = ((x[p] - 560.0) * (x[p] - 560.0) + (z[p] + 150.0) * (z[p] + 150.0)) / (40.0 * 40.0);
+    u[2 * p] = 1e-3 * std::exp(-r2);
+    u[2 * p + 1] = -2e-3 * std::exp(-r2);
+  }
+  model.set_state(u, v);
+  const long n_steps = 600;  // 0.35 s: the waves reach and reflect off the curved surface and the sides
+  const double reference = shadow_energy(model);
+  double max_change = 0.0;
+  for (long k = 1; k <= n_steps; ++k) {
+    model.step();
+    max_change = std::max(max_change, std::abs(shadow_energy(model) - reference));
+  }
+  std::printf("closed curved body: %ld elements of order 2, degree %d, dt = %.4g s; energy %.6e J/m; shadow energy "
+              "max relative change over %ld steps %.3e\n",
+              static_cast<long>(model.mesh().n_elements()), model.mesh().degree(), dt, reference, n_steps,
+              max_change / reference);
+  CHECK(reference > 0.0);
+  // As in the structured closed box (6.7e-15 there): round-off of ~600 steps.
+  CHECK(max_change / reference < 1e-10);
+}
+
+TEST_CASE("Gmsh flat mesh equal to the structured one: the same seismograms", "[integration][gmsh]") {
+  fs::create_directories(kDir);
+  const std::string tail = R"(
+[source]
+x = 330.0
+z = -130.0
+direction = [0.6, -0.8]
+amplitude = 2.0e5
+central_frequency = 10.0
+delay = 0.1
+[time]
+duration = 0.3
+dt = 4.0e-4
+[[receivers]]
+name = "surface"
+x = 610.0
+z = 0.0
+[[receivers]]
+name = "inside"
+x = 123.0
+z = -271.0
+)";
+  cosim::sem::RunOptions options;
+  options.write_files = false;
+  const cosim::sem::SemConfig structured = config_in(kDir / "flat_structured.toml", std::string(kMaterial) + R"(
+[mesh]
+xmin = 0.0
+xmax = 800.0
+zmin = -400.0
+zmax = 0.0
+element_size = 40.0
+degree = 4
+absorbing = ["left", "right", "bottom"]
+)" + tail);
+  const cosim::sem::RunResult reference = cosim::sem::run_sem(structured, options);
+  for (const int order : {1, 2}) {
+    const fs::path geo = kDir / ("flat_order" + std::to_string(order) + ".geo");
+    std::ofstream(geo) << "Point(1) = {0, -400, 0}; Point(2) = {800, -400, 0}; Point(3) = {800, 0, 0}; Point(4) = {0, 0, 0};\n"
+                          "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};\n"
+                          "Curve Loop(1) = {1, 2, 3, 4}; Plane Surface(1) = {1};\n"
+                          "Transfinite Curve{1, 3} = 21; Transfinite Curve{2, 4} = 11;\n"
+                          "Transfinite Surface{1}; Recombine Surface{1};\n"
+                          "Physical Curve(\"bottom_and_sides\") = {1, 2, 4}; Physical Curve(\"top\") = {3};\n"
+                          "Physical Surface(\"medium\") = {1};\n"
+                       << "Mesh.ElementOrder = " << order << ";\n";
+    const fs::path msh = kDir / ("flat_order" + std::to_string(order) + ".msh");
+    run_gmsh(geo, msh);
+    const cosim::sem::SemConfig gmsh = config_in(kDir / ("flat_gmsh" + std::to_string(order) + ".toml"),
+                                                 std::string(kMaterial) + "[mesh]\ntype = \"gmsh\"\nfile = \"" +
+                                                     msh.filename().string() +
+                                                     "\"\ndegree = 4\nabsorbing = [\"bottom_and_sides\"]\n"
+                                                     "free_surface = [\"top\"]\n" + tail);
+    CHECK(gmsh.gmsh_mesh->mesh->mesh.n_elements() == 200);
+    // Node positions: Gmsh places transfinite nodes with a relative round-off of its own.
+    double node_offset = 0.0;
+    for (const auto& v : gmsh.gmsh_mesh->mesh->mesh.vertices) {
+      node_offset = std::max({node_offset, std::abs(v[0] / 40.0 - std::round(v[0] / 40.0)) * 40.0,
+                              std::abs(v[1] / 40.0 - std::round(v[1] / 40.0)) * 40.0});
+    }
+    const cosim::sem::RunResult result = cosim::sem::run_sem(gmsh, options);
+    REQUIRE(result.seismograms.size() == reference.seismograms.size());
+    CHECK(result.time_step == reference.time_step);
+    for (std::size_t r = 0; r < result.seismograms.size(); ++r) {
+      const auto& a = result.seismograms[r];
+      const auto& b = reference.seismograms[r];
+      REQUIRE(a.uz.size() == b.uz.size());
+      double peak = 0.0, difference = 0.0;
+      for (std::size_t k = 0; k < a.uz.size(); ++k) {
+        peak = std::max({peak, std::abs(b.ux[k]), std::abs(b.uz[k])});
+        difference = std::max({difference, std::abs(a.ux[k] - b.ux[k]), std::abs(a.uz[k] - b.uz[k])});
+      }
+      std::printf("flat Gmsh mesh of order %d (vertices off the 40 m grid by %.2e m) vs structured, receiver %s: "
+                  "max |du| / max |u| = %.3e over %zu samples\n",
+                  order, node_offset, a.name.c_str(), difference / peak, a.uz.size());
+      // Equal meshes up to Gmsh's node round-off (~1e-12 m): the runs differ by the summation order and that
+      // round-off only.
+      CHECK(difference / peak < 1e-9);
+    }
+  }
+}
