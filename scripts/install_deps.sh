@@ -16,6 +16,7 @@ packages=(
   libcgal-dev
   python3-numpy python3-matplotlib python3-h5py
   clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz_protocol.sh)
+  gmsh                                          # the Gmsh mesh tests (tests/sem_solver/test_gmsh_run.cpp)
 )
 
 missing=()
