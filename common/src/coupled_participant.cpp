@@ -222,7 +222,8 @@ ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::str
   const std::string address = url.empty() ? coupling.url : url;
   require(address != "auto", config_file + ": [coupling] url = \"auto\" is resolved by the coupler; start this "
                              "participant with --connect URL (coupler run passes it)");
-  auto endpoint = transport::make_connected_endpoint(address, name);
+  auto endpoint =
+      transport::make_connected_endpoint(address, name, "coupler", participant_endpoint_options(coupling, name));
   ParticipantOptions options;
   options.name = name;
   options.config_hash = coupling.config_hash;

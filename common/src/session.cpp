@@ -137,7 +137,8 @@ std::vector<Hello> accept_participants(transport::Endpoint& coupler, const std::
       }
       acceptor.reject("coupler " + in_quotes(coupler.name()) + " received no Hello from " + names_of(missing) +
                       " within " + std::to_string(timeout.count()) + " ms (is it running, and connected to " +
-                      coupler.address() + "?)");
+                      coupler.address() + "?)" +
+                      (coupler.diagnosis().empty() ? std::string() : "; " + coupler.diagnosis()));
     } catch (const transport::PeerLostError&) {
       abort_peers(coupler, acceptor.heard(), "a participant was lost during the handshake");
       throw;

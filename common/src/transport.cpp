@@ -22,6 +22,8 @@ std::string in_quotes_list(const std::vector<std::string>& names) {
 
 std::string milliseconds_text(std::chrono::milliseconds timeout) { return std::to_string(timeout.count()) + " ms"; }
 
+std::string with_diagnosis(const std::string& diagnosis) { return diagnosis.empty() ? "" : "; " + diagnosis; }
+
 void check_name(const std::string& name, const char* what) {
   if (!protocol::is_valid_name(name)) {
     throw TransportError(std::string("invalid ") + what + " '" + name + "': names are 1 to " +
@@ -113,7 +115,7 @@ Received Endpoint::receive(std::chrono::milliseconds timeout) {
   throw TimeoutError(
       in_quotes(name_) + " received nothing within " + milliseconds_text(timeout) + " from " +
       (known.empty() ? std::string("any participant (none has connected yet)") : "any of " + in_quotes_list(known)) +
-      " (timeout: is the peer running, and at the same step?)");
+      " (timeout: is the peer running, and at the same step?)" + with_diagnosis(diagnosis()));
 }
 
 bool Endpoint::stash_has_message_from(const std::string& peer) const {
@@ -161,7 +163,7 @@ Bytes Endpoint::receive_from(const std::string& peer, std::chrono::milliseconds 
   }
   throw TimeoutError(in_quotes(name_) + " received nothing from " + in_quotes(peer) + " within " +
                      milliseconds_text(timeout) + " (timeout: is " + in_quotes(peer) +
-                     " running, and at the same step?)");
+                     " running, and at the same step?)" + with_diagnosis(diagnosis()));
 }
 
 void Endpoint::expect_disconnect(const std::string& peer) {
@@ -173,8 +175,9 @@ bool Endpoint::disconnect_expected(const std::string& peer) const {
 }
 
 void Endpoint::throw_lost(const Event& event) const {
-  throw PeerLostError(in_quotes(name_) + " lost its connection to " + in_quotes(event.message.peer) + " (" +
-                          event.detail + ") before it said Goodbye: did it crash or hang?",
+  throw PeerLostError(in_quotes(name_) + " lost its connection to " + in_quotes(event.message.peer) +
+                          (event.where.empty() ? "" : " at " + event.where) + " (" + event.detail +
+                          ") before it said Goodbye: did it crash or hang?",
                       event.message.peer);
 }
 
@@ -191,11 +194,12 @@ std::unique_ptr<Endpoint> make_bound_endpoint(const std::string& url, const std:
       return detail::make_zmq_bound("ipc://" + parsed.rest, own_name, options);
     case Scheme::tcp: {
       const TcpAddress address = parse_tcp(url, parsed.rest);
-      if (!options.allow_remote && !is_loopback(address.host)) {
+      if (!options.allow_remote && !options.curve.enabled && !is_loopback(address.host)) {
         throw TransportError("refusing to bind '" + url + "': host '" + address.host +
                              "' is not a loopback address and the coupling traffic is neither authenticated nor "
-                             "encrypted; bind to 127.0.0.1, or set allow_remote to accept connections from other "
-                             "hosts");
+                             "encrypted; bind to 127.0.0.1, or use CurveZMQ ([coupling.security] mode = \"curve\", "
+                             "keys from `coupler keygen`), or, on a trusted network only, set [coupling.security] "
+                             "allow_remote_without_curve = true");
       }
       const std::string host = address.host == "localhost" ? std::string("127.0.0.1") : address.host;
       return detail::make_zmq_bound("tcp://" + host + ":" + address.port, own_name, options);

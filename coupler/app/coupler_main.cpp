@@ -12,7 +12,11 @@
 // run with status 128 + signal) go to DIR/checkpoint and DIR/<participant>/checkpoint; `coupler run --restart
 // DIR CONFIG` resumes from the last committed one, bit for bit.
 //
+// `coupler keygen DIR NAME...` writes CurveZMQ key pairs for the coupler and the participants NAME... into DIR
+// ([coupling.security] mode = "curve", for runs across hosts; docs/PROTOCOL.md, section 5).
+//
 //   build/bin/coupler run configs/lamb_coupled.toml --output results/lamb_coupled
+//   build/bin/coupler keygen configs/keys sem dem
 
 #include <CLI/CLI.hpp>
 
@@ -25,10 +29,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/coupling_config.hpp"
+#include "cosim/common/curve_keys.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/common/transport.hpp"
@@ -102,8 +109,12 @@ CouplerResult run_multi_process(const cosim::CouplingConfig& coupling, const Cou
   if (threads > 0) ::setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);
   const std::string url =
       coupling.url == "auto" ? cosim::transport::default_url("run-" + std::to_string(::getpid())) : coupling.url;
-  auto endpoint = cosim::transport::make_bound_endpoint(url);
-  logger.info("listening on " + endpoint->address());
+  const cosim::transport::EndpointOptions options = cosim::coupler_endpoint_options(coupling);
+  auto endpoint = cosim::transport::make_bound_endpoint(url, "coupler", options);
+  logger.info("listening on " + endpoint->address() +
+              (options.curve.enabled
+                   ? " (CurveZMQ: " + std::to_string(options.curve.authorized.size()) + " authorized participant keys)"
+                   : ""));
   substitutions["url"] = endpoint->address();
 
   cosim::coupler::ProcessGroup processes;
@@ -119,6 +130,20 @@ CouplerResult run_multi_process(const cosim::CouplingConfig& coupling, const Cou
       processes.run_watched([&] { return cosim::coupler::run_coupling(*endpoint, settings); });
   endpoint->close();
   return result;
+}
+
+// `coupler keygen DIR NAME...`: the files, and the [coupling.security] table that uses them.
+int keygen(const std::string& directory, const std::vector<std::string>& names) {
+  for (const std::string& file : cosim::write_curve_keys(directory, names)) std::printf("wrote %s\n", file.c_str());
+  std::printf(
+      "\n[coupling.security]   # paths are relative to the configuration file: adjust %s if needed\n"
+      "mode = \"curve\"\n"
+      "coupler_public_key = \"%s/coupler.public\"\ncoupler_secret_key = \"%s/coupler.secret\"\n"
+      "participant_secret_key = \"%s/{name}.secret\"\nauthorized_keys = \"%s\"\n"
+      "\nThe coupler's host needs coupler.secret and every <name>.public; participant <name>'s host needs "
+      "coupler.public and <name>.secret.\n",
+      directory.c_str(), directory.c_str(), directory.c_str(), directory.c_str(), directory.c_str());
+  return 0;
 }
 
 int run(const std::string& config_file, const std::string& output_directory, bool single_process,
@@ -211,7 +236,16 @@ int main(int argc, char** argv) {
                           "run the participants' solvers (sem_solver, dem_solver) in threads of this process over\n"
                           "the in-process transport instead of as separate processes; same command lines, same\n"
                           "outputs, same numbers");
+    CLI::App* keygen_command = app.add_subcommand(
+        "keygen",
+        "write CurveZMQ key pairs (Z85 text; .secret files mode 0600) for the coupler and the named\n"
+        "participants, for [coupling.security] mode = \"curve\"");
+    std::string key_directory;
+    std::vector<std::string> key_names;
+    keygen_command->add_option("DIR", key_directory, "directory for the key files (created if needed)")->required();
+    keygen_command->add_option("NAME", key_names, "the participants' names ([coupling.participants])")->required();
     CLI11_PARSE(app, argc, argv);
+    if (keygen_command->parsed()) return keygen(key_directory, key_names);
     if (quiet) cosim::set_log_level(cosim::LogLevel::warning);
     const bool restart = !restart_directory.empty();
     return run(config_file, restart ? restart_directory : output_directory, single_process, threads, restart);

@@ -1,8 +1,10 @@
 // Transport contract: one test body run against every transport (in-process hub, ZeroMQ over ipc, ZeroMQ over
-// tcp): handshake, 1000 exchange rounds coupler <-> 2 participants with bit-exact payloads, timeouts naming the
-// silent peer, and lost peers (a participant or the coupler going away without Goodbye). Participants run in
-// threads; their failures are collected and checked by the main thread (Catch2 assertions are not
-// thread-safe). ZeroMQ only: a frozen participant process (SIGSTOP) is detected by the heartbeat.
+// tcp, ZeroMQ over tcp with CurveZMQ): handshake, 1000 exchange rounds coupler <-> 2 participants with bit-exact
+// payloads, timeouts naming the silent peer, and lost peers (a participant or the coupler going away without
+// Goodbye). Participants run in threads; their failures are collected and checked by the main thread (Catch2
+// assertions are not thread-safe). ZeroMQ only: a frozen participant or coupler process (SIGSTOP) is detected by
+// the heartbeat configured in [coupling], within timeout + interval, and named with its address; CurveZMQ refuses
+// unauthorized keys (logged with the key), a key used under another name, and a wrong coupler key.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -17,10 +19,13 @@
 #include <exception>
 #include <functional>
 #include <limits>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "cosim/common/config.hpp"
+#include "cosim/common/coupling_config.hpp"
 #include "cosim/common/protocol.hpp"
 #include "cosim/common/session.hpp"
 #include "cosim/common/transport.hpp"
@@ -32,7 +37,7 @@ using cosim::Bytes;
 
 namespace {
 
-enum class Kind { inproc, zmq_ipc, zmq_tcp };
+enum class Kind { inproc, zmq_ipc, zmq_tcp, zmq_tcp_curve };
 
 const char* label(Kind kind) {
   switch (kind) {
@@ -42,6 +47,8 @@ const char* label(Kind kind) {
       return "zeromq ipc";
     case Kind::zmq_tcp:
       return "zeromq tcp";
+    case Kind::zmq_tcp_curve:
+      return "zeromq tcp + CurveZMQ";
   }
   return "?";
 }
@@ -56,15 +63,51 @@ std::string bind_url(Kind kind) {
     case Kind::zmq_ipc:
       return "ipc:///tmp/cosim-test-" + unique + ".ipc";
     case Kind::zmq_tcp:
+    case Kind::zmq_tcp_curve:
       return "tcp://127.0.0.1:*";
   }
   return "";
 }
 
+// Heartbeats shorter than the default, but not so short that a process starved for a few hundred ms on a loaded
+// machine (load 10 on 2 cores seen) loses its peer in the middle of the 1000-round exchange.
 EndpointOptions test_options() {
   EndpointOptions options;
-  options.heartbeat_interval = 100ms;
-  options.heartbeat_timeout = 300ms;
+  options.heartbeat_interval = 200ms;
+  options.heartbeat_timeout = 1000ms;
+  return options;
+}
+
+// CurveZMQ keys for the contract: the coupler's, and one pair per participant name the tests use.
+struct TestKeys {
+  CurveKeyPair coupler = generate_curve_key_pair();
+  std::map<std::string, CurveKeyPair> participants = {
+      {"sem", generate_curve_key_pair()}, {"dem", generate_curve_key_pair()}, {"fem", generate_curve_key_pair()}};
+};
+
+const TestKeys& test_keys() {
+  static const TestKeys keys;
+  return keys;
+}
+
+EndpointOptions bound_options(Kind kind) {
+  EndpointOptions options = test_options();
+  if (kind == Kind::zmq_tcp_curve) {
+    options.curve.enabled = true;
+    options.curve.own = test_keys().coupler;
+    for (const auto& [name, pair] : test_keys().participants)
+      options.curve.authorized.push_back({name, pair.public_key, "test"});
+  }
+  return options;
+}
+
+EndpointOptions connected_options(Kind kind, const std::string& name) {
+  EndpointOptions options = test_options();
+  if (kind == Kind::zmq_tcp_curve) {
+    options.curve.enabled = true;
+    options.curve.own = test_keys().participants.at(name);
+    options.curve.server_public_key = test_keys().coupler.public_key;
+  }
   return options;
 }
 
@@ -78,6 +121,45 @@ const std::vector<ExpectedParticipant> kExpected = {{"sem", Role::point_receiver
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Captures what this process writes to stderr (the endpoints' log lines) while it lives.
+class StderrCapture {
+ public:
+  StderrCapture() : file_(std::tmpfile()) {
+    std::fflush(stderr);
+    saved_ = ::dup(2);
+    if (file_ != nullptr) ::dup2(::fileno(file_), 2);
+  }
+  ~StderrCapture() {
+    std::fflush(stderr);
+    ::dup2(saved_, 2);
+    ::close(saved_);
+    if (file_ != nullptr) std::fclose(file_);
+  }
+  StderrCapture(const StderrCapture&) = delete;
+  StderrCapture& operator=(const StderrCapture&) = delete;
+  std::string text() {
+    std::fflush(stderr);
+    std::string text;
+    if (file_ == nullptr) return text;
+    std::rewind(file_);
+    for (int c = std::fgetc(file_); c != EOF; c = std::fgetc(file_)) text.push_back(static_cast<char>(c));
+    return text;
+  }
+
+ private:
+  std::FILE* file_;
+  int saved_ = -1;
+};
+
+// A complete [coupling] table with `extra` lines in it (heartbeats, security).
+cosim::CouplingConfig coupling_with(const std::string& extra) {
+  const std::string text = "[coupling]\nduration = 1.0\ndt = \"auto\"\n" + extra +
+                           "\n[coupling.overlap]\nxmin = 0.0\nxmax = 1.0\nzmin = -1.0\nzmax = 0.0\nwidth = 0.1\n"
+                           "[coupling.participants]\npoint_owner = \"dem\"\nsem = \"x\"\ndem = \"y\"\n";
+  const auto document = cosim::ConfigDocument::parse_string(text, "heartbeat.toml");
+  return cosim::parse_coupling(document->root().table("coupling"), *document);
 }
 
 // Runs `body` in a thread and keeps its exception for the main thread.
@@ -190,13 +272,13 @@ constexpr std::int64_t kSteps = 1000;
 // ---- the contract ----
 
 void contract_exchange(Kind kind) {
-  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
   const std::string url = coupler->address();
   std::vector<double> round_trip_us[2];
   std::atomic<int> mismatches{0};
 
   auto participant = [&](const std::string& name, Role role, std::vector<double>& times) {
-    auto endpoint = make_connected_endpoint(url, name, "coupler", test_options());
+    auto endpoint = make_connected_endpoint(url, name, "coupler", connected_options(kind, name));
     const Hello reply = join_coupling(*endpoint, hello_of(name, role), 5s);
     if (reply.role != Role::coupler || reply.participant != "coupler") ++mismatches;
     if (role == Role::point_owner) {
@@ -276,9 +358,10 @@ void contract_exchange(Kind kind) {
 // Runs a single participant `name` that tries to join with `hello`; returns the Abort reason it received.
 class Joiner {
  public:
-  Joiner(const std::string& url, const Hello& hello)
-      : thread_([this, url, hello] {
-          auto endpoint = make_connected_endpoint(url, hello.participant, "coupler", test_options());
+  Joiner(Kind kind, const std::string& url, const Hello& hello)
+      : thread_([this, kind, url, hello] {
+          auto endpoint =
+              make_connected_endpoint(url, hello.participant, "coupler", connected_options(kind, hello.participant));
           try {
             (void)join_coupling(*endpoint, hello, 5s);
             outcome_ = "joined";
@@ -299,11 +382,11 @@ class Joiner {
 };
 
 void contract_handshake_errors(Kind kind) {
-  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
   const std::string url = coupler->address();
   SECTION("configuration hash mismatch: the error names the participant and both values; it receives Abort") {
     const std::string other_hash = configuration_hash("[coupling]\nn_points = 999\n");
-    Joiner dem(url, hello_of("dem", Role::point_owner, other_hash));
+    Joiner dem(kind, url, hello_of("dem", Role::point_owner, other_hash));
     std::string text;
     try {
       (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
@@ -316,7 +399,7 @@ void contract_handshake_errors(Kind kind) {
     CHECK_THAT(dem.outcome(), Catch::StartsWith("aborted: 'coupler' aborted the coupling: configuration hash"));
   }
   SECTION("a missing participant: the handshake times out naming it and Aborts those heard from") {
-    Joiner sem(url, hello_of("sem", Role::point_receiver));
+    Joiner sem(kind, url, hello_of("sem", Role::point_receiver));
     const auto start = std::chrono::steady_clock::now();
     REQUIRE_THROWS_WITH(accept_participants(*coupler, kExpected, kHash, 400ms),
                         Catch::Contains("received no Hello from 'dem' within 400 ms"));
@@ -326,20 +409,20 @@ void contract_handshake_errors(Kind kind) {
     CHECK_THAT(sem.outcome(), Catch::StartsWith("aborted: 'coupler' aborted the coupling") && Catch::Contains("'dem'"));
   }
   SECTION("a wrong role is refused") {
-    Joiner dem(url, hello_of("dem", Role::point_receiver));
+    Joiner dem(kind, url, hello_of("dem", Role::point_receiver));
     REQUIRE_THROWS_WITH(accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s),
                         Catch::Contains("role mismatch: participant 'dem' declares role point_receiver, coupler "
                                         "'coupler' expects point_owner"));
     CHECK_THAT(dem.outcome(), Catch::StartsWith("aborted: "));
   }
   SECTION("an unexpected participant is refused") {
-    Joiner intruder(url, hello_of("fem", Role::point_receiver));
+    Joiner intruder(kind, url, hello_of("fem", Role::point_receiver));
     REQUIRE_THROWS_WITH(accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s),
                         Catch::Contains("unexpected participant 'fem' (coupler 'coupler' expects 'dem')"));
     CHECK_THAT(intruder.outcome(), Catch::StartsWith("aborted: "));
   }
   SECTION("accepted participants get the coupler's Hello") {
-    Joiner dem(url, hello_of("dem", Role::point_owner));
+    Joiner dem(kind, url, hello_of("dem", Role::point_owner));
     const auto hellos = accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
     CHECK(hellos.at(0).config_hash == kHash);
     CHECK(dem.outcome() == "joined");
@@ -347,11 +430,11 @@ void contract_handshake_errors(Kind kind) {
 }
 
 void contract_timeout(Kind kind) {
-  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
   const std::string url = coupler->address();
   std::atomic<bool> release{false};
   auto participant = [&](const std::string& name, Role role, bool silent) {
-    auto endpoint = make_connected_endpoint(url, name, "coupler", test_options());
+    auto endpoint = make_connected_endpoint(url, name, "coupler", connected_options(kind, name));
     (void)join_coupling(*endpoint, hello_of(name, role), 5s);
     if (!silent) send_message(*endpoint, "coupler", FreeAcceleration{0, 0.0, payload(name, 0, kRows)});
     while (!release) std::this_thread::sleep_for(1ms);  // stays connected, but sends nothing
@@ -383,17 +466,17 @@ void contract_timeout(Kind kind) {
 
 void contract_lost_peers(Kind kind) {
   SECTION("a participant that goes away without Goodbye is reported, after the messages it sent") {
-    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
     const std::string url = coupler->address();
     std::string dem_error;
     Participant sem([&] {
-      auto endpoint = make_connected_endpoint(url, "sem", "coupler", test_options());
+      auto endpoint = make_connected_endpoint(url, "sem", "coupler", connected_options(kind, "sem"));
       (void)join_coupling(*endpoint, hello_of("sem", Role::point_receiver), 5s);
       send_message(*endpoint, "coupler", FreeAcceleration{0, 0.0, payload("sem", 0, kRows)});
       endpoint->close();  // closes without Goodbye (close() still delivers what was sent)
     });
     Participant dem([&] {
-      auto endpoint = make_connected_endpoint(url, "dem", "coupler", test_options());
+      auto endpoint = make_connected_endpoint(url, "dem", "coupler", connected_options(kind, "dem"));
       (void)join_coupling(*endpoint, hello_of("dem", Role::point_owner), 5s);
       try {
         (void)receive_message<Multipliers>(*endpoint, "coupler", 5s);
@@ -427,10 +510,10 @@ void contract_lost_peers(Kind kind) {
     // dem leaves first; its messages and its departure arrive while the coupler waits for sem.
     for (const bool goodbye : {true, false}) {
       INFO("dem's last message: " << (goodbye ? "Goodbye" : "FreeAcceleration"));
-      auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+      auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
       const std::string url = coupler->address();
-      auto sem = make_connected_endpoint(url, "sem", "coupler", test_options());
-      auto dem = make_connected_endpoint(url, "dem", "coupler", test_options());
+      auto sem = make_connected_endpoint(url, "sem", "coupler", connected_options(kind, "sem"));
+      auto dem = make_connected_endpoint(url, "dem", "coupler", connected_options(kind, "dem"));
       send_message(*sem, "coupler", hello_of("sem", Role::point_receiver));
       send_message(*dem, "coupler", hello_of("dem", Role::point_owner));
       (void)accept_participants(*coupler, kExpected, kHash, 5s);
@@ -454,10 +537,10 @@ void contract_lost_peers(Kind kind) {
     }
   }
   SECTION("a participant thread that exits without closing is reported") {
-    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
     const std::string url = coupler->address();
     Participant sem([&] {
-      auto endpoint = make_connected_endpoint(url, "sem", "coupler", test_options());
+      auto endpoint = make_connected_endpoint(url, "sem", "coupler", connected_options(kind, "sem"));
       (void)join_coupling(*endpoint, hello_of("sem", Role::point_receiver), 5s);
     });  // the endpoint is destroyed as the thread ends: queued messages are discarded (ZeroMQ linger 0)
     (void)accept_participants(*coupler, {{"sem", Role::point_receiver}}, kHash, 5s);
@@ -467,13 +550,13 @@ void contract_lost_peers(Kind kind) {
     CHECK(sem.error_text() == "");
   }
   SECTION("the coupler going away is reported to the participants") {
-    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+    auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
     const std::string url = coupler->address();
     std::string lost[2];
     double elapsed[2] = {0.0, 0.0};
     std::atomic<int> joined{0};
     auto participant = [&](const std::string& name, Role role, int slot) {
-      auto endpoint = make_connected_endpoint(url, name, "coupler", test_options());
+      auto endpoint = make_connected_endpoint(url, name, "coupler", connected_options(kind, name));
       (void)join_coupling(*endpoint, hello_of(name, role), 5s);
       ++joined;
       const auto start = std::chrono::steady_clock::now();
@@ -504,40 +587,40 @@ void contract_lost_peers(Kind kind) {
 }  // namespace
 
 TEST_CASE("transport contract: handshake and 1000 bit-exact exchange rounds", "[integration][transport]") {
-  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp, Kind::zmq_tcp_curve);
   INFO("transport: " << label(kind));
   contract_exchange(kind);
 }
 
 TEST_CASE("transport contract: handshake errors", "[integration][transport]") {
-  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp, Kind::zmq_tcp_curve);
   INFO("transport: " << label(kind));
   contract_handshake_errors(kind);
 }
 
 TEST_CASE("transport contract: a silent participant times out, naming it", "[integration][transport]") {
-  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp, Kind::zmq_tcp_curve);
   INFO("transport: " << label(kind));
   contract_timeout(kind);
 }
 
 TEST_CASE("transport contract: lost peers are detected", "[integration][transport]") {
-  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp, Kind::zmq_tcp_curve);
   INFO("transport: " << label(kind));
   contract_lost_peers(kind);
 }
 
 TEST_CASE("transport contract: round trip of one 2000-double exchange", "[integration][transport]") {
   // One participant; the coupler echoes each FreeAcceleration as Multipliers (decode, encode, send).
-  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp);
+  const Kind kind = GENERATE(Kind::inproc, Kind::zmq_ipc, Kind::zmq_tcp, Kind::zmq_tcp_curve);
   INFO("transport: " << label(kind));
-  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", test_options());
+  auto coupler = make_bound_endpoint(bind_url(kind), "coupler", bound_options(kind));
   const std::string url = coupler->address();
   constexpr std::int64_t n_rounds = 500;
   std::vector<double> times;
   int mismatches = 0;
   Participant sem([&] {
-    auto endpoint = make_connected_endpoint(url, "sem", "coupler", test_options());
+    auto endpoint = make_connected_endpoint(url, "sem", "coupler", connected_options(kind, "sem"));
     (void)join_coupling(*endpoint, hello_of("sem", Role::point_receiver), 5s);
     for (std::int64_t step = 0; step < n_rounds; ++step) {
       const std::vector<double> g = payload("sem", step, kRows);
@@ -606,13 +689,242 @@ TEST_CASE("zeromq heartbeat detects a frozen participant process", "[integration
   ::kill(child, SIGKILL);
   int status = 0;
   ::waitpid(child, &status, 0);
-  std::printf("[zeromq ipc] frozen participant detected after %.3f s (heartbeat 100 ms, timeout 300 ms): %s\n", elapsed,
-              lost.c_str());
-  CHECK_THAT(lost, Catch::Contains("lost its connection to 'dem'") && Catch::Contains("no heartbeat for 300 ms"));
+  std::printf("[zeromq ipc] frozen participant detected after %.3f s (heartbeat 200 ms, timeout 1000 ms): %s\n",
+              elapsed, lost.c_str());
+  CHECK_THAT(lost, Catch::Contains("lost its connection to 'dem'") && Catch::Contains("no heartbeat for 1000 ms"));
   CHECK(elapsed < 2.0);
 }
 
+namespace {
+
+// A participant process (forked before any ZeroMQ context exists here) joins the coupler bound at `url` with
+// `options` and is then frozen with SIGSTOP; returns how long the coupler took to report it, and the report.
+std::pair<double, std::string> frozen_participant(const std::string& url, const EndpointOptions& coupler_options,
+                                                  const EndpointOptions& participant_options) {
+  int address_pipe[2];
+  REQUIRE(::pipe(address_pipe) == 0);
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    ::close(address_pipe[1]);
+    int status = 0;
+    try {
+      std::string address;  // the coupler's actual address (an ephemeral tcp port), from the parent
+      char c = 0;
+      while (::read(address_pipe[0], &c, 1) == 1 && c != '\n') address.push_back(c);
+      auto endpoint = make_connected_endpoint(address, "dem", "coupler", participant_options);
+      (void)join_coupling(*endpoint, hello_of("dem", Role::point_owner), 5s);
+      (void)endpoint->receive_from("coupler", 10s);  // frozen here by the parent
+    } catch (...) {
+      status = 1;
+    }
+    ::_exit(status);
+  }
+  ::close(address_pipe[0]);
+  auto coupler = make_bound_endpoint(url, "coupler", coupler_options);
+  const std::string address = coupler->address() + "\n";
+  REQUIRE(::write(address_pipe[1], address.data(), address.size()) == static_cast<ssize_t>(address.size()));
+  ::close(address_pipe[1]);
+  (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
+  std::this_thread::sleep_for(50ms);  // the participant is inside its receive, its heartbeat running
+  REQUIRE(::kill(child, SIGSTOP) == 0);
+  const auto start = std::chrono::steady_clock::now();
+  std::string lost;
+  try {
+    (void)coupler->receive_from("dem", 10s);  // no message is due: only the heartbeat can tell
+  } catch (const PeerLostError& error) {
+    lost = error.what();
+  }
+  const double elapsed = seconds_since(start);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  return {elapsed, lost};
+}
+
+}  // namespace
+
+TEST_CASE(
+    "heartbeats from the configuration: a frozen participant is detected within timeout + interval, named "
+    "with its address",
+    "[integration][transport]") {
+  // Not the default (200/800 ms): a detection near 0.8 s would fail the lower bound.
+  const cosim::CouplingConfig coupling = coupling_with("heartbeat_interval = 0.25\nheartbeat_timeout = 1.5\n");
+  const double interval = 0.25, timeout = 1.5, margin = 0.5;  // margin: scheduling on a loaded 2-core machine
+  const EndpointOptions coupler_options = cosim::coupler_endpoint_options(coupling);
+  const EndpointOptions participant_options = cosim::participant_endpoint_options(coupling, "dem");
+  CHECK(coupler_options.heartbeat_interval == 250ms);
+  CHECK(coupler_options.heartbeat_timeout == 1500ms);
+  CHECK(participant_options.heartbeat_timeout == 1500ms);
+  SECTION("tcp: the error names the participant and its IP:port") {
+    const auto [elapsed, lost] = frozen_participant("tcp://127.0.0.1:*", coupler_options, participant_options);
+    std::printf(
+        "[zeromq tcp] frozen participant detected after %.3f s (configured heartbeat %.2f s, timeout %.2f s; "
+        "bound %.2f s): %s\n",
+        elapsed, interval, timeout, timeout + interval + margin, lost.c_str());
+    CHECK_THAT(lost, Catch::Contains("lost its connection to 'dem' at 127.0.0.1:") &&
+                         Catch::Contains("no heartbeat for 1500 ms"));
+    CHECK(elapsed > timeout - 0.1);  // the PING before the freeze may have gone unanswered
+    CHECK(elapsed < timeout + interval + margin);
+  }
+  SECTION("ipc: the error names the participant, the socket path and its process") {
+    const std::string url = bind_url(Kind::zmq_ipc);
+    const auto [elapsed, lost] = frozen_participant(url, coupler_options, participant_options);
+    std::printf(
+        "[zeromq ipc] frozen participant detected after %.3f s (configured heartbeat %.2f s, timeout %.2f s; "
+        "bound %.2f s): %s\n",
+        elapsed, interval, timeout, timeout + interval + margin, lost.c_str());
+    CHECK_THAT(lost, Catch::Contains("lost its connection to 'dem' at " + url + ", process ") &&
+                         Catch::Contains("no heartbeat for 1500 ms"));
+    CHECK(elapsed > timeout - 0.1);  // the PING before the freeze may have gone unanswered
+    CHECK(elapsed < timeout + interval + margin);
+  }
+}
+
+TEST_CASE("heartbeats from the configuration: a frozen coupler is detected by a waiting participant",
+          "[integration][transport]") {
+  const cosim::CouplingConfig coupling = coupling_with("heartbeat_interval = 0.2\nheartbeat_timeout = 1.0\n");
+  const double interval = 0.2, timeout = 1.0, margin = 0.5;
+  const std::string url = bind_url(Kind::zmq_ipc);
+  int ready[2];
+  REQUIRE(::pipe(ready) == 0);
+  const pid_t child = ::fork();  // the coupler; no ZeroMQ context exists in this process yet
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    ::close(ready[0]);
+    int status = 0;
+    try {
+      auto coupler = make_bound_endpoint(url, "coupler", cosim::coupler_endpoint_options(coupling));
+      (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
+      (void)::write(ready[1], "j", 1);
+      (void)coupler->receive_from("dem", 10s);  // frozen here by the parent
+    } catch (...) {
+      status = 1;
+    }
+    ::_exit(status);
+  }
+  ::close(ready[1]);
+  auto dem = make_connected_endpoint(url, "dem", "coupler", cosim::participant_endpoint_options(coupling, "dem"));
+  (void)join_coupling(*dem, hello_of("dem", Role::point_owner), 5s);
+  char byte = 0;
+  REQUIRE(::read(ready[0], &byte, 1) == 1);
+  ::close(ready[0]);
+  REQUIRE(::kill(child, SIGSTOP) == 0);
+  const auto start = std::chrono::steady_clock::now();
+  std::string lost;
+  try {
+    (void)dem->receive_from("coupler", 10s);
+  } catch (const PeerLostError& error) {
+    lost = error.what();
+  }
+  const double elapsed = seconds_since(start);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  std::printf(
+      "[zeromq ipc] frozen coupler detected by 'dem' after %.3f s (configured heartbeat %.2f s, timeout "
+      "%.2f s): %s\n",
+      elapsed, interval, timeout, lost.c_str());
+  CHECK_THAT(lost, Catch::Contains("'dem' lost its connection to 'coupler' at " + url) &&
+                       Catch::Contains("no heartbeat for 1000 ms"));
+  CHECK(elapsed > timeout - 0.1);
+  CHECK(elapsed < timeout + interval + margin);
+}
+
+TEST_CASE("CurveZMQ: a participant whose key is not authorized is refused, and the refusal is logged naming the key",
+          "[integration][transport][curve]") {
+  auto coupler = make_bound_endpoint("tcp://127.0.0.1:*", "coupler", bound_options(Kind::zmq_tcp_curve));
+  const std::string url = coupler->address();
+  EndpointOptions intruder = connected_options(Kind::zmq_tcp_curve, "dem");
+  intruder.curve.own = generate_curve_key_pair();  // right coupler key, but a key of its own nobody authorized
+  StderrCapture log;
+  std::string refusal;
+  double elapsed = 0.0;
+  Participant dem([&] {
+    auto endpoint = make_connected_endpoint(url, "dem", "coupler", intruder);
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      (void)join_coupling(*endpoint, hello_of("dem", Role::point_owner), 5s);
+    } catch (const TransportError& error) {
+      refusal = error.what();
+    }
+    elapsed = seconds_since(start);
+  });
+  std::string coupler_error;
+  try {
+    (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 1500ms);
+  } catch (const HandshakeError& error) {
+    coupler_error = error.what();
+  }
+  dem.join();
+  const std::string text = log.text();
+  std::printf("participant (after %.3f s): %s\ncoupler: %s\ncoupler's log:\n%s", elapsed, refusal.c_str(),
+              coupler_error.c_str(), text.c_str());
+  const std::string key = intruder.curve.own.public_key;
+  CHECK_THAT(refusal, Catch::Contains("'dem' was refused by the coupler at " + url) &&
+                          Catch::Contains("not among the coupler's authorized keys"));
+  CHECK(elapsed < 2.0);  // refused at once, not after the 5 s timeout
+  // The coupler never saw a Hello; its timeout says why.
+  CHECK_THAT(coupler_error, Catch::Contains("received no Hello from 'dem' within 1500 ms") &&
+                                Catch::Contains("refused the unauthorized CURVE key '" + key + "'"));
+  CHECK_THAT(text, Catch::Contains("refused a connection from 127.0.0.1: its CURVE public key '" + key +
+                                   "' is not an authorized key"));
+}
+
+TEST_CASE("CurveZMQ: an authorized key cannot speak for another participant", "[integration][transport][curve]") {
+  auto coupler = make_bound_endpoint("tcp://127.0.0.1:*", "coupler", bound_options(Kind::zmq_tcp_curve));
+  EndpointOptions impostor = connected_options(Kind::zmq_tcp_curve, "sem");            // sem's keys ...
+  auto dem = make_connected_endpoint(coupler->address(), "dem", "coupler", impostor);  // ... under the name dem
+  StderrCapture log;
+  send_message(*dem, "coupler", hello_of("dem", Role::point_owner));
+  CHECK_THROWS_WITH(accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 1s),
+                    Catch::Contains("received no Hello from 'dem'"));
+  const std::string text = log.text();
+  std::printf("coupler's log:\n%s", text.c_str());
+  CHECK_THAT(text, Catch::Contains("sent as 'dem': its CURVE key is authorized for 'sem' only"));
+}
+
+TEST_CASE("CurveZMQ: a participant with the wrong coupler key, or none, times out with a diagnosis",
+          "[integration][transport][curve]") {
+  auto coupler = make_bound_endpoint("tcp://127.0.0.1:*", "coupler", bound_options(Kind::zmq_tcp_curve));
+  const std::string url = coupler->address();
+  SECTION("wrong coupler public key") {
+    EndpointOptions options = connected_options(Kind::zmq_tcp_curve, "dem");
+    options.curve.server_public_key = generate_curve_key_pair().public_key;
+    auto dem = make_connected_endpoint(url, "dem", "coupler", options);
+    std::string text;
+    try {
+      (void)join_coupling(*dem, hello_of("dem", Role::point_owner), 1s);
+    } catch (const TimeoutError& error) {
+      text = error.what();
+    }
+    std::printf("wrong coupler key: %s\n", text.c_str());
+    CHECK_THAT(text, Catch::Contains("'dem' received nothing from 'coupler' within 1000 ms") &&
+                         Catch::Contains("coupler_public_key"));
+  }
+  SECTION("no CurveZMQ on the participant") {
+    auto dem = make_connected_endpoint(url, "dem", "coupler", test_options());
+    std::string text;
+    try {
+      (void)join_coupling(*dem, hello_of("dem", Role::point_owner), 1s);
+    } catch (const TimeoutError& error) {
+      text = error.what();
+    }
+    std::printf("participant without CurveZMQ: %s\n", text.c_str());
+    CHECK_THAT(text, Catch::Contains("received nothing from 'coupler' within 1000 ms") && Catch::Contains("CurveZMQ"));
+  }
+  CHECK_THROWS_WITH(accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 200ms),
+                    Catch::Contains("received no Hello from 'dem'"));
+}
+
 TEST_CASE("transport URLs are checked before anything is opened", "[unit][transport]") {
+  // CurveZMQ lifts the loopback restriction.
+  CHECK_NOTHROW(make_bound_endpoint("tcp://0.0.0.0:*", "coupler", bound_options(Kind::zmq_tcp_curve)));
+  CHECK_THROWS_WITH(make_bound_endpoint("tcp://0.0.0.0:5555"), Catch::Contains("[coupling.security] mode = \"curve\""));
+  CHECK(is_curve_key(test_keys().coupler.public_key));
+  CHECK(curve_public_key(test_keys().coupler.secret_key) == test_keys().coupler.public_key);
+  CHECK_FALSE(is_curve_key(std::string(40, '~')));
+  CHECK_FALSE(is_curve_key("abc"));
   CHECK_THROWS_WITH(make_bound_endpoint("udp://127.0.0.1:5555"), Catch::Contains("unsupported transport URL"));
   CHECK_THROWS_WITH(make_bound_endpoint("tcp://0.0.0.0:5555"), Catch::Contains("not a loopback address"));
   CHECK_THROWS_WITH(make_bound_endpoint("tcp://127.0.0.1:70000"), Catch::Contains("not a number in 0..65535"));

@@ -90,7 +90,8 @@ int main(int argc, char** argv) {
     cosim::testing::PointMasses masses(x, z, mass);
     masses.crash_at_level = crash_at;
     masses.freeze_at_level = freeze_at;
-    auto endpoint = cosim::transport::make_connected_endpoint(url, name);
+    auto endpoint = cosim::transport::make_connected_endpoint(url, name, "coupler",
+                                                              cosim::participant_endpoint_options(coupling, name));
     if (envelope_version >= 0 || malformed_hello) {
       send_bad_hello(*endpoint, name, coupling.config_hash, envelope_version);
       return 1;

@@ -42,11 +42,17 @@ void replace_all(std::string& text, const std::string& from, const std::string& 
 
 // Writes `config_text` to BINARY_DIR/test_coupler_run/NAME/NAME.toml and runs `coupler run FILE --output
 // DIR/out EXTRA` there, capturing what it prints.
-RunOutcome run_coupler_on(const std::string& name, const std::string& config_text, const std::string& extra) {
+// `setup`, if given, is a shell command run in DIR before the coupler (e.g. writing keys).
+RunOutcome run_coupler_on(const std::string& name, const std::string& config_text, const std::string& extra,
+                          const std::string& setup = "") {
   const std::string bin = std::string(COSIM_BINARY_DIR) + "/bin/";  // participants: {bin} = the coupler's own
   RunOutcome outcome;
   outcome.directory = std::string(COSIM_BINARY_DIR) + "/test_coupler_run/" + name;
   std::system(("rm -rf " + outcome.directory + " && mkdir -p " + outcome.directory).c_str());
+  if (!setup.empty()) {
+    const std::string command = "cd " + outcome.directory + " && " + setup;
+    if (std::system(command.c_str()) != 0) outcome.output = "setup failed: " + command + "\n";
+  }
   const std::string config = outcome.directory + "/" + name + ".toml";
   std::ofstream(config) << config_text;
   const std::string log = outcome.directory + "/coupler.log";
@@ -57,7 +63,7 @@ RunOutcome run_coupler_on(const std::string& name, const std::string& config_tex
   const int status = std::system(command.c_str());
   outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  outcome.output = read_file(log);
+  outcome.output += read_file(log);
   return outcome;
 }
 
@@ -123,6 +129,86 @@ TEST_CASE("coupler run: a participant that stops answering stops the run and is 
   CHECK(run.exit_code == 1);
   CHECK(run.output.find("lost its connection to 'masses'") != std::string::npos);
   CHECK(run.seconds < 5.0);  // heartbeat timeout 0.8 s
+  CHECK(leftover_processes(run) == 0);
+}
+
+TEST_CASE("coupler run: the heartbeat of the configuration detects a frozen participant and names its address",
+          "[integration][coupler]") {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/sem_point_masses.toml");
+  replace_all(text, "@MASSES_EXTRA@", "--freeze-at 100");
+  replace_all(text, "step_timeout = 5.0\n", "step_timeout = 5.0\nheartbeat_interval = 0.1\nheartbeat_timeout = 0.6\n");
+  const RunOutcome run = run_coupler_on("freeze_heartbeat", text, "");
+  std::printf("frozen (SIGSTOP) at level 100, heartbeat 0.1 s / 0.6 s: exit %d after %.2f s\n%s", run.exit_code,
+              run.seconds, run.output.c_str());
+  CHECK(run.exit_code == 1);
+  CHECK(run.output.find("lost its connection to 'masses' at ipc:///tmp/cosim-run-") != std::string::npos);
+  CHECK(run.output.find("no heartbeat for 600 ms") != std::string::npos);
+  CHECK(run.seconds < 5.0);
+  CHECK(leftover_processes(run) == 0);
+}
+
+namespace {
+
+// The SEM and the stand-in participant over tcp://127.0.0.1 with CurveZMQ, keys written by `coupler keygen keys
+// sem masses` in the run's directory; `spoil` (a shell command run there afterwards) may replace a key.
+RunOutcome curve_run(const std::string& name, const std::string& spoil) {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/sem_point_masses.toml");
+  replace_all(text, "@MASSES_EXTRA@", "");
+  replace_all(text, "url = \"auto\"", "url = \"tcp://127.0.0.1:*\"");
+  text +=
+      "\n[coupling.security]\nmode = \"curve\"\ncoupler_public_key = \"keys/coupler.public\"\n"
+      "coupler_secret_key = \"keys/coupler.secret\"\nparticipant_secret_key = \"keys/{name}.secret\"\n"
+      "authorized_keys = \"keys\"\n";
+  const std::string keygen = std::string(COSIM_BINARY_DIR) + "/bin/coupler keygen keys sem masses > keygen.log";
+  return run_coupler_on(name, text, "", spoil.empty() ? keygen : keygen + " && " + spoil);
+}
+
+}  // namespace
+
+TEST_CASE("coupler run over tcp with CurveZMQ: keys from `coupler keygen`, the run succeeds",
+          "[integration][coupler]") {
+  const RunOutcome run = curve_run("curve", "");
+  std::printf("CurveZMQ run over tcp://127.0.0.1: exit %d after %.2f s\n", run.exit_code, run.seconds);
+  if (run.exit_code != 0) std::printf("%s\n", run.output.c_str());
+  REQUIRE(run.exit_code == 0);
+  CHECK(run.output.find("listening on tcp://127.0.0.1:") != std::string::npos);
+  CHECK(run.output.find("CurveZMQ: 2 authorized participant keys") != std::string::npos);
+  CHECK(run.output.find("authenticated the CURVE key of 'masses'") != std::string::npos);
+  CHECK(run.output.find("authenticated the CURVE key of 'sem'") != std::string::npos);
+  CHECK(leftover_processes(run) == 0);
+}
+
+TEST_CASE("coupler run over tcp with CurveZMQ: a participant with a wrong key is refused, the refusal logged",
+          "[integration][coupler]") {
+  // masses gets a key pair the coupler does not know.
+  const RunOutcome run = curve_run("curve_wrong_key", "mkdir other && " + std::string(COSIM_BINARY_DIR) +
+                                                          "/bin/coupler keygen other masses > /dev/null && cp "
+                                                          "other/masses.secret keys/masses.secret");
+  std::printf("CurveZMQ run, masses with an unknown key: exit %d after %.2f s\n%s", run.exit_code, run.seconds,
+              run.output.c_str());
+  std::string wrong_key;
+  std::ifstream key_file(run.directory + "/other/masses.public");
+  for (std::string line; std::getline(key_file, line);) {
+    if (!line.empty() && line[0] != '#') wrong_key = line;
+  }
+  REQUIRE(wrong_key.size() == 40);
+  CHECK(run.exit_code == 1);
+  CHECK(run.output.find("refused a connection from 127.0.0.1: its CURVE public key '" + wrong_key + "'") !=
+        std::string::npos);
+  CHECK(run.output.find("'masses' was refused by the coupler at tcp://127.0.0.1:") != std::string::npos);
+  CHECK(run.output.find("authenticated the CURVE key of 'masses'") == std::string::npos);
+  CHECK(run.seconds < 10.0);
+  CHECK(leftover_processes(run) == 0);
+}
+
+TEST_CASE("coupler run: a missing key file is a configuration error before anything starts", "[integration][coupler]") {
+  const RunOutcome run = curve_run("curve_missing_key", "rm keys/masses.public");
+  std::printf("CurveZMQ run without masses.public: exit %d after %.2f s\n%s", run.exit_code, run.seconds,
+              run.output.c_str());
+  CHECK(run.exit_code == 1);
+  CHECK(run.output.find("keys/masses.public") != std::string::npos);
+  CHECK(run.output.find("authorized_keys, participant 'masses'") != std::string::npos);
+  CHECK(run.output.find("starting 'sem'") == std::string::npos);
   CHECK(leftover_processes(run) == 0);
 }
 

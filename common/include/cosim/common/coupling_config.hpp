@@ -11,6 +11,20 @@
 //   step_timeout = 30.0       # s, one exchange
 //   checkpoint_every = 0      # time levels between checkpoints (0: none); every participant and the coupler
 //   checkpoint_minutes = 0.0  # write one at the same level: also every this many minutes of wall time (0: no)
+//   heartbeat_interval = 0.2  # s, ZeroMQ PING interval (>= 1 ms), on the coupler's and every participant's socket
+//   heartbeat_timeout = 0.8   # s, > heartbeat_interval: a peer silent this long is lost (dead host, SIGSTOP);
+//                             # detected within about timeout + interval, whether or not a message is due
+//
+//   [coupling.security]       # optional; ZeroMQ transports only (the in-process one ignores it)
+//   mode = "none"             # "none" (default): no keys, loopback tcp and ipc only; "curve": CurveZMQ
+//   allow_remote_without_curve = false   # mode "none": let the coupler bind a non-loopback tcp address
+//                             # anyway (no authentication, no encryption: a trusted private network only)
+//   # mode = "curve": the files `coupler keygen DIR NAME...` writes; paths relative to this file's directory
+//   coupler_public_key = "keys/coupler.public"      # read by every participant
+//   coupler_secret_key = "keys/coupler.secret"      # read by the coupler only (mode 0600)
+//   participant_secret_key = "keys/{name}.secret"   # read by each participant, {name}: its name (mode 0600)
+//   authorized_keys = "keys"  # read by the coupler: a directory holding <name>.public for every participant;
+//                             # the coupler accepts exactly these keys, each for its participant's name only
 //
 //   [coupling.overlap]        # the DEM patch and its bridging band (cosim::PartitionOfUnity)
 //   xmin = 300.0  xmax = 900.0  zmin = -400.0  zmax = 0.0   # m
@@ -35,8 +49,23 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/partition_of_unity.hpp"
+#include "cosim/common/transport.hpp"
 
 namespace cosim {
+
+enum class SecurityMode { none, curve };
+
+/// [coupling.security]: paths are resolved against the configuration file's directory; the key files are
+/// only read when an endpoint is made (each process reads the ones it needs).
+struct CouplingSecurity {
+  SecurityMode mode = SecurityMode::none;
+  bool allow_remote_without_curve = false;
+  std::string coupler_public_key;      ///< file
+  std::string coupler_secret_key;      ///< file
+  std::string participant_secret_key;  ///< file; "{name}" stands for the participant's name
+  std::string authorized_keys;         ///< directory of <participant>.public
+  std::string origin;                  ///< "<config file> [coupling.security]", for messages
+};
 
 struct ParticipantCommand {
   std::string name;
@@ -53,6 +82,9 @@ struct CouplingConfig {
   std::chrono::milliseconds step_timeout{30000};
   std::int64_t checkpoint_every = 0;  ///< time levels; 0: none by count
   double checkpoint_minutes = 0.0;    ///< min of wall time; 0: none by the clock
+  std::chrono::milliseconds heartbeat_interval{200};
+  std::chrono::milliseconds heartbeat_timeout{800};
+  CouplingSecurity security;
   PartitionOfUnity overlap;
   std::vector<ParticipantCommand> participants;  ///< in file order
   std::string point_owner;
@@ -66,5 +98,13 @@ CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document)
 /// Placeholders with no value are left as they are.
 std::string expand_command(std::string command, const std::map<std::string, std::string>& values);
 PartitionOfUnity parse_overlap(ConfigTable table);
+
+/// The coupler's transport options: heartbeats, and with mode "curve" its key pair (from coupler_secret_key,
+/// checked against coupler_public_key) and one authorized key per participant (authorized_keys/<name>.public).
+/// Throws ConfigError for a missing, unreadable, malformed or too widely readable key file.
+transport::EndpointOptions coupler_endpoint_options(const CouplingConfig& coupling);
+/// Participant `name`'s transport options: heartbeats, and with mode "curve" its key pair (from
+/// participant_secret_key with {name} replaced) and the coupler's public key.
+transport::EndpointOptions participant_endpoint_options(const CouplingConfig& coupling, const std::string& name);
 
 }  // namespace cosim

@@ -10,10 +10,13 @@
 //                             that uses the same <name>. For single-process runs and tests (threads).
 //   ipc:///<absolute path>    ZeroMQ over a Unix-domain socket (one machine; path <= 107 characters).
 //   tcp://<host>:<port>       ZeroMQ over TCP (several machines). Binding is restricted to loopback addresses
-//                             (127.x.x.x, localhost, ::1) unless EndpointOptions::allow_remote is set; port "*"
-//                             (or 0) binds an ephemeral port, see Endpoint::address().
+//                             (127.x.x.x, localhost, ::1) unless CurveZMQ is on (EndpointOptions::curve) or
+//                             EndpointOptions::allow_remote is set; port "*" (or 0) binds an ephemeral port, see
+//                             Endpoint::address().
 // ZeroMQ: the coupler binds a ROUTER, participants connect DEALERs whose routing id is their name; heartbeats
-// detect a dead or frozen peer (EndpointOptions). Only the transport sources include zmq.hpp.
+// detect a dead or frozen peer (EndpointOptions). With EndpointOptions::curve, CurveZMQ encrypts the traffic
+// and the coupler authenticates every participant (a ZAP handler accepting only the authorized public keys,
+// each bound to one participant name). Only the transport sources include zmq.hpp.
 //
 // Failures are TransportErrors: a receive that times out (TimeoutError, naming who was awaited), a peer whose
 // connection dropped without a prior expect_disconnect() (PeerLostError, naming the peer), a send to a peer that
@@ -60,10 +63,34 @@ struct Received {
   Bytes bytes;
 };
 
+/// A CurveZMQ key pair, each key as 40 Z85 characters (32 bytes).
+struct CurveKeyPair {
+  std::string public_key;
+  std::string secret_key;
+};
+
+/// A client the coupler accepts: the participant `name` and the public key it must present. Its messages must
+/// then come under that name (a key cannot be used to speak for another participant).
+struct AuthorizedKey {
+  std::string name;
+  std::string public_key;  ///< Z85
+  std::string source;      ///< where the key came from (a file), for messages
+};
+
+/// CurveZMQ (ZeroMQ's CURVE mechanism: Curve25519 key exchange, every message encrypted and authenticated).
+/// Ignored by the in-process transport.
+struct CurveOptions {
+  bool enabled = false;
+  CurveKeyPair own;                       ///< this endpoint's keys (coupler: the server's; participant: its own)
+  std::string server_public_key;          ///< connected endpoint: the coupler's public key (Z85)
+  std::vector<AuthorizedKey> authorized;  ///< bound endpoint: the only clients accepted (ZAP handler)
+};
+
 struct EndpointOptions {
   /// ZeroMQ heartbeat: a PING every interval; the connection is dropped (and the peer reported lost) when no
-  /// traffic arrived for `heartbeat_timeout`. A dead or frozen peer is detected within about
-  /// heartbeat_timeout + heartbeat_interval.
+  /// traffic arrived for `heartbeat_timeout` (> heartbeat_interval). A dead or frozen peer is detected within
+  /// about heartbeat_timeout + heartbeat_interval, whether or not a message is due. Configured by [coupling]
+  /// heartbeat_interval / heartbeat_timeout.
   std::chrono::milliseconds heartbeat_interval{200};
   std::chrono::milliseconds heartbeat_timeout{800};
   /// How long close() may block to deliver messages still queued (a final Goodbye or Abort). Destroying an
@@ -71,8 +98,10 @@ struct EndpointOptions {
   std::chrono::milliseconds close_linger{500};
   /// A send that cannot be queued (peer's queue full) fails after this long.
   std::chrono::milliseconds send_timeout{5000};
-  /// Allow a tcp:// bind to a non-loopback or wildcard address (there is no authentication or encryption).
+  /// Allow a tcp:// bind to a non-loopback or wildcard address without CurveZMQ (no authentication, no
+  /// encryption: a trusted private network only). Not needed with curve.enabled.
   bool allow_remote = false;
+  CurveOptions curve;
 };
 
 class Endpoint {
@@ -108,6 +137,10 @@ class Endpoint {
   /// Peers known so far (coupler: participants seen; participant: the coupler).
   virtual std::vector<std::string> peers() const = 0;
 
+  /// What the transport saw that may explain a timeout (CurveZMQ keys refused, failed security handshakes, no
+  /// connection yet); "" if nothing. Appended to this endpoint's TimeoutError texts.
+  virtual std::string diagnosis() const { return {}; }
+
   /// Delivers queued messages (at most EndpointOptions::close_linger) and disconnects. Idempotent; the
   /// endpoint cannot be used afterwards.
   virtual void close() = 0;
@@ -120,6 +153,7 @@ class Endpoint {
     enum class Kind { message, peer_lost } kind = Kind::message;
     Received message;    ///< For peer_lost: message.peer is the lost peer, message.bytes empty.
     std::string detail;  ///< For peer_lost: how the loss was noticed.
+    std::string where;   ///< For peer_lost: the peer's address, if known (tcp: IP:port; ipc: the socket path).
   };
   /// Waits until `deadline` for the next event; returns false on timeout.
   virtual bool next_event(std::chrono::steady_clock::time_point deadline, Event& event) = 0;
@@ -145,6 +179,13 @@ std::unique_ptr<Endpoint> make_bound_endpoint(const std::string& url, const std:
 std::unique_ptr<Endpoint> make_connected_endpoint(const std::string& url, const std::string& own_name,
                                                   const std::string& coupler_name = "coupler",
                                                   const EndpointOptions& options = {});
+
+/// A fresh CurveZMQ key pair (zmq_curve_keypair). Throws TransportError if libzmq was built without CURVE.
+CurveKeyPair generate_curve_key_pair();
+/// True if `key` is 40 characters of the Z85 alphabet (a 32-byte CurveZMQ key as ZeroMQ writes it).
+bool is_curve_key(const std::string& key);
+/// The public key belonging to the Z85 secret key `secret_key` (zmq_curve_public).
+std::string curve_public_key(const std::string& secret_key);
 
 /// Default URL for a run on one machine: ipc:///tmp/cosim-<run_id>.ipc (run_id must be a valid name).
 std::string default_url(const std::string& run_id);
