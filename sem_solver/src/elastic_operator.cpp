@@ -99,21 +99,52 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
   const auto& ibool = mesh.ibool();
   const auto& w = mesh.basis().weights;
 
-  // ---- α per global point ----
+  // ---- α per global point, and per element point (the integrands' weights) ----
+  // A partition of unity with a constant band value jumps at the band's edges (1 → α outside it, α → 0 or 1
+  // past its inner edge), and GLL points lie on those edges. Each element integrates its own side's α: at the
+  // points on an element's boundary, α is evaluated a distance 1e-6 of the way towards the element's centre,
+  // so an element outside the band keeps α = 1 on its edge points while its neighbour in the band takes the
+  // band's value. (Evaluated once per global point, the weight of such a point would be the band's value in
+  // both elements: a line of missing mass and stiffness along the band's edge, which reflects waves.)
+  // Interior points, and points where α is continuous, are unaffected (to 1e-6 of a ramp's slope).
+  const std::size_t nq = static_cast<std::size_t>(n_elements_) * npe;
+  std::vector<double> alpha_at(nq, 1.0);
   alpha_.assign(n_points_, 1.0);
   if (options.weight) {
-    for (int g = 0; g < n_points_; ++g) {
-      const double a = options.weight(mesh.x()[g], mesh.z()[g]);
+    auto checked = [](double a, double x, double z) {
       if (!(a > 0.0 && a <= 1.0)) {
-        throw Error("ElasticOperator: the weight alpha(" + std::to_string(mesh.x()[g]) + ", " +
-                    std::to_string(mesh.z()[g]) + ") = " + std::to_string(a) + " is outside (0, 1]");
+        throw Error("ElasticOperator: the weight alpha(" + std::to_string(x) + ", " + std::to_string(z) + ") = " +
+                    std::to_string(a) + " is outside (0, 1]");
       }
-      alpha_[g] = a;
+      return a;
+    };
+    for (int g = 0; g < n_points_; ++g) alpha_[g] = checked(options.weight(mesh.x()[g], mesh.z()[g]), mesh.x()[g], mesh.z()[g]);
+    constexpr double kInwards = 1e-6;
+    for (int e = 0; e < n_elements_; ++e) {
+      double xc = 0.0, zc = 0.0;
+      for (int q = 0; q < npe; ++q) {
+        xc += mesh.x()[ibool[static_cast<std::size_t>(e) * npe + q]];
+        zc += mesh.z()[ibool[static_cast<std::size_t>(e) * npe + q]];
+      }
+      xc /= npe;
+      zc /= npe;
+      for (int j = 0; j < np; ++j) {
+        for (int i = 0; i < np; ++i) {
+          const std::size_t eq = static_cast<std::size_t>(e) * npe + static_cast<std::size_t>(j * np + i);
+          const int g = ibool[eq];
+          if (i > 0 && i < n && j > 0 && j < n) {
+            alpha_at[eq] = alpha_[g];
+            continue;
+          }
+          const double x = mesh.x()[g] + kInwards * (xc - mesh.x()[g]);
+          const double z = mesh.z()[g] + kInwards * (zc - mesh.z()[g]);
+          alpha_at[eq] = checked(options.weight(x, z), x, z);
+        }
+      }
     }
   }
 
   // ---- materials at element points (ρ, λ, μ, vp), lumped mass, CFL ----
-  const std::size_t nq = static_cast<std::size_t>(n_elements_) * npe;
   std::vector<double> rho(nq), lam(nq), mu(nq), vp(nq);
   mass_.assign(n_points_, 0.0);
   min_spacing_over_vp_ = std::numeric_limits<double>::max();
@@ -129,7 +160,7 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
       vp[eq] = std::sqrt((m.lambda + 2.0 * m.mu) / m.density);
       vp_max = std::max(vp_max, vp[eq]);
       const int g = ibool[eq];
-      mass_[g] += alpha_[g] * m.density * mesh.jacobian_weight()[eq];
+      mass_[g] += alpha_at[eq] * m.density * mesh.jacobian_weight()[eq];
     }
     double hmin = std::numeric_limits<double>::max();
     for (int j = 0; j < np; ++j) {
@@ -243,7 +274,7 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
     }
     for (int q = 0; q < npe; ++q) {
       auto at = [&](int e) { return static_cast<std::size_t>(e) * npe + q; };
-      auto scale = [&](int e) { return alpha_[ibool[at(e)]] * jw[at(e)]; };
+      auto scale = [&](int e) { return alpha_at[at(e)] * jw[at(e)]; };
       if (general) {
         push([&](int e) { return xix[at(e)]; });
         push([&](int e) { return xiz[at(e)]; });
@@ -336,7 +367,7 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
       const double nz = -tx / ds;
       const int g = ibool[eq];
       const double vs = std::sqrt(mu[eq] / rho[eq]);
-      const double f = alpha_[g] * rho[eq] * w[k] * ds;
+      const double f = alpha_at[eq] * rho[eq] * w[k] * ds;
       damping_[2 * static_cast<std::size_t>(g)] += f * (vp[eq] * nx * nx + vs * nz * nz);
       damping_[2 * static_cast<std::size_t>(g) + 1] += f * (vp[eq] * nz * nz + vs * nx * nx);
     }

@@ -142,19 +142,31 @@ TEST_CASE("SEM point owner: alpha2-weighted masses, H2 = diag(1/m), C2 = -select
   model.set_interface_nodes(nodes);
   const cosim::sem::SemModel unweighted(config);  // the same mesh with α ≡ 1
 
-  // α2 = 1 in the DEM-only region (depth > w), ½ in the band and on Γ (never 0), evaluated once per GLL point
-  // (ElasticOperator): M = α2 M(α ≡ 1) point by point.
-  double worst = 0.0;
+  // α2 = 1 in the DEM-only region (depth > w), ½ in the band and on Γ (never 0). Each element integrates its
+  // own side's α2, so M = α2 M(α ≡ 1) at every point off Γ1, a point on Γ1 gets ½ of its band elements' mass
+  // and all of its DEM-only elements', and the total is exact: ρ (½ band area + DEM-only area).
+  double worst = 0.0, total = 0.0;
   for (int g = 0; g < mesh.n_points(); ++g) {
     const auto p = static_cast<std::size_t>(g);
     const double depth = pu.depth_in_patch(mesh.x()[p], mesh.z()[p]);
     const double alpha2 = depth > kWidth + 1e-6 ? 1.0 : 0.5;
     CHECK(model.elastic_operator().weight()[p] == alpha2);
-    worst = std::max(worst, std::abs(model.elastic_operator().mass()[p] /
-                                     (alpha2 * unweighted.elastic_operator().mass()[p]) - 1.0));
+    const double mass = model.elastic_operator().mass()[p], full = unweighted.elastic_operator().mass()[p];
+    total += mass;
+    if (std::abs(depth - kWidth) < 1e-6) {
+      CHECK(mass > 0.5 * full * (1.0 + 1e-12));
+      CHECK(mass < full * (1.0 - 1e-12));
+    } else {
+      worst = std::max(worst, std::abs(mass / (alpha2 * full) - 1.0));
+    }
   }
-  std::printf("max |M / (alpha2 M_unweighted) - 1| = %.3e\n", worst);
+  const double area = (kXmax - kXmin) * (kZmax - kZmin);
+  const double deep_area = (kXmax - kXmin - 2.0 * kWidth) * (kZmax - kZmin - kWidth);
+  const double exact_total = 2200.0 * (0.5 * (area - deep_area) + deep_area);
+  std::printf("max |M / (alpha2 M_unweighted) - 1| off Gamma1 = %.3e; total mass %.9e kg/m, exact %.9e\n", worst,
+              total, exact_total);
   CHECK(worst < 1e-14);
+  CHECK(total == Approx(exact_total).epsilon(1e-12));
 
   // H2 = C2 M2⁻¹ C2ᵀ: exactly one diagonal entry per row, 1/m of the weighted mass at the point.
   const cosim::SparseTriplets h = model.interface_operator();

@@ -3,9 +3,11 @@
 // matrix-free stiffness K u, lumped (diagonal) mass M, diagonal Stacey absorbing damping C_abs, energies and
 // time-step estimates. The semi-discrete system is  M ü + C_abs u̇ + K u = F.
 //
-// Weighting. A partition-of-unity weight α(x, z) ∈ (0, 1], evaluated at each global GLL point, multiplies
+// Weighting. A partition-of-unity weight α(x, z) ∈ (0, 1], evaluated at each element's GLL points, multiplies
 // the mass and the stiffness integrands (and, for consistency, the Stacey boundary integrand):
-//   M_g = Σ α ρ J w,   (K u)_g = Σ_q α_q J_q w_q σ(u)_q : ∇φ_g(x_q).
+//   M_g = Σ_e Σ_q α_eq ρ J w,   (K u)_g = Σ_e Σ_q α_eq J_q w_q σ(u)_q : ∇φ_g(x_q).
+// α_eq is α at the point, taken from inside element e where α jumps across an element edge (the edges of a
+// constant-valued bridging band): each element integrates its own side's weight.
 //
 // Vector layout: displacements, forces and the damping diagonal are interleaved per global point,
 // [ux0, uz0, ux1, uz1, ...] (n_dofs() = 2 n_points()); the mass is per point (n_points()).
@@ -61,7 +63,8 @@ class ElasticOperator {
   /// Lumped mass per global point, Σ α ρ J w (kg per metre of thickness), and its inverse.
   const std::vector<double>& mass() const { return mass_; }
   const std::vector<double>& inverse_mass() const { return inverse_mass_; }
-  /// α at each global point.
+  /// α at each global point (where α jumps, the value of the function at the point itself; the integrands use
+  /// each element's own side, see the header).
   const std::vector<double>& weight() const { return alpha_; }
 
   /// Diagonal Stacey damping per dof (interleaved like u), N·s/m per metre of thickness. On each absorbing
