@@ -101,12 +101,15 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
 
   // ---- α per global point, and per element point (the integrands' weights) ----
   // A partition of unity with a constant band value jumps at the band's edges (1 → α outside it, α → 0 or 1
-  // past its inner edge), and GLL points lie on those edges. Each element integrates its own side's α: at the
-  // points on an element's boundary, α is evaluated a distance 1e-6 of the way towards the element's centre,
-  // so an element outside the band keeps α = 1 on its edge points while its neighbour in the band takes the
-  // band's value. (Evaluated once per global point, the weight of such a point would be the band's value in
-  // both elements: a line of missing mass and stiffness along the band's edge, which reflects waves.)
-  // Interior points, and points where α is continuous, are unaffected (to 1e-6 of a ramp's slope).
+  // past its inner edge), and GLL points lie on those edges. Each element integrates its own side's α, the
+  // limit of α at the point from inside the element: an element outside the band keeps α = 1 on its edge
+  // points while its neighbour in the band takes the band's value. (Evaluated once per global point, the weight
+  // of such a point would be the band's value in both elements: a line of missing mass and stiffness along the
+  // band's edge, which reflects waves.) The limit is extrapolated from two points a fraction ε and 2ε of the
+  // way towards the element's centre, 2 α(ε) − α(2ε) (ε = 1e-4): exact (to round-off) for α constant or linear on the
+  // element's side, so a continuous α (a ramp inside the band, a smooth test weight) gets the same weight at
+  // the point as before. Interior points take α at the point: a jump through the inside of an element (the
+  // patch SEM's Γ1 on the midline of its 8 m elements) is not resolved by this.
   const std::size_t nq = static_cast<std::size_t>(n_elements_) * npe;
   std::vector<double> alpha_at(nq, 1.0);
   alpha_.assign(n_points_, 1.0);
@@ -119,7 +122,11 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
       return a;
     };
     for (int g = 0; g < n_points_; ++g) alpha_[g] = checked(options.weight(mesh.x()[g], mesh.z()[g]), mesh.x()[g], mesh.z()[g]);
-    constexpr double kInwards = 1e-6;
+    // ε: the two points are 1e-4 and 2e-4 of the distance to the element's centre inside the element (with α
+    // linear on each element's side any ε < ½ gives the exact limit; 1e-4 h/2 stays far above the round-off and the
+    // 1e-9 × patch-size tolerance of sem::patch_weight, and far below the distance of a GLL point to a jump inside
+    // an element).
+    constexpr double kInwards = 1e-4;
     for (int e = 0; e < n_elements_; ++e) {
       double xc = 0.0, zc = 0.0;
       for (int q = 0; q < npe; ++q) {
@@ -136,9 +143,12 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
             alpha_at[eq] = alpha_[g];
             continue;
           }
-          const double x = mesh.x()[g] + kInwards * (xc - mesh.x()[g]);
-          const double z = mesh.z()[g] + kInwards * (zc - mesh.z()[g]);
-          alpha_at[eq] = checked(options.weight(x, z), x, z);
+          const double dx = xc - mesh.x()[g], dz = zc - mesh.z()[g];
+          const double x1 = mesh.x()[g] + kInwards * dx, z1 = mesh.z()[g] + kInwards * dz;
+          const double x2 = mesh.x()[g] + 2.0 * kInwards * dx, z2 = mesh.z()[g] + 2.0 * kInwards * dz;
+          const double a1 = checked(options.weight(x1, z1), x1, z1);
+          const double a2 = checked(options.weight(x2, z2), x2, z2);
+          alpha_at[eq] = checked(2.0 * a1 - a2, mesh.x()[g], mesh.z()[g]);
         }
       }
     }

@@ -59,7 +59,8 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
     }
     require(n_removed > 0, config.source_file + ": the DEM-only region of the overlap contains no whole SEM element; "
                                                 "widen the DEM patch or refine the SEM mesh");
-    // α1 at every GLL point; points on the hole's edge (Γ1) take the band's inner value, never 0.
+    // α1 at every GLL point; points on the hole's edge (Γ1) take the band's inner value, never 0. (The operator
+    // integrates each element with its own side's α at its edge points: on Γ2 the outside elements keep α1 = 1.)
     const double inner_value = pu.profile == WeightProfile::constant ? pu.constant_value : pu.minimum;
     options.weight = [pu, inner_value](double x, double z) {
       return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);

@@ -16,6 +16,7 @@
 
 #include "cosim/common/error.hpp"
 #include "cosim/common/material.hpp"
+#include "cosim/common/partition_of_unity.hpp"
 #include "cosim/sem/elastic_operator.hpp"
 #include "cosim/sem/gll.hpp"
 #include "cosim/sem/mesh.hpp"
@@ -76,8 +77,10 @@ double varying_alpha(double x, double z) { return 0.55 + 0.15 * x - 0.05 * z; } 
 
 // Dense stiffness assembled element by element from BᵀDB at the GLL points (B from lagrange_derivatives and a
 // Jacobian recomputed here from the vertices: independent of the operator's precombined factors and kernel).
-Eigen::MatrixXd assemble_dense(const SpectralMesh& sm, const std::function<cosim::Material(double, double)>& mat,
-                               const std::function<double(double, double)>& alpha) {
+// `alpha(e, x, z)` is the weight of element e at its GLL point (x, z).
+Eigen::MatrixXd assemble_dense_elementwise(const SpectralMesh& sm,
+                                           const std::function<cosim::Material(double, double)>& mat,
+                                           const std::function<double(int, double, double)>& alpha) {
   const int n = sm.degree();
   const int np = n + 1;
   const int npe = np * np;
@@ -108,7 +111,7 @@ Eigen::MatrixXd assemble_dense(const SpectralMesh& sm, const std::function<cosim
         const double jac = x_xi * z_eta - x_eta * z_xi;
         const int g = sm.global_index(e, a, b);
         const cosim::Material m = mat(sm.x()[g], sm.z()[g]);
-        const double al = alpha ? alpha(sm.x()[g], sm.z()[g]) : 1.0;
+        const double al = alpha ? alpha(e, sm.x()[g], sm.z()[g]) : 1.0;
         Eigen::Matrix3d d;
         d << m.lambda + 2 * m.mu, m.lambda, 0, m.lambda, m.lambda + 2 * m.mu, 0, 0, 0, m.mu;
         Eigen::MatrixXd bm = Eigen::MatrixXd::Zero(3, 2 * npe);
@@ -143,6 +146,94 @@ Eigen::MatrixXd assemble_dense(const SpectralMesh& sm, const std::function<cosim
     }
   }
   return k;
+}
+
+// The same with a weight evaluated once per global point (continuous weights: both conventions agree).
+Eigen::MatrixXd assemble_dense(const SpectralMesh& sm, const std::function<cosim::Material(double, double)>& mat,
+                               const std::function<double(double, double)>& alpha) {
+  if (!alpha) return assemble_dense_elementwise(sm, mat, {});
+  return assemble_dense_elementwise(sm, mat, [&](int, double x, double z) { return alpha(x, z); });
+}
+
+// A bridging band with a constant α whose edges lie on element edges, as in configs/lamb_coupled*.toml: the box
+// [0, 4] x [-2, 0] in 8 x 4 elements of 0.5 m, the patch P = [1, 3] x [-1.5, 0] with a band w = 0.5 m (one
+// element) at α1 = 1/2; Γ2 = P's edges (x = 1, 3, z = -1.5), Γ1 = the band's inner edges (x = 1.5, 2.5,
+// z = -1). `patch` false: the surrounding SEM (α1, its hole [1.5, 2.5] x [-1, 0] removed); true: the patch
+// SEM on P (α2 = 1 - α1, 1/2 in the band, 1 in the DEM-only region). The partition of unity takes the band's
+// value on Γ1 and Γ2 themselves, so a point there has the band's α in every element evaluated per point.
+struct BandCase {
+  QuadMesh mesh;
+  cosim::PartitionOfUnity pu;
+  bool patch = false;
+  double exact_alpha_area = 0.0;  // ∫ α dA over the mesh
+  double weight(double x, double z) const {
+    return patch ? pu.discrete_weight(x, z) : pu.continuum_weight(x, z);
+  }
+  // The element's own α: α at its centroid (constant on each element).
+  double element_weight(int e) const {
+    double xc = 0.0, zc = 0.0;
+    for (int a = 0; a < 4; ++a) {
+      xc += 0.25 * mesh.vertices[mesh.elements[e][a]][0];
+      zc += 0.25 * mesh.vertices[mesh.elements[e][a]][1];
+    }
+    return weight(xc, zc);
+  }
+};
+
+BandCase band_case(bool patch, bool distorted) {
+  BandCase c;
+  c.patch = patch;
+  c.pu.xmin = 1.0;
+  c.pu.xmax = 3.0;
+  c.pu.zmin = -1.5;
+  c.pu.zmax = 0.0;
+  c.pu.overlap_width = 0.5;
+  c.pu.profile = cosim::WeightProfile::constant;
+  c.pu.constant_value = 0.5;
+  c.pu.validate();
+  if (patch) {
+    c.mesh = make_rectangle_mesh(1.0, 3.0, -1.5, 0.0, 4, 3);
+    // band: P minus the DEM-only region [1.5, 2.5] x [-1, 0]; α2 = 1/2 there, 1 in the DEM-only region.
+    c.exact_alpha_area = 0.5 * (2.0 * 1.5 - 1.0 * 1.0) + 1.0 * 1.0;
+  } else {
+    std::vector<bool> removed(8 * 4, false);
+    for (int iz = 0; iz < 4; ++iz) {
+      for (int ix = 0; ix < 8; ++ix) {
+        removed[static_cast<std::size_t>(iz) * 8 + ix] = c.pu.in_discrete_only_region(0.5 * ix + 0.25, -2.0 + 0.5 * iz + 0.25);
+      }
+    }
+    c.mesh = make_rectangle_mesh(0.0, 4.0, -2.0, 0.0, 8, 4, removed);
+    // α1 = 1 outside P (8 - 3 m²), 1/2 in the band (3 - 1 m²); the hole (1 m²) is not meshed.
+    c.exact_alpha_area = 1.0 * (8.0 - 3.0) + 0.5 * (3.0 - 1.0);
+  }
+  if (distorted) {
+    // Move only the interior vertices (four elements around them) whose elements all have the same α (off Γ1,
+    // Γ2, the hole's edge and the outer box), so the band's edges stay on element edges while the general
+    // (non-rectangle) kernel is exercised.
+    std::vector<std::set<double>> alphas(c.mesh.vertices.size());
+    std::vector<int> n_around(c.mesh.vertices.size(), 0);
+    for (int e = 0; e < c.mesh.n_elements(); ++e) {
+      for (int a = 0; a < 4; ++a) {
+        alphas[c.mesh.elements[e][a]].insert(c.element_weight(e));
+        ++n_around[c.mesh.elements[e][a]];
+      }
+    }
+    std::mt19937 rng(31);
+    std::uniform_real_distribution<double> u(-0.06, 0.06);
+    const double xlo = patch ? 1.0 : 0.0, xhi = patch ? 3.0 : 4.0, zlo = patch ? -1.5 : -2.0;
+    int moved = 0;
+    for (std::size_t v = 0; v < c.mesh.vertices.size(); ++v) {
+      auto& p = c.mesh.vertices[v];
+      const bool on_box = std::abs(p[0] - xlo) < 1e-12 || std::abs(p[0] - xhi) < 1e-12 ||
+                          std::abs(p[1] - zlo) < 1e-12 || std::abs(p[1]) < 1e-12;
+      if (on_box || n_around[v] != 4 || alphas[v].size() != 1) continue;
+      p[0] += u(rng);
+      p[1] += u(rng);
+      ++moved;
+    }
+    REQUIRE(moved > 0);
+  }
+  return c;
 }
 
 std::vector<bool> centre_hole_3x3() {
@@ -484,6 +575,129 @@ TEST_CASE("Time-step estimates: CFL spacing and power-iteration eigenvalue", "[u
   // The Rayleigh quotient is a lower bound; with 2000 iterations on this 450-dof problem it is within 2 %.
   CHECK(est <= lmax * (1 + 1e-12));
   CHECK(est >= 0.98 * lmax);
+}
+
+TEST_CASE("A constant-alpha band on element edges: each element integrates its own side's alpha",
+          "[unit][weight]") {
+  // The operator's K must equal Σ_e α_e B_eᵀ D B_e (α_e the element's own, constant α), its mass Σ_e α_e ρ J w
+  // point by point, and Σ M = ρ ∫ α dA exactly. The per-point convention (α of the point in all its elements)
+  // is assembled too, to show that these checks tell the two apart (they would fail on it).
+  for (const bool patch : {false, true}) {
+    for (const bool distorted : {false, true}) {
+      const BandCase c = band_case(patch, distorted);
+      auto mat = [](double, double) { return kRock; };
+      for (const int n : {1, 2, 4}) {
+        const SpectralMesh sm(c.mesh, n);
+        OperatorOptions opt;
+        opt.weight = [&c](double x, double z) { return c.weight(x, z); };
+        const ElasticOperator op(sm, kRock, opt);
+        const ElasticOperator unweighted(sm, kRock);
+        const Eigen::MatrixXd k_elem =
+            assemble_dense_elementwise(sm, mat, [&c](int e, double, double) { return c.element_weight(e); });
+        const Eigen::MatrixXd k_point = assemble_dense(sm, mat, [&c](double x, double z) { return c.weight(x, z); });
+        const auto u = random_vector(op.n_dofs(), 40 + n);
+        const auto v = random_vector(op.n_dofs(), 80 + n);
+        std::vector<double> ku(op.n_dofs()), kv(op.n_dofs());
+        op.apply_stiffness(u.data(), ku.data());
+        op.apply_stiffness(v.data(), kv.data());
+        const Eigen::Map<const Eigen::VectorXd> uu(u.data(), op.n_dofs()), kuu(ku.data(), op.n_dofs());
+        const Eigen::VectorXd ref = k_elem * uu, ref_point = k_point * uu;
+        const double err = (kuu - ref).norm() / ref.norm();
+        const double err_point = (kuu - ref_point).norm() / ref_point.norm();
+        const double asym = std::abs(dot(v, ku) - dot(u, kv)) / (norm(v) * norm(ku));
+        // Rigid-body modes: each element's α_e B_eᵀ D B_e annihilates them on its own.
+        double worst_rigid = 0.0;
+        for (int mode = 0; mode < 3; ++mode) {
+          std::vector<double> r(op.n_dofs()), kr(op.n_dofs());
+          for (int g = 0; g < op.n_points(); ++g) {
+            r[2 * g] = mode == 0 ? 1.0 : (mode == 1 ? 0.0 : -sm.z()[g]);
+            r[2 * g + 1] = mode == 0 ? 0.0 : (mode == 1 ? 1.0 : sm.x()[g]);
+          }
+          op.apply_stiffness(r.data(), kr.data());
+          worst_rigid = std::max(worst_rigid, norm(kr) / (norm(ku) * norm(r) / norm(u)));
+        }
+        // Mass: element-wise assembly of α_e ρ J w, and the exact integral of α.
+        std::vector<double> m_elem(op.n_points(), 0.0), m_point(op.n_points(), 0.0);
+        const int npe = sm.points_per_element();
+        for (int e = 0; e < sm.n_elements(); ++e) {
+          for (int q = 0; q < npe; ++q) {
+            const std::size_t eq = static_cast<std::size_t>(e) * npe + q;
+            const int g = sm.ibool()[eq];
+            m_elem[g] += c.element_weight(e) * kRock.density * sm.jacobian_weight()[eq];
+          }
+        }
+        double worst_mass = 0.0, total = 0.0, total_point = 0.0;
+        for (int g = 0; g < op.n_points(); ++g) {
+          worst_mass = std::max(worst_mass, std::abs(op.mass()[g] / m_elem[g] - 1.0));
+          total += op.mass()[g];
+          total_point += c.weight(sm.x()[g], sm.z()[g]) * unweighted.mass()[g];  // the per-point convention
+        }
+        const double exact = kRock.density * c.exact_alpha_area;
+        std::printf("band (%s, %s, N=%d): K u vs element-wise BtDB %.2e (vs per-point %.2e); asym %.1e; rigid %.1e; "
+                    "M vs element-wise %.1e; sum M / (rho int alpha) - 1 = %.1e (per-point %.2e)\n",
+                    patch ? "patch, alpha2" : "surrounding, alpha1", distorted ? "distorted" : "rectangles", n, err,
+                    err_point, asym, worst_rigid, worst_mass, total / exact - 1.0, total_point / exact - 1.0);
+        CHECK(err < 1e-12);
+        CHECK(err_point > 1e-3);  // the per-point weight is a different operator: the check above can fail
+        CHECK(asym < 1e-13);
+        CHECK(worst_rigid < 1e-12);
+        CHECK(worst_mass < 1e-13);
+        // ρ J is integrated exactly by GLL and α is constant on each element: Σ M is exact (round-off).
+        CHECK(std::abs(total / exact - 1.0) < 1e-13);
+        CHECK(std::abs(total_point / exact - 1.0) > 1e-3);
+      }
+    }
+  }
+}
+
+TEST_CASE("A constant-alpha band does not lower the stable time step", "[unit][weight]") {
+  // With α constant on each element, K = Σ α_e K_e and M = Σ α_e M_e (lumped), so every Rayleigh quotient
+  // uᵀKu / uᵀMu is a weighted mean of element quotients: λ_max(M⁻¹K) ≤ max_e λ_max(M_e⁻¹K_e), the bound of the
+  // unweighted mesh; the weight changes neither element's wave speed. Dense eigen-solves of both operators.
+  for (const bool patch : {false, true}) {
+    const BandCase c = band_case(patch, true);
+    const SpectralMesh sm(c.mesh, 4);
+    auto mat = [](double, double) { return kRock; };
+    OperatorOptions opt;
+    opt.weight = [&c](double x, double z) { return c.weight(x, z); };
+    const ElasticOperator op(sm, kRock, opt);
+    const ElasticOperator unweighted(sm, kRock);
+    auto lambda_max = [](const Eigen::MatrixXd& k, const std::vector<double>& mass) {
+      Eigen::VectorXd s(k.rows());
+      for (Eigen::Index d = 0; d < k.rows(); ++d) s[d] = 1.0 / std::sqrt(mass[static_cast<std::size_t>(d / 2)]);
+      const Eigen::MatrixXd a = s.asDiagonal() * k * s.asDiagonal();
+      return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+    };
+    const double l_weighted =
+        lambda_max(assemble_dense_elementwise(sm, mat, [&c](int e, double, double) { return c.element_weight(e); }),
+                   op.mass());
+    const double l_unweighted = lambda_max(assemble_dense(sm, mat, {}), unweighted.mass());
+    // For comparison, the per-point convention (α of the point in all its elements, mass α_g M_g).
+    std::vector<double> m_point(unweighted.mass());
+    for (int g = 0; g < sm.n_points(); ++g) m_point[g] *= c.weight(sm.x()[g], sm.z()[g]);
+    const double l_point =
+        lambda_max(assemble_dense(sm, mat, [&c](double x, double z) { return c.weight(x, z); }), m_point);
+    // The element bound: max over elements of λ_max of the element's own (unweighted) K_e, M_e.
+    double bound = 0.0;
+    for (int e = 0; e < sm.n_elements(); ++e) {
+      QuadMesh one;
+      for (int a = 0; a < 4; ++a) one.vertices.push_back(c.mesh.vertices[c.mesh.elements[e][a]]);
+      one.elements.push_back({0, 1, 2, 3});
+      const SpectralMesh se(one, 4);
+      const ElasticOperator oe(se, kRock);
+      bound = std::max(bound, lambda_max(assemble_dense(se, mat, {}), oe.mass()));
+    }
+    const double est = op.max_eigenvalue_estimate(2000);
+    std::printf("stable step (%s): lambda_max weighted %.8e, unweighted %.8e (ratio %.6f), element bound %.8e; "
+                "power iteration %.8e (ratio %.4f); dt limit 2/sqrt(lambda) weighted/unweighted %.6f (per-point "
+                "convention %.6f)\n",
+                patch ? "patch" : "surrounding", l_weighted, l_unweighted, l_weighted / l_unweighted, bound, est,
+                est / l_weighted, std::sqrt(l_unweighted / l_weighted), std::sqrt(l_unweighted / l_point));
+    CHECK(l_weighted <= bound * (1.0 + 1e-12));
+    CHECK(l_unweighted <= bound * (1.0 + 1e-12));
+    CHECK(est <= l_weighted * (1.0 + 1e-12));
+    CHECK(est >= 0.95 * l_weighted);
+  }
 }
 
 TEST_CASE("Operator rejects bad inputs", "[unit]") {

@@ -142,31 +142,30 @@ TEST_CASE("SEM point owner: alpha2-weighted masses, H2 = diag(1/m), C2 = -select
   model.set_interface_nodes(nodes);
   const cosim::sem::SemModel unweighted(config);  // the same mesh with α ≡ 1
 
-  // α2 = 1 in the DEM-only region (depth > w), ½ in the band and on Γ (never 0). Each element integrates its
-  // own side's α2, so M = α2 M(α ≡ 1) at every point off Γ1, a point on Γ1 gets ½ of its band elements' mass
-  // and all of its DEM-only elements', and the total is exact: ρ (½ band area + DEM-only area).
+  // α2 = 1 in the DEM-only region (depth > w), ½ in the band and on Γ (never 0). Each element integrates its own
+  // side's α2 at its edge points (ElasticOperator), but here Γ1 runs along the midlines of the 16 m elements
+  // (as in configs/lamb_coupled_sem_sem*.toml with 8 m elements): its GLL points are inside the elements that
+  // straddle it, or on edges between two such elements, and take α2(Γ1) = ½ in all of them. So M = α2 M(α ≡ 1)
+  // at every point, and the total mass misses part of the DEM-only side of those elements (GLL does not
+  // integrate a jump inside an element exactly). The case with Γ1 on element edges is the next test.
   double worst = 0.0, total = 0.0;
   for (int g = 0; g < mesh.n_points(); ++g) {
     const auto p = static_cast<std::size_t>(g);
     const double depth = pu.depth_in_patch(mesh.x()[p], mesh.z()[p]);
     const double alpha2 = depth > kWidth + 1e-6 ? 1.0 : 0.5;
     CHECK(model.elastic_operator().weight()[p] == alpha2);
-    const double mass = model.elastic_operator().mass()[p], full = unweighted.elastic_operator().mass()[p];
-    total += mass;
-    if (std::abs(depth - kWidth) < 1e-6) {
-      CHECK(mass > 0.5 * full * (1.0 + 1e-12));
-      CHECK(mass < full * (1.0 - 1e-12));
-    } else {
-      worst = std::max(worst, std::abs(mass / (alpha2 * full) - 1.0));
-    }
+    worst = std::max(worst, std::abs(model.elastic_operator().mass()[p] /
+                                     (alpha2 * unweighted.elastic_operator().mass()[p]) - 1.0));
+    total += model.elastic_operator().mass()[p];
   }
   const double area = (kXmax - kXmin) * (kZmax - kZmin);
   const double deep_area = (kXmax - kXmin - 2.0 * kWidth) * (kZmax - kZmin - kWidth);
   const double exact_total = 2200.0 * (0.5 * (area - deep_area) + deep_area);
-  std::printf("max |M / (alpha2 M_unweighted) - 1| off Gamma1 = %.3e; total mass %.9e kg/m, exact %.9e\n", worst,
-              total, exact_total);
+  std::printf("Gamma1 inside elements: max |M / (alpha2 M_unweighted) - 1| = %.3e; total mass %.9e kg/m, "
+              "rho * int alpha2 = %.9e (rel. %.3e)\n",
+              worst, total, exact_total, total / exact_total - 1.0);
   CHECK(worst < 1e-14);
-  CHECK(total == Approx(exact_total).epsilon(1e-12));
+  CHECK(total < exact_total * (1.0 - 1e-3));  // a jump inside the elements: not integrated exactly
 
   // H2 = C2 M2⁻¹ C2ᵀ: exactly one diagonal entry per row, 1/m of the weighted mass at the point.
   const cosim::SparseTriplets h = model.interface_operator();
@@ -253,4 +252,42 @@ dt = "auto"
 [coupling]
 role = "point_owner"
 )", "standalone.toml")), Contains("standalone.toml:") && Contains("coupling"));
+}
+
+TEST_CASE("SEM point owner: with Gamma1 on element edges, each element's own alpha2 makes the mass exact",
+          "[unit][sem][coupling]") {
+  // 8 m elements: Γ1 (x = 40, 120, z = −56) lies on element edges. A point there belongs to band elements (α2 = ½)
+  // and DEM-only elements (α2 = 1); each integrates its own side's weight, so the point's mass is strictly
+  // between ½ and all of its unweighted mass, every other point has M = α2 M(α ≡ 1), and Σ M = ρ ∫ α2 dA exactly.
+  const auto config = patch_config(coupled_text("role = \"point_owner\"", 8.0));
+  const cosim::sem::SemModel model(config, owner_options());
+  const cosim::sem::SemModel unweighted(config);
+  const auto& mesh = model.mesh();
+  const auto pu = overlap();
+  double worst = 0.0, total = 0.0;
+  int on_gamma1 = 0;
+  for (int g = 0; g < mesh.n_points(); ++g) {
+    const auto p = static_cast<std::size_t>(g);
+    const double depth = pu.depth_in_patch(mesh.x()[p], mesh.z()[p]);
+    const double alpha2 = depth > kWidth + 1e-6 ? 1.0 : 0.5;
+    CHECK(model.elastic_operator().weight()[p] == alpha2);  // α at the point itself
+    const double mass = model.elastic_operator().mass()[p], full = unweighted.elastic_operator().mass()[p];
+    total += mass;
+    if (std::abs(depth - kWidth) < 1e-6) {
+      ++on_gamma1;
+      CHECK(mass > 0.5 * full * (1.0 + 1e-12));
+      CHECK(mass < full * (1.0 - 1e-12));
+    } else {
+      worst = std::max(worst, std::abs(mass / (alpha2 * full) - 1.0));
+    }
+  }
+  const double area = (kXmax - kXmin) * (kZmax - kZmin);
+  const double deep_area = (kXmax - kXmin - 2.0 * kWidth) * (kZmax - kZmin - kWidth);
+  const double exact_total = 2200.0 * (0.5 * (area - deep_area) + deep_area);
+  std::printf("Gamma1 on element edges: %d points on Gamma1; max |M / (alpha2 M_unweighted) - 1| off Gamma1 = "
+              "%.3e; total mass %.9e kg/m, exact %.9e (rel. %.1e)\n",
+              on_gamma1, worst, total, exact_total, total / exact_total - 1.0);
+  CHECK(on_gamma1 == 2 * 29 + 39);  // x = 40 and 120 for z in [−56, 0] (7 elements × 4 + 1), z = −56 for x in [40, 120]
+  CHECK(worst < 1e-14);
+  CHECK(total == Approx(exact_total).epsilon(1e-13));
 }

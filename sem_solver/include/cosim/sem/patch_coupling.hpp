@@ -2,7 +2,8 @@
 // The SEM as the patch of the bridging zone (the point owner, in place of the DEM; DESIGN §2-3, issue 4 item 6):
 // its mesh is the patch P of [coupling.overlap] itself, with no hole. What the DEM participant does with its
 // particles, this does with its GLL points:
-//   weight: α2 = 1 − α1 at every GLL point (1 in the DEM-only region, the band's complement in Ω_c);
+//   weight: α2 = 1 − α1 (1 in the DEM-only region, the band's complement in Ω_c), each element taking its own
+//   side's value at its edge points;
 //   multipliers: the GLL points lying on Γ2 (P's edges facing the other model, depth 0) or on Γ1 (the other
 //   model's hole edge, depth w), so C2 = −selection and H2 = C2 M2⁻¹ C2ᵀ = diag(1/m) with the α2-weighted masses.
 // The DEM takes its particles within half a spacing of Γ; a GLL mesh can put points exactly on Γ, and this
@@ -18,10 +19,11 @@
 namespace cosim::sem {
 
 /// α2(x, z) at a GLL point of the patch, `tolerance` (m) absorbing the round-off of the point coordinates.
-/// Points on Γ2 (depth ≤ 0) and on Γ1 (depth = w) take the band's value (never 0): the operator weights once
-/// per GLL point, and a point on Γ1 belongs to band and DEM-only elements alike, as a point of the surrounding
-/// SEM on Γ2 belongs to band and outside elements and takes the band's value there (docs/COUPLING.md discusses
-/// what this costs).
+/// Points on Γ2 (depth ≤ 0) and on Γ1 (depth = w) take the band's value (never 0). The operator integrates each
+/// element with its own side's α at its edge points (the limit from inside the element, ElasticOperator), so
+/// where Γ1 lies on element edges a DEM-only element keeps α2 = 1 there; where Γ1 runs inside elements (the
+/// midlines of the 8 m elements of configs/lamb_coupled_sem_sem*.toml) its GLL points take this value in the
+/// elements that straddle it, which GLL does not integrate exactly (docs/COUPLING.md).
 [[nodiscard]] double patch_weight(const PartitionOfUnity& overlap, double x, double z, double tolerance);
 
 /// The GLL points of `mesh` on Γ = Γ1 ∪ Γ2 (within `tolerance`, m), in increasing global index.
