@@ -37,14 +37,14 @@ TEST_CASE("swapping SEM + SEM (non-matching patch mesh owns the multipliers): La
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured 3.37 / 3.30 % against the monolithic SEM and 3.01 / 2.95 % against Lamb: the 2 % target is MISSED
-  // (and 3 % by 0.01 on uz). Not the non-matching mesh: the same band reflects 5.0 / 7.0 % at x250 before the
-  // patch. It is the per-GLL-point weight on the band's edges (docs/COUPLING.md: weighting each element's own
-  // side brings this run to 1.85 / 1.84 % and 1.50 / 1.48 %). Regression bounds ~20 % above the measured values.
-  CHECK(m.vs_mono_uz <= 0.040);
-  CHECK(m.vs_mono_ux <= 0.040);
-  CHECK(m.vs_exact_uz <= 0.036);
-  CHECK(m.vs_exact_ux <= 0.036);
+  // Measured 1.85 / 1.84 % against the monolithic SEM and 1.50 / 1.48 % against Lamb (x250: 4.57 / 4.99 %),
+  // with each SEM element integrating its own side's α on the band's edges: the issue's targets are met and
+  // asserted. (With the per-GLL-point weight: 3.37 / 3.30 % and 3.01 / 2.95 %, regression bounds 4.0 / 3.6 %;
+  // the difference is a +150 µs lag of the transmitted wave that the per-point weight adds.)
+  CHECK(m.vs_mono_uz <= 0.02);
+  CHECK(m.vs_mono_ux <= 0.02);
+  CHECK(m.vs_exact_uz <= 0.03);
+  CHECK(m.vs_exact_ux <= 0.03);
 }
 
 TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][lamb][swap]") {

@@ -612,9 +612,11 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
       CHECK(r.coupled.max_drift < 1e-12 * kAmplitude);
       // Issue 4, verification item 5, at the pulse's peak wavelength.
       CHECK(monochromatic <= 0.01);
-      // Between the samples, the target holds for S (worst 0.39 %) but not for P: 1.25-1.37 % at 14 particles
-      // per wavelength, where the reflections of Γ2 and Γ1 add up (docs/COUPLING.md). For P a regression bound.
-      CHECK(worst_monochromatic <= (wave == WaveType::s ? 0.01 : 0.015));
+      // Between the samples: with each SEM element integrating its own side's α on the band's edges (branch
+      // element-alpha) the worst is P 0.65 % (at 14, from 10) and 0.61 % (at 10, from 20), S 0.20 / 0.19 %: the
+      // target holds for both and is asserted. (With the per-point weight P reached 1.25-1.37 % at 14, where
+      // the reflections of Γ2 and Γ1 added up, and had a regression bound of 1.5 %.)
+      CHECK(worst_monochromatic <= 0.01);
       CHECK(r.reflection <= broadband_bound.at({wave, particles_per_wavelength}));
     }
   }
