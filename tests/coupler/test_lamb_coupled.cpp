@@ -33,14 +33,15 @@ cosim::testing::ReceiverMisfits run_coupled_lamb(const std::string& config_name)
 TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: drift, energy, misfits", "[integration][coupler][lamb]") {
   const auto m = run_coupled_lamb("lamb_coupled_small.toml");
   // The 5 m lattice's own dispersion limits the accuracy (the 2.5 m case below meets the targets): regression
-  // bounds at the present accuracy (x1000: 12.1 / 12.9 % against Lamb).
+  // bounds at the present accuracy (x1000: 11.3 / 12.1 % against Lamb, with the element-wise partition of unity).
   CHECK(m.vs_exact_uz < 0.16);
   CHECK(m.vs_exact_ux < 0.16);
 }
 
 TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
   const auto m = run_coupled_lamb("lamb_coupled_small_fine.toml");
-  // Measured 0.76 / 0.79 % against the monolithic SEM and 0.69 / 0.76 % against Lamb.
+  // Measured 0.89 / 0.98 % against the monolithic SEM and 1.33 / 1.39 % against Lamb (element-wise partition of
+  // unity; 0.76 / 0.79 and 0.69 / 0.76 % with the former per-point weights, whose delay offset the lattice's lead).
   CHECK(m.vs_mono_uz <= 0.02);
   CHECK(m.vs_mono_ux <= 0.02);
   CHECK(m.vs_exact_uz <= 0.03);
@@ -70,13 +71,19 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   }
   const auto& x1000 = score.at("x1000");
   const auto& x1500 = score.at("x1500");
-  // Against Lamb at x1000: the 3 % target, met (measured 2.71 / 2.65 %).
-  CHECK(x1000.vs_exact_uz <= 0.03);
-  CHECK(x1000.vs_exact_ux <= 0.03);
-  // Against the monolithic SEM: the 2 % target is MISSED at x1000 (2.30 / 2.25 %) and at its limit at x1500
-  // (2.00 / 2.03 %): the coupling zone's reflection (docs/COUPLING.md). Regression bounds ~15 % above.
-  CHECK(x1000.vs_mono_uz <= 0.0265);
-  CHECK(x1000.vs_mono_ux <= 0.0265);
-  CHECK(x1500.vs_mono_uz <= 0.0235);
-  CHECK(x1500.vs_mono_ux <= 0.0235);
+  // With the partition of unity integrated element by element (the correct discretisation; docs/COUPLING.md), the
+  // 5 m lattice's own dispersion (an early arrival, ~0.3 ms over the 600 m patch) is no longer offset by the old
+  // per-point weighting's delay: the targets are MISSED here — against Lamb at x1000 3.81 / 3.76 % (3 %), against
+  // the monolithic SEM 3.37 / 3.33 % at x1000 and 3.36 / 3.34 % at x1500 (2 %) — while the 2.5 m lattice meets
+  // them (test above) and the band's reflection seen at x250 fell from 1.97 / 5.18 % to 1.76 / 1.76 %.
+  // Regression bounds ~15 % above the measured values.
+  CHECK(x1000.vs_exact_uz <= 0.044);
+  CHECK(x1000.vs_exact_ux <= 0.044);
+  CHECK(x1000.vs_mono_uz <= 0.039);
+  CHECK(x1000.vs_mono_ux <= 0.039);
+  CHECK(x1500.vs_mono_uz <= 0.039);
+  CHECK(x1500.vs_mono_ux <= 0.039);
+  const auto& x250 = score.at("x250");
+  CHECK(x250.vs_mono_uz <= 0.021);  // the coupling zone's reflection, before the patch: 1.76 / 1.76 %
+  CHECK(x250.vs_mono_ux <= 0.021);
 }
