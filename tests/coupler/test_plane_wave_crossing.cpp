@@ -565,14 +565,13 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
           "[integration][coupler]") {
   // The default set-up of the coupled Lamb runs: constant α = ½, a band of three 20 m elements, lattice 5 m.
   const int band_elements = 3;
-  // Regression bounds on the broadband ratio of the Ricker pulses (measured: P 6.58 / 1.23 %, S 1.76 / 0.40 % at
-  // 10 / 20 particles per dominant wavelength), which miss 1 % for P at 10 and 20 and for S at 10: the pulse's
-  // energy above its peak frequency (up to ~2.5 f0, i.e. 4-7 particles per wavelength at 10) reflects much
-  // more (docs/COUPLING.md).
-  const std::map<std::pair<WaveType, double>, double> broadband_bound = {{{WaveType::p, 10.0}, 0.075},
-                                                                         {{WaveType::p, 20.0}, 0.014},
-                                                                         {{WaveType::s, 10.0}, 0.020},
-                                                                         {{WaveType::s, 20.0}, 0.0046}};
+  // The broadband ratio of the Ricker pulses (measured: P 4.09 / 0.60 %, S 0.33 / 0.08 % at 10 / 20 particles per
+  // dominant wavelength): 1 % is met but for P at 10, whose energy above the peak frequency (up to ~2.5 f0, i.e.
+  // 4-7 particles per wavelength) reflects much more (docs/COUPLING.md): a regression bound ~15 % above there.
+  const std::map<std::pair<WaveType, double>, double> broadband_bound = {{{WaveType::p, 10.0}, 0.047},
+                                                                         {{WaveType::p, 20.0}, 0.01},
+                                                                         {{WaveType::s, 10.0}, 0.01},
+                                                                         {{WaveType::s, 20.0}, 0.01}};
   for (const WaveType wave : {WaveType::p, WaveType::s}) {
     for (const double particles_per_wavelength : {10.0, 20.0}) {
       ReferenceRun reference;
@@ -612,9 +611,8 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
       CHECK(r.coupled.max_drift < 1e-12 * kAmplitude);
       // Issue 4, verification item 5, at the pulse's peak wavelength.
       CHECK(monochromatic <= 0.01);
-      // Between the samples: with each SEM element integrating its own side's α on the band's edges (branch
-      // element-alpha) the worst is P 0.65 % (at 14, from 10) and 0.61 % (at 10, from 20), S 0.20 / 0.19 %: the
-      // target holds for both and is asserted. (With the per-point weight P reached 1.25-1.37 % at 14, where
+      // Between the samples: with each SEM element integrating its own side's α on the band's edges the worst is
+      // P 0.65 % (at 14, from 10) and 0.61 % (at 10, from 20), S 0.20 / 0.19 %: the target holds for both. (With the per-point weight P reached 1.25-1.37 % at 14, where
       // the reflections of Γ2 and Γ1 added up, and had a regression bound of 1.5 %.)
       CHECK(worst_monochromatic <= 0.01);
       CHECK(r.reflection <= broadband_bound.at({wave, particles_per_wavelength}));
