@@ -54,14 +54,15 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][l
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured 9.45 / 9.60 % against the monolithic SEM and 9.06 / 9.23 % against Lamb: the targets are MISSED.
+  // Measured 8.02 / 8.35 % against the monolithic SEM and 7.62 / 7.98 % against Lamb (element-wise partition of
+  // unity; 9.45 / 9.60 and 9.06 / 9.23 % before): the targets are MISSED.
   // The Voronoi DEM alone misses Lamb by 14-22 % at x500 in this box (docs/DEM.md: a too-fast, too-small
   // Rayleigh wave from the packing's near-surface properties); the wave that crosses the patch carries part of
   // that error to x1000. Regression bounds ~15 % above the measured values.
-  CHECK(m.vs_mono_uz <= 0.11);
-  CHECK(m.vs_mono_ux <= 0.11);
-  CHECK(m.vs_exact_uz <= 0.105);
-  CHECK(m.vs_exact_ux <= 0.105);
+  CHECK(m.vs_mono_uz <= 0.095);
+  CHECK(m.vs_mono_ux <= 0.095);
+  CHECK(m.vs_exact_uz <= 0.092);
+  CHECK(m.vs_exact_ux <= 0.092);
 }
 
 TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -72,12 +73,16 @@ TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lam
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured (95.8 s for `coupler run`): 3.18 / 3.22 % against the monolithic SEM (2 % target MISSED, the band's
-  // reflection as in the CI-sized case: 5.1 / 7.0 % at x250) and 2.82 / 2.86 % against Lamb (3 % target met).
-  CHECK(m.vs_mono_uz <= 0.038);  // regression bound ~20 % above the measured value
-  CHECK(m.vs_mono_ux <= 0.038);
+  // Measured with the element-wise partition of unity (80.6 s for `coupler run`): x1000 1.74 / 1.78 % against the
+  // monolithic SEM and 1.42 / 1.44 % against Lamb, x1500 1.73 / 1.77 % against the monolithic SEM: the targets are
+  // met (with the former per-point weights: 3.18 / 3.22 % and 2.82 / 2.86 % at x1000).
+  CHECK(m.vs_mono_uz <= 0.02);
+  CHECK(m.vs_mono_ux <= 0.02);
   CHECK(m.vs_exact_uz <= 0.03);
   CHECK(m.vs_exact_ux <= 0.03);
+  const auto& x1500 = score.at("x1500");
+  CHECK(x1500.vs_mono_uz <= 0.02);
+  CHECK(x1500.vs_mono_ux <= 0.02);
 }
 
 TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -88,11 +93,11 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coup
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured (29.9 s for `coupler run`): 15.12 / 17.41 % against the monolithic SEM and 14.72 / 17.02 % against
+  // Measured (34.7 s for `coupler run`): 13.98 / 16.36 % against the monolithic SEM and 13.58 / 15.98 % against
   // Lamb: the targets are MISSED, as by the Voronoi DEM alone in its full box (docs/DEM.md: 11.5-17.3 %); the
   // 400 m deep patch carries more of the packing's error than the CI-sized one. Regression bounds ~15 % above.
-  CHECK(m.vs_mono_uz <= 0.175);
-  CHECK(m.vs_mono_ux <= 0.20);
-  CHECK(m.vs_exact_uz <= 0.17);
-  CHECK(m.vs_exact_ux <= 0.195);
+  CHECK(m.vs_mono_uz <= 0.16);
+  CHECK(m.vs_mono_ux <= 0.19);
+  CHECK(m.vs_exact_uz <= 0.16);
+  CHECK(m.vs_exact_ux <= 0.185);
 }
