@@ -484,3 +484,24 @@ TEST_CASE("coupler run: SIGTERM checkpoints and stops; --restart finishes bit fo
     CHECK(cosim::testing::check_xdmf(stopped.directory + file + " --same-as " + reference.directory + file) == 0);
   }
 }
+
+TEST_CASE("coupler run: checkpoints by wall-clock time, and checkpointing changes no number", "[integration][coupler][restart]") {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/lamb_coupled_tiny.toml");
+  const RunOutcome plain = run_coupler_on("clock_plain", text, "--quiet");
+  // A checkpoint every 0.001 minutes (0.06 s) of wall time, none by level count.
+  replace_all(text, "step_timeout = 30.0", "step_timeout = 30.0\ncheckpoint_minutes = 0.001");
+  const RunOutcome checkpointed = run_coupler_on("clock_checkpointed", text, "");
+  REQUIRE(plain.exit_code == 0);
+  REQUIRE(checkpointed.exit_code == 0);
+  std::size_t commits = 0;
+  for (std::size_t at = checkpointed.output.find("committed"); at != std::string::npos;
+       at = checkpointed.output.find("committed", at + 1)) {
+    ++commits;
+  }
+  const std::size_t differing = count_differences(plain, checkpointed);
+  std::printf("checkpoints by the clock: %zu committed in a %.2f s run; %zu values differ from the run without\n",
+              commits, checkpointed.seconds, differing);
+  CHECK(commits >= 1);
+  CHECK(std::ifstream(checkpointed.directory + "/out/checkpoint/coupler.h5").good());
+  CHECK(differing == 0);
+}
