@@ -192,10 +192,11 @@ int run(const std::string& config_file, const std::string& output_directory, boo
   logger.info("wrote " + output_directory + "/energy.h5 and energy.csv");
   if (result.stopped) {
     std::fprintf(stderr,
-                 "coupler: stopped by signal %d after time level %lld of %lld; checkpoint in %s/checkpoint; resume "
-                 "with: coupler run --restart %s %s\n",
+                 "coupler: stopped by signal %d after time level %lld of %lld; checkpoint of level %lld in "
+                 "%s/checkpoint; resume with: coupler run --restart %s %s\n",
                  g_stop_signal.load(), static_cast<long long>(result.last_level),
-                 static_cast<long long>(result.n_steps), output_directory.c_str(), output_directory.c_str(),
+                 static_cast<long long>(result.n_steps), static_cast<long long>(result.last_checkpoint),
+                 output_directory.c_str(), output_directory.c_str(),
                  config_file.c_str());
     return 128 + g_stop_signal.load();
   }

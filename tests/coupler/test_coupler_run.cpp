@@ -235,10 +235,6 @@ TEST_CASE("coupler run: a malformed message stops the run and names its sender",
 
 namespace {
 
-struct Trace {
-  std::vector<double> t, ux, uz;
-};
-
 // Every receiver of the run in DIR/out/<participant>/seismograms.h5, and the coupler's energy record.
 std::map<std::string, std::vector<double>> run_record(const RunOutcome& run) {
   std::map<std::string, std::vector<double>> record;
@@ -259,9 +255,43 @@ std::map<std::string, std::vector<double>> run_record(const RunOutcome& run) {
   while (std::getline(csv, line)) {
     std::stringstream fields(line);
     std::size_t column = 0;
-    for (std::string value; std::getline(fields, value, ','); ++column) record[names.at(column)].push_back(std::stod(value));
+    // strtod, not stod: a wave front's first samples can be subnormal (~1e-321), which stod refuses.
+    for (std::string value; std::getline(fields, value, ','); ++column) {
+      record[names.at(column)].push_back(std::strtod(value.c_str(), nullptr));
+    }
   }
   return record;
+}
+
+struct RecordComparison {
+  std::size_t differing_values = 0;  ///< values not bitwise equal (a length mismatch counts every value)
+  double max_difference = 0.0;       ///< max |difference| of the displacements, m
+  double max_displacement = 0.0;     ///< max |u| of the expected run's seismograms, m
+};
+
+// Compares two runs' records (run_record) value by value.
+RecordComparison compare_runs(const RunOutcome& expected_run, const RunOutcome& actual_run) {
+  const auto expected = run_record(expected_run);
+  const auto actual = run_record(actual_run);
+  REQUIRE(actual.size() == expected.size());
+  RecordComparison comparison;
+  for (const auto& [name, values] : expected) {
+    const auto& other = actual.at(name);
+    if (other.size() != values.size()) {
+      std::printf("  %s: %zu values, expected %zu\n", name.c_str(), other.size(), values.size());
+      comparison.differing_values += std::max(other.size(), values.size());
+      continue;
+    }
+    const bool displacement = name.rfind("energy.", 0) != 0;
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      if (values[k] != other[k]) ++comparison.differing_values;
+      if (displacement) {
+        comparison.max_displacement = std::max(comparison.max_displacement, std::abs(values[k]));
+        comparison.max_difference = std::max(comparison.max_difference, std::abs(values[k] - other[k]));
+      }
+    }
+  }
+  return comparison;
 }
 
 }  // namespace
@@ -275,27 +305,12 @@ TEST_CASE("coupler run --single-process: the same numbers as the multi-process r
   if (multi.exit_code != 0 || single.exit_code != 0) std::printf("%s\n%s\n", multi.output.c_str(), single.output.c_str());
   REQUIRE(multi.exit_code == 0);
   REQUIRE(single.exit_code == 0);
-  const auto expected = run_record(multi);
-  const auto actual = run_record(single);
-  REQUIRE(actual.size() == expected.size());
-  double max_u = 0.0, max_difference = 0.0;
-  std::size_t differing_values = 0;
-  for (const auto& [name, values] : expected) {
-    const auto& other = actual.at(name);
-    REQUIRE(other.size() == values.size());
-    for (std::size_t k = 0; k < values.size(); ++k) {
-      if (name.rfind("energy.", 0) != 0) {
-        max_u = std::max(max_u, std::abs(values[k]));
-        max_difference = std::max(max_difference, std::abs(values[k] - other[k]));
-      }
-      if (values[k] != other[k]) ++differing_values;
-    }
-  }
+  const RecordComparison c = compare_runs(multi, single);
   std::printf("single vs multi-process: max |difference| %.3e m of max |u| %.3e m; %zu of the values differ at all "
-              "(seismograms and energy record)\n", max_difference, max_u, differing_values);
-  CHECK(max_u > 0.0);
-  CHECK(max_difference <= 1e-12 * max_u);  // the issue's bound; the aim, met today, is bit for bit:
-  CHECK(differing_values == 0);
+              "(seismograms and energy record)\n", c.max_difference, c.max_displacement, c.differing_values);
+  CHECK(c.max_displacement > 0.0);
+  CHECK(c.max_difference <= 1e-12 * c.max_displacement);  // the issue's bound; the aim, met today, is bit for bit:
+  CHECK(c.differing_values == 0);
   CHECK(leftover_processes(multi) == 0);
 }
 
@@ -359,22 +374,8 @@ bool wait_for_file(const BackgroundRun& run, const std::string& file) {
   return false;
 }
 
-// Compares two runs' records value by value; returns the number of values that differ at all.
 std::size_t count_differences(const RunOutcome& expected_run, const RunOutcome& actual_run) {
-  const auto expected = run_record(expected_run);
-  const auto actual = run_record(actual_run);
-  REQUIRE(actual.size() == expected.size());
-  std::size_t differing = 0;
-  for (const auto& [name, values] : expected) {
-    const auto& other = actual.at(name);
-    if (other.size() != values.size()) {
-      std::printf("  %s: %zu values, expected %zu\n", name.c_str(), other.size(), values.size());
-      differing += std::max(other.size(), values.size());
-      continue;
-    }
-    for (std::size_t k = 0; k < values.size(); ++k) differing += values[k] != other[k] ? 1 : 0;
-  }
-  return differing;
+  return compare_runs(expected_run, actual_run).differing_values;
 }
 
 std::string restart_config_text() {
@@ -504,4 +505,13 @@ TEST_CASE("coupler run: checkpoints by wall-clock time, and checkpointing change
   CHECK(commits >= 1);
   CHECK(std::ifstream(checkpointed.directory + "/out/checkpoint/coupler.h5").good());
   CHECK(differing == 0);
+  // Resuming a run that committed no checkpoint is a clear error.
+  const std::string log = plain.directory + "/no_checkpoint.log";
+  const int status = std::system(("timeout 60 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart " +
+                                  plain.directory + "/out " + plain.directory + "/clock_plain.toml > " + log + " 2>&1")
+                                     .c_str());
+  const std::string message = read_file(log);
+  std::printf("--restart without a checkpoint: exit %d: %s", WEXITSTATUS(status), message.c_str());
+  CHECK(WEXITSTATUS(status) == 1);
+  CHECK(message.find("no committed checkpoint") != std::string::npos);
 }
