@@ -24,10 +24,12 @@ else()
   cosim_add_test_folder(common cosim::common msgpack-cxx)
 endif()
 cosim_add_test_folder(sem_solver cosim::sem hdf5::hdf5_cpp hdf5::hdf5)
-# The assembled reference operator (Eigen, -march=native on AVX-512 machines): GCC 12's false "may be used
-# uninitialized" inside its own avx512fintrin.h, as for sem_solver/src/elastic_operator.cpp.
+# The assembled reference operator and the lattice's Rayleigh eigenproblem (Eigen, -march=native on AVX-512
+# machines): GCC 12's false "may be used uninitialized" inside its own avx512fintrin.h, as for
+# sem_solver/src/elastic_operator.cpp.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(sem_solver/test_operator.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+  set_source_files_properties(sem_solver/test_operator.cpp dem_solver/test_rayleigh_dispersion.cpp
+                              PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
 endif()
 cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
 cosim_add_test_folder(dem_solver cosim::dem)

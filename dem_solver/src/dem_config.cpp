@@ -60,7 +60,14 @@ PackingConfig parse_packing(ConfigTable table) {
       const std::vector<double> origin = table.number_array("origin", 2, Range::any());
       packing.origin = Vec2{origin[0], origin[1]};
     }
+    packing.surface_mass_correction =
+        table.number_or("surface_mass_correction", kLatticeSurfaceMassExcess, Range{0.0, 1.0, true, false});
   } else {
+    if (table.has("surface_mass_correction")) {
+      throw table.error("surface_mass_correction",
+                        "applies to type = \"triangular_lattice\" only (its value is derived from the lattice's "
+                        "Rayleigh dispersion, docs/DEM.md); remove it for a Voronoi packing");
+    }
     const std::string seeding =
         table.choice_or("seeding", "perturbed_lattice", {"perturbed_lattice", "poisson_disk", "given"});
     packing.seeds.process = seeding == "poisson_disk" ? SeedProcess::poisson_disk : SeedProcess::perturbed_lattice;

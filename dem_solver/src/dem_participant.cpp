@@ -21,17 +21,23 @@ DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& 
   apply_energy_weight(packing, [overlap, edge_value](double x, double z) {
     return overlap.depth_in_patch(x, z) < 0.0 ? edge_value : overlap.discrete_weight(x, z);
   });
-  // Multipliers: particles within half a spacing of Γ2 (the patch's edge facing the SEM) or of Γ1 (the
-  // hole's edge) on the SEM's side of Γ1.
-  const double half = 0.5 * packing.spacing;
+  // Multipliers: the particles within one spacing of Γ2 (the patch's edge facing the SEM) or of Γ1 (the hole's
+  // edge), on the band's side of each, so that every multiplier point lies inside both models. The issue's
+  // "within half a spacing of Γ" (a window a wide, centred on Γ) would put points of Γ1 inside the SEM's hole;
+  // a one-sided window must be a whole spacing wide, or a lattice row (0.866 a apart) can miss it — with a/2,
+  // lamb_coupled_small.toml had no multiplier on the bottom of Γ1 and missed monolithic by 12 % (docs/COUPLING.md).
+  const double window = packing.spacing;
   const double tolerance = 1e-9 * packing.spacing;
   for (std::size_t i = 0; i < packing.x.size(); ++i) {
     const double depth = overlap.depth_in_patch(packing.x[i], packing.z[i]);
-    const bool near_gamma2 = depth >= -tolerance && depth <= half;
-    const bool near_gamma1 = depth >= overlap.overlap_width - half && depth <= overlap.overlap_width + tolerance;
+    // Half-open windows [0, a) and (w − a, w]: one particle per lattice row across a vertical edge, one row (two
+    // when a row lies within 0.134 a of Γ) along a horizontal one.
+    const bool near_gamma2 = depth >= -tolerance && depth < window - tolerance;
+    const bool near_gamma1 =
+        depth > overlap.overlap_width - window + tolerance && depth <= overlap.overlap_width + tolerance;
     if (near_gamma2 || near_gamma1) interface_particles_.push_back(i);
   }
-  require(!interface_particles_.empty(), config.source_file + ": no DEM particle lies within half a spacing of the "
+  require(!interface_particles_.empty(), config.source_file + ": no DEM particle lies within one spacing of the "
                                                               "overlap's edges; check [coupling.overlap] against the packing");
   model_ = std::make_unique<DemModel>(std::move(packing), config.material, config.breaking, config.source,
                                       config.receivers, config.source_file);

@@ -26,6 +26,11 @@ Packing build_packing(const DemConfig& config, PackingReport* report) {
       const auto box = region.bounding_box();
       const Vec2 origin = pc.origin.value_or(Vec2{box[0], box[3]});
       packing = make_triangular_lattice(region, pc.spacing, origin, config.material);
+      const std::size_t n_surface = apply_surface_mass_correction(packing, region, pc.surface_mass_correction);
+      if (pc.surface_mass_correction > 0.0) {
+        logger.info("free-surface row: " + std::to_string(n_surface) + " particles on the region's top edge, masses x " +
+                    format_number(1.0 + pc.surface_mass_correction) + " (surface_mass_correction, docs/DEM.md)");
+      }
     } else {
       const CalibrationConfig& cc = pc.calibration;
       if (cc.mode == CalibrationMode::automatic) {

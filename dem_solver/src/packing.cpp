@@ -182,6 +182,28 @@ Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2
   return packing;
 }
 
+std::size_t apply_surface_mass_correction(Packing& packing, const ConvexRegion& region, double excess) {
+  require(excess >= 0.0 && excess < 1.0, "surface mass correction: the excess must be in [0, 1)");
+  const double tolerance = 1e-9 * packing.spacing;
+  const double z_top = region.bounding_box()[3];
+  const auto& vertices = region.vertices();
+  bool horizontal_top_edge = false;
+  for (std::size_t k = 0; k < vertices.size(); ++k) {
+    const Vec2 p = vertices[k];
+    const Vec2 q = vertices[(k + 1) % vertices.size()];
+    if (std::abs(p.z - z_top) <= tolerance && std::abs(q.z - z_top) <= tolerance) horizontal_top_edge = true;
+  }
+  if (!horizontal_top_edge || excess == 0.0) return 0;
+  std::size_t n_changed = 0;
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) {
+    if (packing.z[i] < z_top - tolerance) continue;
+    packing.mass[i] *= 1.0 + excess;
+    packing.inertia[i] *= 1.0 + excess;
+    ++n_changed;
+  }
+  return n_changed;
+}
+
 Packing make_periodic_triangular_lattice(int n_columns, int n_rows, double spacing, const Material& material) {
   require(n_columns >= 3 && n_rows >= 4 && n_rows % 2 == 0,
           "periodic triangular lattice: needs n_columns >= 3 and an even n_rows >= 4");

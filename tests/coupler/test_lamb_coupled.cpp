@@ -1,8 +1,8 @@
 // Lamb's problem coupled (configs/lamb_coupled_small.toml and _fine.toml): `coupler run` with sem_solver and dem_solver as
 // separate processes, against the monolithic SEM of the same mesh (configs/lamb_sem_small.toml) and the exact
-// solution. Asserted: the interface drift at round-off and the global energy balance; with the 2.5 m lattice the
-// issue's targets at x1000 (2 % against monolithic, 3 % against Lamb); with the 5 m lattice of the issue's
-// configuration, whose own dispersion misses them, a regression bound at the present accuracy.
+// solution. Asserted: the interface drift at round-off and the global energy balance; the issue's targets at
+// x1000 (2 % against monolithic, 3 % against Lamb) on the reference problem (5 m lattice) and with the 2.5 m
+// lattice in the CI box; the 5 m lattice in the CI box's shallow patch, a regression bound.
 // The running and scoring is tests/support/coupled_lamb.hpp.
 #include <catch2/catch.hpp>
 
@@ -32,16 +32,22 @@ cosim::testing::ReceiverMisfits run_coupled_lamb(const std::string& config_name)
 
 TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: drift, energy, misfits", "[integration][coupler][lamb]") {
   const auto m = run_coupled_lamb("lamb_coupled_small.toml");
-  // The 5 m lattice's own dispersion limits the accuracy (the 2.5 m case below meets the targets): regression
-  // bounds at the present accuracy (x1000: 11.3 / 12.1 % against Lamb, with the element-wise partition of unity).
-  CHECK(m.vs_exact_uz < 0.16);
-  CHECK(m.vs_exact_ux < 0.16);
+  // Measured 2.93 / 2.86 % against the monolithic SEM and 2.97 / 2.88 % against Lamb at x1000. This patch is
+  // shallow (200 m, its DEM-only part 140 m: about one Rayleigh wavelength at fc), so the wave's path runs
+  // near the 5 m lattice's bottom rows and Γ1's horizontal edge, whose multipliers sit 2.9 m inside the band
+  // (the reference patch, 400 m deep, meets the targets below; the 2.5 m lattice here too). Regression bounds
+  // ~15 % above the measured values (before the one-spacing multiplier window the bottom of Γ1 had no
+  // multiplier at all: 11.9 / 12.7 %).
+  CHECK(m.vs_mono_uz <= 0.034);
+  CHECK(m.vs_mono_ux <= 0.034);
+  CHECK(m.vs_exact_uz <= 0.034);
+  CHECK(m.vs_exact_ux <= 0.034);
 }
 
 TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
   const auto m = run_coupled_lamb("lamb_coupled_small_fine.toml");
-  // Measured 0.89 / 0.98 % against the monolithic SEM and 1.33 / 1.39 % against Lamb (element-wise partition of
-  // unity; 0.76 / 0.79 and 0.69 / 0.76 % with the former per-point weights, whose delay offset the lattice's lead).
+  // Measured 0.28 / 0.37 % against the monolithic SEM and 0.52 / 0.58 % against Lamb (with the lattice's
+  // free-surface mass correction; 0.89 / 0.98 and 1.33 / 1.39 % without it).
   CHECK(m.vs_mono_uz <= 0.02);
   CHECK(m.vs_mono_ux <= 0.02);
   CHECK(m.vs_exact_uz <= 0.03);
@@ -71,18 +77,15 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   }
   const auto& x1000 = score.at("x1000");
   const auto& x1500 = score.at("x1500");
-  // With the partition of unity integrated element by element (the correct discretisation; docs/COUPLING.md), the
-  // 5 m lattice's own dispersion (an early arrival, ~0.3 ms over the 600 m patch) is no longer offset by the old
-  // per-point weighting's delay: the targets are MISSED here — against Lamb at x1000 3.81 / 3.76 % (3 %), against
-  // the monolithic SEM 3.37 / 3.33 % at x1000 and 3.36 / 3.34 % at x1500 (2 %) — while the 2.5 m lattice meets
-  // them (test above) and the band's reflection seen at x250 fell from 1.97 / 5.18 % to 1.76 / 1.76 %.
-  // Regression bounds ~15 % above the measured values.
-  CHECK(x1000.vs_exact_uz <= 0.044);
-  CHECK(x1000.vs_exact_ux <= 0.044);
-  CHECK(x1000.vs_mono_uz <= 0.039);
-  CHECK(x1000.vs_mono_ux <= 0.039);
-  CHECK(x1500.vs_mono_uz <= 0.039);
-  CHECK(x1500.vs_mono_ux <= 0.039);
+  // The issue's targets, met: measured 0.73 / 0.94 % against the monolithic SEM at x1000, 0.57 / 0.60 % at
+  // x1500, 1.15 / 1.24 % against Lamb at x1000. (Before the lattice's free-surface mass correction, docs/DEM.md,
+  // its Rayleigh wave arrived ~0.3 ms early over the 600 m patch: 3.37 / 3.33, 3.36 / 3.34 and 3.81 / 3.76 %.)
+  CHECK(x1000.vs_mono_uz <= 0.02);
+  CHECK(x1000.vs_mono_ux <= 0.02);
+  CHECK(x1500.vs_mono_uz <= 0.02);
+  CHECK(x1500.vs_mono_ux <= 0.02);
+  CHECK(x1000.vs_exact_uz <= 0.03);
+  CHECK(x1000.vs_exact_ux <= 0.03);
   const auto& x250 = score.at("x250");
   CHECK(x250.vs_mono_uz <= 0.021);  // the coupling zone's reflection, before the patch: 1.76 / 1.76 %
   CHECK(x250.vs_mono_ux <= 0.021);

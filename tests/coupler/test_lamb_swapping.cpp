@@ -54,15 +54,15 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][l
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured 8.02 / 8.35 % against the monolithic SEM and 7.62 / 7.98 % against Lamb (element-wise partition of
-  // unity; 9.45 / 9.60 and 9.06 / 9.23 % before): the targets are MISSED.
+  // Measured 3.95 / 4.32 % against the monolithic SEM and 3.63 / 4.02 % against Lamb: the targets are MISSED
+  // (8.02 / 8.35 and 7.62 / 7.98 % when the multiplier window was half a spacing and left gaps along Γ1).
   // The Voronoi DEM alone misses Lamb by 14-22 % at x500 in this box (docs/DEM.md: a too-fast, too-small
   // Rayleigh wave from the packing's near-surface properties); the wave that crosses the patch carries part of
   // that error to x1000. Regression bounds ~15 % above the measured values.
-  CHECK(m.vs_mono_uz <= 0.095);
-  CHECK(m.vs_mono_ux <= 0.095);
-  CHECK(m.vs_exact_uz <= 0.092);
-  CHECK(m.vs_exact_ux <= 0.092);
+  CHECK(m.vs_mono_uz <= 0.046);
+  CHECK(m.vs_mono_ux <= 0.05);
+  CHECK(m.vs_exact_uz <= 0.042);
+  CHECK(m.vs_exact_ux <= 0.046);
 }
 
 TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -93,11 +93,12 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coup
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured (34.7 s for `coupler run`): 13.98 / 16.36 % against the monolithic SEM and 13.58 / 15.98 % against
-  // Lamb: the targets are MISSED, as by the Voronoi DEM alone in its full box (docs/DEM.md: 11.5-17.3 %); the
-  // 400 m deep patch carries more of the packing's error than the CI-sized one. Regression bounds ~15 % above.
-  CHECK(m.vs_mono_uz <= 0.16);
-  CHECK(m.vs_mono_ux <= 0.19);
-  CHECK(m.vs_exact_uz <= 0.16);
-  CHECK(m.vs_exact_ux <= 0.185);
+  // Measured (27 s for `coupler run`): 9.91 / 10.92 % against the monolithic SEM and 9.55 / 10.58 % against
+  // Lamb (13.98 / 16.36 and 13.58 / 15.98 % with the half-spacing multiplier window): the targets are MISSED, as
+  // by the Voronoi DEM alone in its full box (docs/DEM.md: 11.5-17.3 %); the 400 m deep patch carries more of
+  // the packing's error than the CI-sized one. Regression bounds ~15 % above.
+  CHECK(m.vs_mono_uz <= 0.115);
+  CHECK(m.vs_mono_ux <= 0.125);
+  CHECK(m.vs_exact_uz <= 0.11);
+  CHECK(m.vs_exact_ux <= 0.12);
 }

@@ -3,9 +3,9 @@
 //   * Voronoi, configs/lamb_dem_voronoi_small.toml (the default resolution and calibration of
 //     lamb_dem_voronoi.toml in a smaller box, x500 only) in CTest, the full configuration as [slow];
 //   * lattice at 2.5 m as [slow], to show that the lattice error converges.
-// The issue's targets (5 % lattice, 10 % Voronoi, at x500 and x1000) are asserted where they are met; where the
-// default resolution misses them (issue 3 stays open for it), the test prints the target as MISSED and
-// asserts a regression bound at the present accuracy; the numbers are in docs/DEM.md.
+// The issue's targets (5 % lattice, 10 % Voronoi, at x500 and x1000) are asserted where they are met (the
+// lattice); where the default resolution misses them (the Voronoi packing), the test prints the target as
+// MISSED and asserts a regression bound at the present accuracy; the numbers are in docs/DEM.md.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -75,16 +75,24 @@ cosim::dem::DemConfig load(const std::string& name) {
 
 TEST_CASE("DEM lattice against Lamb's analytic solution at x500 and x1000", "[integration][dem][lamb]") {
   auto misfits = lamb_misfits(load("lamb_dem.toml"), "lattice 5 m");
-  // The issue's 5 % target is met at x500.
-  CHECK(misfits["x500"].uz <= 0.05);
-  CHECK(misfits["x500"].ux <= 0.05);
-  // At x1000 the 5 m lattice (9 particles per shortest wavelength) misses it by a little (~5.5 %, second-order
-  // lattice dispersion at the surface; the 2.5 m lattice meets it): the target is reported, not enforced, and
-  // a regression bound keeps the present accuracy.
-  report_target(misfits["x1000"].uz, 0.05, "uz");
-  report_target(misfits["x1000"].ux, 0.05, "ux");
-  CHECK(misfits["x1000"].uz <= 0.07);
-  CHECK(misfits["x1000"].ux <= 0.07);
+  // The issue's 5 % target at both receivers. Measured 1.19 / 2.39 % (x500) and 1.35 / 2.41 % (x1000), uz / ux,
+  // with the free-surface row's mass correction (without it, surface_mass_correction = 0: 3.12 / 3.88 and
+  // 5.56 / 5.93 %, a Rayleigh wave 0.5 ms early at x1000; docs/DEM.md).
+  for (const char* name : {"x500", "x1000"}) {
+    CHECK(misfits[name].uz <= 0.05);
+    CHECK(misfits[name].ux <= 0.05);
+  }
+}
+
+TEST_CASE("DEM lattice without the free-surface mass correction: the early Rayleigh wave it removes", "[integration][dem][lamb]") {
+  auto config = load("lamb_dem.toml");
+  config.packing.surface_mass_correction = 0.0;
+  auto misfits = lamb_misfits(config, "lattice 5 m, no surface correction");
+  // The half-cell surface row alone: 5.56 / 5.93 % at x1000 (the lattice's +0.05 % Rayleigh phase error at the
+  // source's 117 m wavelength, test_rayleigh_dispersion.cpp). Asserted to stay above 4 %: this is the error
+  // the correction exists for, and what the test above would measure without it.
+  CHECK(misfits["x1000"].uz >= 0.04);
+  CHECK(misfits["x1000"].ux >= 0.04);
 }
 
 TEST_CASE("DEM lattice at 2.5 m against Lamb's analytic solution", "[integration][dem][lamb][slow]") {

@@ -5,6 +5,7 @@
 //   type = "triangular_lattice"     # or "voronoi"
 //   spacing = 5.0                   # a, m
 //   origin = [0.0, 0.0]             # lattice: a particle sits here (default: the region's top-left corner)
+//   surface_mass_correction = 0.026 # lattice: top row's masses x (1 + this), [0, 1); 0 = off (docs/DEM.md)
 //   seeding = "perturbed_lattice"   # voronoi: or "poisson_disk", or "given" with [[packing.particles]] x, z (m)
 //   perturbation = 0.25             # voronoi, perturbed lattice: displacement radius / a, [0, 0.5)
 //   min_distance = 0.85             # voronoi, Poisson disk: minimum distance / a, (0, 1]
@@ -62,6 +63,7 @@ struct PackingConfig {
   double spacing = 0.0;            ///< m
   std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m
   std::optional<Vec2> origin;      ///< lattice: a particle position
+  double surface_mass_correction = kLatticeSurfaceMassExcess;  ///< lattice: top row's relative mass excess
   SeedParameters seeds;            ///< voronoi
   std::vector<Vec2> given_seeds;   ///< voronoi, seeding = "given": the particle centres, m
   CalibrationConfig calibration;   ///< voronoi

@@ -66,6 +66,21 @@ struct VoronoiLinkParameters {
 /// Central springs k = 4μ/√3. Throws cosim::Error when the region holds fewer than 3 particles.
 Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2 origin, const Material& material);
 
+/// Relative mass excess of the triangular lattice's free-surface row (docs/DEM.md, "Free-surface row"). With
+/// the clipped masses alone (half a cell), the lattice's Rayleigh wave is too fast by a second-order amount
+/// (+0.066 % at 20, +0.17 % at 10 particles per wavelength: an arrival 0.5 ms early at 1 km in Lamb's
+/// problem at 5 m). Making that row heavier by this fraction adds a first-order slowing that balances it: the
+/// value is the minimax of the exact semi-discrete Rayleigh dispersion relation of the lattice over ≥ 10
+/// particles per wavelength, where |c/c_R − 1| ≤ 0.022 % (tests/dem_solver/test_rayleigh_dispersion.cpp
+/// recomputes both). Scale-free: it depends on no length, frequency or material constant (ν = ¼ is the lattice's).
+inline constexpr double kLatticeSurfaceMassExcess = 0.026;
+
+/// Multiplies by (1 + excess) the masses and rotational inertias of the particles on the region's top edge,
+/// when that edge is horizontal and a row of particles lies on it (the free surface z = z_max of DESIGN §1);
+/// returns how many particles changed (0 when the top of the region is a vertex or no row lies on it).
+/// Statics are unchanged (no stiffness is touched); the total mass grows by excess × the row's mass.
+std::size_t apply_surface_mass_correction(Packing& packing, const ConvexRegion& region, double excess);
+
 /// Periodic triangular lattice of n_columns × n_rows particles (n_rows even), box n_columns·a × n_rows·(√3/2)a
 /// with its lower-left particle at the origin; links wrap around (for plane-wave tests). Every particle has
 /// the full hexagonal cell.
