@@ -142,6 +142,22 @@ TEST_CASE("dem_solver: unknown key and receiver outside the packing", "[integrat
   CHECK(contains(far.output, "receiver 'far' at (x, z) = (500, 0) m is outside the packing"));
 }
 
+TEST_CASE("dem_solver: a surface mass correction out of range or on a Voronoi packing", "[integration][dem][bad_input]") {
+  std::string lattice = kLattice;
+  lattice.insert(lattice.find("[packing.region]"), "surface_mass_correction = -0.01\n");
+  const ExecResult negative = run_dem_solver(kMaterial + lattice + kTime + "dt = \"auto\"\n", "surface_negative");
+  CHECK(negative.exit_code == 1);
+  CHECK(contains(negative.output, "surface_negative.toml:"));
+  CHECK(contains(negative.output, "key 'packing.surface_mass_correction' = -0.01: out of range"));
+  std::string voronoi = kLattice;
+  voronoi.replace(voronoi.find("triangular_lattice"), std::string("triangular_lattice").size(), "voronoi");
+  voronoi.insert(voronoi.find("[packing.region]"), "surface_mass_correction = 0.026\n");
+  const ExecResult wrong_type = run_dem_solver(kMaterial + voronoi + kTime + "dt = \"auto\"\n", "surface_voronoi");
+  CHECK(wrong_type.exit_code == 1);
+  CHECK(contains(wrong_type.output, "surface_mass_correction"));
+  CHECK(contains(wrong_type.output, "applies to type = \"triangular_lattice\" only"));
+}
+
 TEST_CASE("dem_solver --help documents every option", "[integration][dem][bad_input]") {
   for (const char* program : {"dem_solver", "dem_calibrate"}) {
     const std::string command = binary_dir() + "/bin/" + program + " --help 2>&1";
