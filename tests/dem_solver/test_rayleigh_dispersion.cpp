@@ -70,12 +70,12 @@ double rayleigh_phase_velocity(const cosim::dem::Packing& packing, const std::ve
       const long r = row_of[i];
       if (r < 0) continue;
       const auto s = static_cast<long>(std::lround(-packing.z[j] / row_height));
-      const double nx = packing.nx[l], nz = packing.nz[l];
-      const double block[2][2] = {{nx * nx, nx * nz}, {nx * nz, nz * nz}};
+      const Eigen::Vector2d n(packing.nx[l], packing.nz[l]);
+      const Eigen::Matrix2d block = n * n.transpose();
       const std::complex<double> phase = std::exp(std::complex<double>(0.0, k * (packing.x[j] - packing.x[i])));
       for (int p = 0; p < 2; ++p) {
         for (int q = 0; q < 2; ++q) {
-          const double value = packing.normal_stiffness[l] * block[p][q];
+          const double value = packing.normal_stiffness[l] * block(p, q);
           stiffness(2 * r + p, 2 * r + q) += value;
           if (s < static_cast<long>(n_rows)) stiffness(2 * r + p, 2 * s + q) -= value * phase;
         }
