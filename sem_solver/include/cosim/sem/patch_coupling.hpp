@@ -6,9 +6,10 @@
 //   side's value at its edge points;
 //   multipliers: the GLL points lying on Γ2 (P's edges facing the other model, depth 0) or on Γ1 (the other
 //   model's hole edge, depth w), so C2 = −selection and H2 = C2 M2⁻¹ C2ᵀ = diag(1/m) with the α2-weighted masses.
-// The DEM takes its particles within half a spacing of Γ; a GLL mesh can put points exactly on Γ, and this
-// requires it (element size and degree such that x = xmin + w, x = xmax − w, z = zmin + w are GLL lines: e.g.
-// 8 m elements of degree 4 put their midpoints on Γ1 for w = 60 m), so both models meet at the same places.
+// The DEM takes its particles within one spacing of Γ on the band's side; a GLL mesh can put points exactly on
+// Γ, and this requires it (element size and degree such that x = xmin + w, x = xmax − w, z = zmin + w are GLL
+// lines: e.g. 8 m elements of degree 4 put their midpoints on Γ1 for w = 60 m), so both models meet at the same
+// places.
 // Geometry only: no I/O.
 
 #include <vector>
