@@ -119,7 +119,7 @@ double max_abs(const std::vector<double>& values) {
 
 }  // namespace
 
-TEST_CASE("Triangular lattice: Rayleigh dispersion of the free surface and its mass correction", "[dem][lattice][rayleigh]") {
+TEST_CASE("Triangular lattice: Rayleigh dispersion of the free surface and its mass correction", "[unit][dem][lattice][rayleigh]") {
   const double longest = kParticlesPerWavelength.back() * kSpacing;
   const Strip strip = make_strip(2.5 * longest + 40.0 * kSpacing);
 
@@ -152,7 +152,7 @@ TEST_CASE("Triangular lattice: Rayleigh dispersion of the free surface and its m
   }
 }
 
-TEST_CASE("Surface mass correction: only the particles on a horizontal top edge", "[dem][lattice]") {
+TEST_CASE("Surface mass correction: only the particles on a horizontal top edge", "[unit][dem][lattice]") {
   const auto region = cosim::dem::ConvexRegion::rectangle(0.0, 100.0, -50.0, 0.0);
   cosim::dem::Packing packing = cosim::dem::make_triangular_lattice(region, kSpacing, {0.0, 0.0}, kMaterial);
   const cosim::dem::Packing plain = packing;
