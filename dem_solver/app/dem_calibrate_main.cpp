@@ -2,7 +2,9 @@
 // stress along x, pure shear; docs/DEM.md "Calibration") and prints them against the target material.
 //
 // For a Voronoi configuration it first runs the configured calibration ([packing.calibration]) on its sample,
-// then measures the calibrated link law on an independent sample (another random seed, or --size/--seed).
+// then measures the calibrated link law on independent samples (another random seed, or --size/--seed): a
+// periodic one (the bulk moduli, the calibration's measure) and a bounded one (kinematic and uniaxial-stress
+// tests, which carry the bounded sample's boundary layer).
 // For a triangular lattice it measures a lattice sample (the lattice needs no calibration: k = 4μ/√3).
 //
 //   build/bin/dem_calibrate configs/lamb_dem_voronoi.toml
@@ -59,22 +61,33 @@ int run(int argc, char** argv) {
         const cosim::dem::CalibrationConfig& cc = pc.calibration;
         const cosim::dem::CalibrationResult calibration =
             cc.mode == cosim::dem::CalibrationMode::automatic
-                ? cosim::dem::calibrate_voronoi(pc.seeds, cc.sample_size, target, cc.tolerance)
+                ? cosim::dem::calibrate_voronoi(pc.seeds, cc.sample_size, target, cc.tolerance, cc.sample)
                 : cosim::dem::verify_voronoi(pc.seeds, cc.sample_size, target,
-                                             {cc.normal_modulus_factor * 4.0 * target.mu, cc.shear_ratio}, cc.tolerance);
+                                             {cc.normal_modulus_factor * 4.0 * target.mu, cc.shear_ratio}, cc.tolerance,
+                                             cc.sample);
         std::printf("calibration (%s): %s\n", calibration.success ? "ok" : "FAILED", calibration.message.c_str());
         if (!calibration.success) return 1;
         links = calibration.links;
       }
       cosim::dem::SeedParameters seeds = pc.seeds;
       seeds.seed += static_cast<std::uint64_t>(seed_offset);
-      const auto packing = cosim::dem::make_calibration_sample(seeds, size, target, links);
-      n_particles = packing.n_particles();
       std::printf("link law: c_n = %.6g x 4 mu, alpha = ks/kn = %.6g\n", links.normal_modulus / (4.0 * target.mu),
                   links.shear_ratio);
+      // The bulk moduli (periodic sample, the calibration's measure), then the bounded sample's tests below.
+      const auto torus = cosim::dem::make_periodic_voronoi_packing(seeds, size, target, links);
+      const auto p = cosim::dem::measure_periodic_elastic_constants(torus);
+      std::printf("periodic %g x %g m torus (%zu particles, %d CG iterations): C11 = %.8g, C22 = %.8g, C12 = %.8g, "
+                  "C66 = %.8g Pa\n  E  = %.6g Pa   (error %+.3f %%)\n  nu = %.6g      (error %+.3f %%)\n"
+                  "  mu = %.6g Pa   (error %+.3f %%)\n",
+                  torus.width, torus.height, torus.packing.n_particles(), p.iterations, p.c11, p.c22, p.c12, p.c66,
+                  p.young_modulus, 100.0 * (p.young_modulus / target.young_modulus - 1.0), p.poisson_ratio,
+                  100.0 * (p.poisson_ratio / target.poisson_ratio - 1.0), p.shear_modulus,
+                  100.0 * (p.shear_modulus / target.mu - 1.0));
+      const auto packing = cosim::dem::make_calibration_sample(seeds, size, target, links);
+      n_particles = packing.n_particles();
       m = cosim::dem::measure_elastic_constants(packing);
     }
-    std::printf("measured on a %g x %g spacing sample (%zu particles, %d CG iterations):\n", size, size, n_particles,
+    std::printf("measured on a bounded %g x %g spacing sample (%zu particles, %d CG iterations):\n", size, size, n_particles,
                 m.iterations);
     std::printf("  kinematic tests (affine boundary, relaxed interior): C11 = %.6g, C22 = %.6g, C12 = %.6g, C66 = %.6g Pa\n",
                 m.c11, m.c22, m.c12, m.c66);

@@ -19,7 +19,8 @@ using StaticSolve = QuasiStaticSolve;
 
 }  // namespace
 
-QuasiStaticSolve solve_quasi_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed) {
+QuasiStaticSolve solve_quasi_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed,
+                                    const std::vector<double>* load) {
   const std::size_t n = op.n_particles();
   const std::size_t n_dofs = x.size();
   std::vector<double> diag_u, diag_r;
@@ -38,15 +39,23 @@ QuasiStaticSolve solve_quasi_static(LinkOperator& op, std::vector<double>& x, co
     std::copy(force.begin(), force.end(), out.begin());
     std::copy(moment.begin(), moment.end(), out.begin() + static_cast<std::ptrdiff_t>(2 * n));
   };
+  require(load == nullptr || load->size() == n_dofs, "solve_quasi_static: the load must have one entry per dof");
   std::vector<double> r(n_dofs), z(n_dofs), p(n_dofs, 0.0), q(n_dofs);
+  // r = f − K x.
+  auto residual = [&](const std::vector<double>& v) {
+    minus_k(v, r);
+    if (load) {
+      for (std::size_t d = 0; d < n_dofs; ++d) r[d] += (*load)[d];
+    }
+  };
   // Reference residual: that of the prescribed values alone (free dofs at zero).
   std::vector<double> reference_x(n_dofs, 0.0);
   for (std::size_t d = 0; d < n_dofs; ++d) reference_x[d] = fixed[d] ? x[d] : 0.0;
-  minus_k(reference_x, r);
+  residual(reference_x);
   double reference = 0.0;
   for (std::size_t d = 0; d < n_dofs; ++d) reference += fixed[d] ? 0.0 : r[d] * r[d];
   reference = std::sqrt(reference);
-  minus_k(x, r);
+  residual(x);
   double rz = 0.0;
   for (std::size_t d = 0; d < n_dofs; ++d) {
     if (fixed[d]) {
@@ -98,8 +107,18 @@ QuasiStaticSolve solve_quasi_static(LinkOperator& op, std::vector<double>& x, co
 
 namespace {
 
-QuasiStaticSolve solve_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed) {
-  return solve_quasi_static(op, x, prescribed);
+QuasiStaticSolve solve_static(LinkOperator& op, std::vector<double>& x, const std::vector<std::uint8_t>& prescribed,
+                              const std::vector<double>* load = nullptr) {
+  return solve_quasi_static(op, x, prescribed, load);
+}
+
+/// Isotropic fit of the four stiffness components: μ = C66, λ + 2μ = (C11 + C22)/2.
+void isotropic_fit(ElasticMeasurement& result) {
+  result.shear_modulus = result.c66;
+  const double mu = result.c66;
+  const double lambda = 0.5 * (result.c11 + result.c22) - 2.0 * mu;
+  result.poisson_ratio = lambda / (2.0 * (lambda + mu));
+  result.young_modulus = 2.0 * mu * (1.0 + result.poisson_ratio);
 }
 
 }  // namespace
@@ -159,6 +178,7 @@ ElasticMeasurement measure_elastic_constants(const Packing& packing, double stra
     const double lateral = (top / n_top - bottom / n_bottom) / (zmax - zmin);
     const double plane_strain_modulus = reaction / height / strain;
     const double lateral_ratio = -lateral / strain;
+    result.has_uniaxial = true;
     result.uniaxial_poisson_ratio = lateral_ratio / (1.0 + lateral_ratio);
     result.uniaxial_young_modulus = plane_strain_modulus * (1.0 - result.uniaxial_poisson_ratio * result.uniaxial_poisson_ratio);
   }
@@ -208,11 +228,66 @@ ElasticMeasurement measure_elastic_constants(const Packing& packing, double stra
   result.c22 = kinematic(0.0, strain, 0.0);
   result.c12 = 0.5 * (kinematic(strain, strain, 0.0) - result.c11 - result.c22);
   result.c66 = kinematic(0.0, 0.0, 0.5 * strain);  // ε_xz = ε/2: ε:C:ε = 4 C66 ε_xz² = C66 ε²
-  result.shear_modulus = result.c66;
-  const double mu = result.c66;
-  const double lambda = 0.5 * (result.c11 + result.c22) - 2.0 * mu;
-  result.poisson_ratio = lambda / (2.0 * (lambda + mu));
-  result.young_modulus = 2.0 * mu * (1.0 + result.poisson_ratio);
+  isotropic_fit(result);
+  return result;
+}
+
+ElasticMeasurement measure_periodic_elastic_constants(const PeriodicPacking& sample, double strain) {
+  const Packing& packing = sample.packing;
+  require(packing.n_particles() >= 3 && strain > 0.0 && packing.law == LinkLaw::normal_shear,
+          "measure_periodic_elastic_constants: needs a periodic Voronoi packing of >= 3 particles and a strain > 0");
+  const std::size_t n = packing.n_particles();
+  const std::size_t n_dofs = 3 * n;
+  LinkOperator op(packing, BreakingThresholds{});
+  op.set_thread_count(1);
+  ElasticMeasurement result;
+  // u = ε·x + ũ, θ = θ̃ (a symmetric ε has no rotation), ũ and θ̃ periodic. A link's relative displacement is
+  // ε·(l n) + (ũ_j − ũ_i): the affine part enters as the load f = −K u_affine (the link forces of the affine
+  // relative displacements), and K ũ = f is solved for the fluctuation with particle 0's translation held
+  // (the rigid translations are the only null space of the torus).
+  auto periodic = [&](double exx, double ezz, double exz) {
+    std::vector<double> affine_n(packing.n_links()), affine_s(packing.n_links());
+    std::vector<double> load(n_dofs, 0.0);
+    for (std::size_t l = 0; l < packing.n_links(); ++l) {
+      const double nx = packing.nx[l], nz = packing.nz[l], length = packing.length[l];
+      const double dux = length * (exx * nx + exz * nz);
+      const double duz = length * (exz * nx + ezz * nz);
+      affine_n[l] = dux * nx + duz * nz;
+      affine_s[l] = -dux * nz + duz * nx;
+      // The force law of link_kernels.hpp: on i, fn n + fs t; on j, the opposite; moment h fs on both.
+      const double fn = packing.normal_stiffness[l] * affine_n[l];
+      const double fs = packing.shear_stiffness[l] * affine_s[l];
+      const auto i = static_cast<std::size_t>(packing.first[l]);
+      const auto j = static_cast<std::size_t>(packing.second[l]);
+      load[2 * i] += fn * nx - fs * nz;
+      load[2 * i + 1] += fn * nz + fs * nx;
+      load[2 * j] -= fn * nx - fs * nz;
+      load[2 * j + 1] -= fn * nz + fs * nx;
+      load[2 * n + i] += 0.5 * length * fs;
+      load[2 * n + j] += 0.5 * length * fs;
+    }
+    std::vector<double> x(n_dofs, 0.0);
+    std::vector<std::uint8_t> fixed(n_dofs, 0);
+    fixed[0] = fixed[1] = 1;
+    result.iterations += solve_static(op, x, fixed, &load).iterations;
+    double energy = 0.0;
+    for (std::size_t l = 0; l < packing.n_links(); ++l) {
+      const auto i = static_cast<std::size_t>(packing.first[l]);
+      const auto j = static_cast<std::size_t>(packing.second[l]);
+      const double dux = x[2 * j] - x[2 * i];
+      const double duz = x[2 * j + 1] - x[2 * i + 1];
+      const double dn = affine_n[l] + dux * packing.nx[l] + duz * packing.nz[l];
+      const double ds = affine_s[l] - dux * packing.nz[l] + duz * packing.nx[l] -
+                        0.5 * packing.length[l] * (x[2 * n + i] + x[2 * n + j]);
+      energy += 0.5 * (packing.normal_stiffness[l] * dn * dn + packing.shear_stiffness[l] * ds * ds);
+    }
+    return 2.0 * energy / (sample.width * sample.height * strain * strain);
+  };
+  result.c11 = periodic(strain, 0.0, 0.0);
+  result.c22 = periodic(0.0, strain, 0.0);
+  result.c12 = 0.5 * (periodic(strain, strain, 0.0) - result.c11 - result.c22);
+  result.c66 = periodic(0.0, 0.0, 0.5 * strain);
+  isotropic_fit(result);
   return result;
 }
 
@@ -223,7 +298,19 @@ Packing make_calibration_sample(const SeedParameters& seeds, double sample_size,
   return make_voronoi_packing(region, make_seeds(region, seeds), seeds.spacing, material, links);
 }
 
+ElasticMeasurement measure_calibration_sample(const SeedParameters& seeds, double sample_size, const Material& material,
+                                              const VoronoiLinkParameters& links, CalibrationSample sample) {
+  if (sample == CalibrationSample::periodic) {
+    return measure_periodic_elastic_constants(make_periodic_voronoi_packing(seeds, sample_size, material, links));
+  }
+  return measure_elastic_constants(make_calibration_sample(seeds, sample_size, material, links));
+}
+
 namespace {
+
+const char* sample_name(CalibrationSample sample) {
+  return sample == CalibrationSample::periodic ? "periodic" : "bounded";
+}
 
 CalibrationResult finish(CalibrationResult result, const Material& target, double tolerance) {
   result.young_error = (result.measured.young_modulus - target.young_modulus) / target.young_modulus;
@@ -235,10 +322,14 @@ CalibrationResult finish(CalibrationResult result, const Material& target, doubl
           << format_number(result.links.shear_ratio) << ": E = " << result.measured.young_modulus
           << " Pa (target " << target.young_modulus << ", error " << 100.0 * result.young_error
           << " %), nu = " << result.measured.poisson_ratio << " (target " << target.poisson_ratio << ", error "
-          << 100.0 * result.poisson_error << " %) from the kinematic tests (C11 = " << result.measured.c11
+          << 100.0 * result.poisson_error << " %) from the " << sample_name(result.sample) << " tests (C11 = "
+          << result.measured.c11
           << ", C22 = " << result.measured.c22 << ", C12 = " << result.measured.c12 << ", C66 = " << result.measured.c66
-          << " Pa); uniaxial-stress cross-check E = " << result.measured.uniaxial_young_modulus
-          << " Pa, nu = " << result.measured.uniaxial_poisson_ratio;
+          << " Pa)";
+  if (result.measured.has_uniaxial) {
+    message << "; uniaxial-stress cross-check E = " << result.measured.uniaxial_young_modulus
+            << " Pa, nu = " << result.measured.uniaxial_poisson_ratio;
+  }
   result.message = message.str();
   return result;
 }
@@ -246,15 +337,32 @@ CalibrationResult finish(CalibrationResult result, const Material& target, doubl
 }  // namespace
 
 CalibrationResult calibrate_voronoi(const SeedParameters& seeds, double sample_size, const Material& target,
-                                    double tolerance) {
+                                    double tolerance, CalibrationSample sample_kind) {
   VoronoiLinkParameters links{4.0 * target.mu, 0.0};
-  Packing sample = make_calibration_sample(seeds, sample_size, target, links);
+  // One of the two samples is built (the other stays empty); the link law is reset on it for each measure.
+  PeriodicPacking periodic_sample;
+  Packing bounded_sample;
+  if (sample_kind == CalibrationSample::periodic) {
+    periodic_sample = make_periodic_voronoi_packing(seeds, sample_size, target, links);
+  } else {
+    bounded_sample = make_calibration_sample(seeds, sample_size, target, links);
+  }
+  const std::size_t n_particles = sample_kind == CalibrationSample::periodic ? periodic_sample.packing.n_particles()
+                                                                              : bounded_sample.n_particles();
   CalibrationResult result;
+  result.sample = sample_kind;
+  auto measure_links = [&]() {
+    ++result.n_evaluations;
+    if (sample_kind == CalibrationSample::periodic) {
+      set_voronoi_link_stiffness(periodic_sample.packing, links);
+      return measure_periodic_elastic_constants(periodic_sample);
+    }
+    set_voronoi_link_stiffness(bounded_sample, links);
+    return measure_elastic_constants(bounded_sample);
+  };
   auto measure = [&](double alpha) {
     links.shear_ratio = alpha;
-    set_voronoi_link_stiffness(sample, links);
-    ++result.n_evaluations;
-    return measure_elastic_constants(sample);
+    return measure_links();
   };
   const double nu_target = target.poisson_ratio;
   double low = 0.0, high = 1.0;
@@ -297,13 +405,11 @@ CalibrationResult calibrate_voronoi(const SeedParameters& seeds, double sample_s
   // E scales linearly with c_n at fixed α (ν does not change).
   links.shear_ratio = best_alpha;
   links.normal_modulus = 4.0 * target.mu * target.young_modulus / best.young_modulus;
-  set_voronoi_link_stiffness(sample, links);
-  result.measured = measure_elastic_constants(sample);
-  ++result.n_evaluations;
+  result.measured = measure_links();
   result.links = links;
   result.message = "calibrated in " + std::to_string(result.n_evaluations) + " quasi-static measurements on a " +
-                   format_number(sample_size) + " x " + format_number(sample_size) + " spacing sample of " +
-                   std::to_string(sample.n_particles()) + " particles";
+                   std::string(sample_name(sample_kind)) + " " + format_number(sample_size) + " x " +
+                   format_number(sample_size) + " spacing sample of " + std::to_string(n_particles) + " particles";
   result = finish(result, target, tolerance);
   if (!result.success) {
     result.message = "calibration failed: the final parameters miss the target by more than " +
@@ -313,15 +419,14 @@ CalibrationResult calibrate_voronoi(const SeedParameters& seeds, double sample_s
 }
 
 CalibrationResult verify_voronoi(const SeedParameters& seeds, double sample_size, const Material& target,
-                                 const VoronoiLinkParameters& links, double tolerance) {
-  const Packing sample = make_calibration_sample(seeds, sample_size, target, links);
+                                 const VoronoiLinkParameters& links, double tolerance, CalibrationSample sample_kind) {
   CalibrationResult result;
+  result.sample = sample_kind;
   result.links = links;
-  result.measured = measure_elastic_constants(sample);
+  result.measured = measure_calibration_sample(seeds, sample_size, target, links, sample_kind);
   result.n_evaluations = 1;
-  result.message = "given parameters measured on a " + format_number(sample_size) + " x " +
-                   format_number(sample_size) + " spacing sample of " + std::to_string(sample.n_particles()) +
-                   " particles";
+  result.message = "given parameters measured on a " + std::string(sample_name(sample_kind)) + " " +
+                   format_number(sample_size) + " x " + format_number(sample_size) + " spacing sample";
   result = finish(result, target, tolerance);
   if (!result.success) {
     result.message = "calibration failed: the given parameters miss the target by more than " +

@@ -45,6 +45,8 @@ CalibrationConfig parse_calibration(std::optional<ConfigTable> table) {
   }
   calibration.tolerance = table->number_or("tolerance", 0.03, Range{0.0, 0.5, false, true});
   calibration.sample_size = table->number_or("sample_size", 60.0, Range::closed(8.0, 400.0), "spacings");
+  const std::string sample = table->choice_or("sample", "periodic", {"periodic", "bounded"});
+  calibration.sample = sample == "periodic" ? CalibrationSample::periodic : CalibrationSample::bounded;
   table->finish();
   return calibration;
 }
@@ -77,6 +79,8 @@ PackingConfig parse_packing(ConfigTable table) {
       packing.seeds.min_distance = table.number_or("min_distance", 0.85, Range{0.0, 1.0, false, true});
     }
     packing.seeds.seed = static_cast<std::uint64_t>(table.integer_or("seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
+    const std::string inertia = table.choice_or("rotational_inertia", "balanced", {"balanced", "cell"});
+    packing.rotational_inertia = inertia == "balanced" ? RotationalInertia::balanced : RotationalInertia::cell;
     packing.calibration = parse_calibration(table.optional_table("calibration"));
   }
   table.finish();

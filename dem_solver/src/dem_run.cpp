@@ -29,15 +29,17 @@ Packing build_packing(const DemConfig& config, PackingReport* report) {
     } else {
       const CalibrationConfig& cc = pc.calibration;
       if (cc.mode == CalibrationMode::automatic) {
-        calibration = calibrate_voronoi(pc.seeds, cc.sample_size, config.material, cc.tolerance);
+        calibration = calibrate_voronoi(pc.seeds, cc.sample_size, config.material, cc.tolerance, cc.sample);
       } else {
         calibration = verify_voronoi(pc.seeds, cc.sample_size, config.material,
-                                     {cc.normal_modulus_factor * 4.0 * config.material.mu, cc.shear_ratio}, cc.tolerance);
+                                     {cc.normal_modulus_factor * 4.0 * config.material.mu, cc.shear_ratio}, cc.tolerance,
+                                     cc.sample);
       }
       if (!calibration->success) throw Error(calibration->message + " (see docs/DEM.md, Calibration)");
       logger.info("Voronoi link law: " + calibration->message);
       const std::vector<Vec2> seeds = pc.given_seeds.empty() ? make_seeds(region, pc.seeds) : pc.given_seeds;
       packing = make_voronoi_packing(region, seeds, pc.spacing, config.material, calibration->links);
+      set_rotational_inertia(packing, pc.rotational_inertia);
     }
   } catch (const ConfigError&) {
     throw;

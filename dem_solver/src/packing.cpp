@@ -376,12 +376,206 @@ Packing make_voronoi_packing(const ConvexRegion& region, const std::vector<Vec2>
   return packing;
 }
 
+namespace {
+
+/// x reduced to [0, period).
+double wrap(double x, double period) {
+  const double r = x - period * std::floor(x / period);
+  return r < period ? r : 0.0;
+}
+
+/// Seeds on the torus [0, width) × [0, height) (make_periodic_voronoi_packing); sets width and height.
+std::vector<Vec2> make_periodic_seeds(const SeedParameters& parameters, double sample_size, double& width,
+                                      double& height) {
+  const double a = parameters.spacing;
+  require(a > 0.0, "periodic seeds: the spacing must be > 0");
+  require(sample_size >= 6.0, "periodic seeds: the sample must be at least 6 spacings wide, got " +
+                                  format_number(sample_size));
+  std::mt19937_64 generator(parameters.seed);
+  std::vector<Vec2> seeds;
+  if (parameters.process == SeedProcess::perturbed_lattice) {
+    require(parameters.perturbation >= 0.0 && parameters.perturbation < 0.5,
+            "seeds: the lattice perturbation must be in [0, 0.5) of the spacing");
+    const double row_height = 0.5 * kSqrt3 * a;
+    const long n_columns = std::lround(sample_size);
+    const long n_rows = 2 * std::max(3L, std::lround(0.5 * sample_size / (0.5 * kSqrt3)));
+    width = static_cast<double>(n_columns) * a;
+    height = static_cast<double>(n_rows) * row_height;
+    for (long r = 0; r < n_rows; ++r) {
+      for (long c = 0; c < n_columns; ++c) {
+        // The same draws per site, in the same order, as make_seeds.
+        const double radius = parameters.perturbation * a * std::sqrt(uniform(generator));
+        const double angle = 2.0 * M_PI * uniform(generator);
+        seeds.push_back({wrap((static_cast<double>(c) + (r % 2 == 1 ? 0.5 : 0.0)) * a + radius * std::cos(angle), width),
+                         wrap(static_cast<double>(r) * row_height + radius * std::sin(angle), height)});
+      }
+    }
+    return seeds;
+  }
+  // Bridson's Poisson-disk process on the torus: periodic background grid, minimum-image distances.
+  const double r = parameters.min_distance * a;
+  require(r > 0.0 && parameters.min_distance <= 1.0, "seeds: the Poisson-disk distance must be in (0, 1] x spacing");
+  width = height = sample_size * a;
+  const long g = static_cast<long>(std::ceil(width / (r / std::sqrt(2.0))));  // cells of side ≤ r/√2: ≤ 1 seed each
+  const double cell = width / static_cast<double>(g);
+  const long reach = static_cast<long>(std::ceil(r / cell));
+  std::vector<std::int32_t> grid(static_cast<std::size_t>(g * g), -1);
+  auto cell_of = [&](double v) { return std::min(g - 1, static_cast<long>(v / cell)); };
+  auto far_enough = [&](Vec2 p) {
+    const long ix = cell_of(p.x), iz = cell_of(p.z);
+    for (long dz = -reach; dz <= reach; ++dz) {
+      for (long dx = -reach; dx <= reach; ++dx) {
+        const long jx = ((ix + dx) % g + g) % g, jz = ((iz + dz) % g + g) % g;
+        const std::int32_t k = grid[static_cast<std::size_t>(jz * g + jx)];
+        if (k < 0) continue;
+        double ex = seeds[static_cast<std::size_t>(k)].x - p.x, ez = seeds[static_cast<std::size_t>(k)].z - p.z;
+        ex -= width * std::round(ex / width);
+        ez -= height * std::round(ez / height);
+        if (std::hypot(ex, ez) < r) return false;
+      }
+    }
+    return true;
+  };
+  auto insert = [&](Vec2 p) {
+    grid[static_cast<std::size_t>(cell_of(p.z) * g + cell_of(p.x))] = static_cast<std::int32_t>(seeds.size());
+    seeds.push_back(p);
+  };
+  insert({uniform(generator) * width, uniform(generator) * height});
+  std::vector<std::size_t> active{0};
+  constexpr int kAttempts = 30;
+  while (!active.empty()) {
+    const auto pick = static_cast<std::size_t>(uniform(generator) * static_cast<double>(active.size()));
+    const Vec2 centre = seeds[active[pick]];
+    bool placed = false;
+    for (int attempt = 0; attempt < kAttempts; ++attempt) {
+      const double radius = r * std::sqrt(1.0 + 3.0 * uniform(generator));
+      const double angle = 2.0 * M_PI * uniform(generator);
+      const Vec2 p{wrap(centre.x + radius * std::cos(angle), width), wrap(centre.z + radius * std::sin(angle), height)};
+      if (!far_enough(p)) continue;
+      active.push_back(seeds.size());
+      insert(p);
+      placed = true;
+      break;
+    }
+    if (!placed) {
+      active[pick] = active.back();
+      active.pop_back();
+    }
+  }
+  return seeds;
+}
+
+}  // namespace
+
+PeriodicPacking make_periodic_voronoi_packing(const SeedParameters& parameters, double sample_size,
+                                              const Material& material, const VoronoiLinkParameters& links) {
+  PeriodicPacking result;
+  const std::vector<Vec2> seeds = make_periodic_seeds(parameters, sample_size, result.width, result.height);
+  const double a = parameters.spacing;
+  const double width = result.width, height = result.height;
+  const std::size_t n = seeds.size();
+  // The 3 × 3 tiling; tile 4 is the torus itself. The Delaunay neighbours of its points and their Voronoi
+  // cells are those of the infinite periodic point set (their circumcircles, ~a, are far inside the tiling).
+  std::vector<Vec2> tiled(9 * n);
+  for (std::size_t t = 0; t < 9; ++t) {
+    const double ox = (static_cast<double>(t % 3) - 1.0) * width;
+    const double oz = (static_cast<double>(t / 3) - 1.0) * height;
+    for (std::size_t i = 0; i < n; ++i) tiled[t * n + i] = {seeds[i].x + ox, seeds[i].z + oz};
+  }
+  const std::vector<std::array<int, 2>> edges = delaunay_edges(tiled);
+  const std::vector<std::vector<int>> neighbours = adjacency(tiled.size(), edges);
+  const ConvexRegion tiling = ConvexRegion::rectangle(-width, 2.0 * width, -height, 2.0 * height);
+  Packing& packing = result.packing;
+  packing.law = LinkLaw::normal_shear;
+  packing.spacing = a;
+  packing.on_boundary.assign(n, 0);
+  struct PeriodicLink {
+    int i, j;
+    double nx, nz, length, section;
+  };
+  std::vector<PeriodicLink> found;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int p = static_cast<int>(4 * n + i);
+    const LabelledPolygon cell = clipped_voronoi_cell(tiling, tiled, p, neighbours[static_cast<std::size_t>(p)]);
+    const double area = cell.vertices.size() >= 3 ? polygon_area(cell.vertices) : 0.0;
+    packing.x.push_back(seeds[i].x);
+    packing.z.push_back(seeds[i].z);
+    packing.area.push_back(area);
+    packing.mass.push_back(material.density * area);
+    packing.inertia.push_back(cell.vertices.size() >= 3 ? material.density * polygon_polar_moment(cell.vertices, seeds[i]) : 0.0);
+    const std::size_t m = cell.vertices.size();
+    for (std::size_t k = 0; k < m; ++k) {
+      const int q = cell.labels[k];
+      require(q != kBoundaryLabel, "periodic Voronoi packing: a cell reaches the edge of the 3 x 3 tiling");
+      const Vec2 b = cell.vertices[(k + 1) % m];
+      const double section = std::hypot(b.x - cell.vertices[k].x, b.z - cell.vertices[k].z);
+      const auto j = static_cast<std::size_t>(q) % n;
+      if (j == i) {
+        throw Error("periodic Voronoi packing: particle " + std::to_string(i) + " is its own neighbour across the " +
+                    "period; enlarge the sample (sample_size = " + format_number(sample_size) + " spacings)");
+      }
+      // Each periodic link is seen from both ends; keep it from its lower-index end.
+      if (j < i || section <= 1e-9 * a) continue;
+      const Vec2 image = tiled[static_cast<std::size_t>(q)];
+      const double length = std::hypot(image.x - seeds[i].x, image.z - seeds[i].z);
+      if (length < 1e-3 * a) {
+        throw Error("overlapping particles: periodic seeds " + std::to_string(i) + " and " + std::to_string(j) +
+                    " are " + format_number(length) + " m apart, less than 1e-3 x spacing");
+      }
+      found.push_back({static_cast<int>(i), static_cast<int>(j), (image.x - seeds[i].x) / length,
+                       (image.z - seeds[i].z) / length, length, section});
+    }
+  }
+  std::sort(found.begin(), found.end(), [](const PeriodicLink& u, const PeriodicLink& v) {
+    return u.i < v.i || (u.i == v.i && u.j < v.j);
+  });
+  for (std::size_t l = 0; l < found.size(); ++l) {
+    if (l > 0 && found[l].i == found[l - 1].i && found[l].j == found[l - 1].j) {
+      throw Error("periodic Voronoi packing: particles " + std::to_string(found[l].i) + " and " +
+                  std::to_string(found[l].j) + " are linked through two periodic images; enlarge the sample");
+    }
+    packing.first.push_back(found[l].i);
+    packing.second.push_back(found[l].j);
+    packing.nx.push_back(found[l].nx);
+    packing.nz.push_back(found[l].nz);
+    packing.length.push_back(found[l].length);
+    packing.section.push_back(found[l].section);
+  }
+  const double total = packing.total_area();
+  if (std::abs(total - width * height) > 1e-9 * width * height) {
+    throw Error("periodic Voronoi packing: the cells cover " + format_number(total) + " m^2 of the " +
+                format_number(width * height) + " m^2 torus (inconsistent periodic triangulation)");
+  }
+  packing.normal_stiffness.assign(packing.n_links(), 0.0);
+  packing.shear_stiffness.assign(packing.n_links(), 0.0);
+  set_voronoi_link_stiffness(packing, links);
+  return result;
+}
+
 void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links) {
   require(links.normal_modulus > 0.0 && links.shear_ratio >= 0.0,
           "Voronoi link law: expected normal_modulus > 0 and shear_ratio >= 0");
   for (std::size_t l = 0; l < packing.n_links(); ++l) {
     packing.normal_stiffness[l] = links.normal_modulus * packing.section[l] / packing.length[l];
     packing.shear_stiffness[l] = links.shear_ratio * packing.normal_stiffness[l];
+  }
+}
+
+void set_rotational_inertia(Packing& packing, RotationalInertia rule) {
+  if (rule == RotationalInertia::cell || packing.law != LinkLaw::normal_shear) return;
+  const std::size_t n = packing.n_particles();
+  std::vector<double> k_rotation(n, 0.0), k_translation(n, 0.0);
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const double h = 0.5 * packing.length[l];
+    const double rr = packing.shear_stiffness[l] * h * h;
+    const double uu = 0.5 * (packing.normal_stiffness[l] + packing.shear_stiffness[l]);
+    for (const auto p : {static_cast<std::size_t>(packing.first[l]), static_cast<std::size_t>(packing.second[l])}) {
+      k_rotation[p] += rr;
+      k_translation[p] += uu;
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (k_rotation[i] > 0.0 && k_translation[i] > 0.0) packing.inertia[i] = packing.mass[i] * k_rotation[i] / k_translation[i];
   }
 }
 

@@ -54,15 +54,17 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][l
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured 8.02 / 8.35 % against the monolithic SEM and 7.62 / 7.98 % against Lamb (element-wise partition of
-  // unity; 9.45 / 9.60 and 9.06 / 9.23 % before): the targets are MISSED.
-  // The Voronoi DEM alone misses Lamb by 14-22 % at x500 in this box (docs/DEM.md: a too-fast, too-small
-  // Rayleigh wave from the packing's near-surface properties); the wave that crosses the patch carries part of
-  // that error to x1000. Regression bounds ~15 % above the measured values.
-  CHECK(m.vs_mono_uz <= 0.095);
-  CHECK(m.vs_mono_ux <= 0.095);
-  CHECK(m.vs_exact_uz <= 0.092);
-  CHECK(m.vs_exact_ux <= 0.092);
+  // Measured 12.53 / 12.55 % against the monolithic SEM and 12.17 / 12.20 % against Lamb (x500 in the patch:
+  // 6.50 / 7.97 % against Lamb): the targets are MISSED. With the Voronoi model's periodic calibration and
+  // balanced rotational inertia (docs/DEM.md) the patch has the right long-wave moduli but stays dispersive at
+  // 10 particles per wavelength (S waves −1.0 % at 25 Hz), and the wave that crosses it arrives late at x1000.
+  // Before, 8.02 / 8.35 % (7.62 / 7.98 %): a bulk 1.2 % too stiff in shear partly compensated that dispersion;
+  // balanced inertia with the former (bounded) calibration gives 3.52 / 4.09 %, the periodic calibration with
+  // the cell inertia 18.3 / 18.3 %. Regression bounds ~15 % above the measured values.
+  CHECK(m.vs_mono_uz <= 0.145);
+  CHECK(m.vs_mono_ux <= 0.145);
+  CHECK(m.vs_exact_uz <= 0.14);
+  CHECK(m.vs_exact_ux <= 0.14);
 }
 
 TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -93,11 +95,13 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coup
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured (34.7 s for `coupler run`): 13.98 / 16.36 % against the monolithic SEM and 13.58 / 15.98 % against
-  // Lamb: the targets are MISSED, as by the Voronoi DEM alone in its full box (docs/DEM.md: 11.5-17.3 %); the
-  // 400 m deep patch carries more of the packing's error than the CI-sized one. Regression bounds ~15 % above.
-  CHECK(m.vs_mono_uz <= 0.16);
-  CHECK(m.vs_mono_ux <= 0.19);
-  CHECK(m.vs_exact_uz <= 0.16);
-  CHECK(m.vs_exact_ux <= 0.185);
+  // Measured: 20.39 / 22.11 % against the monolithic SEM and 20.01 / 21.73 % against Lamb (x500 in the patch
+  // 15.14 / 20.96 % against Lamb): the targets are MISSED. Before the Voronoi model's periodic calibration and
+  // balanced rotational inertia (docs/DEM.md): 13.98 / 16.36 % and 13.58 / 15.98 % — the former bulk, 1.2 %
+  // too stiff in shear, partly compensated the patch's dispersion; the 400 m deep patch carries more of the
+  // packing's error than the CI-sized one. Regression bounds ~15 % above the measured values.
+  CHECK(m.vs_mono_uz <= 0.235);
+  CHECK(m.vs_mono_ux <= 0.255);
+  CHECK(m.vs_exact_uz <= 0.23);
+  CHECK(m.vs_exact_ux <= 0.25);
 }

@@ -113,6 +113,27 @@ TEST_CASE("dem_solver: given link parameters that miss the target", "[integratio
   CHECK(contains(r.output, "calibration failed: the given parameters miss the target by more than 3 %"));
 }
 
+TEST_CASE("dem_solver: unknown rotational inertia rule or calibration sample", "[integration][dem][bad_input]") {
+  std::string packing = kLattice;
+  packing.replace(packing.find("\"triangular_lattice\""), 20, "\"voronoi\"");
+  std::string inertia = packing;
+  inertia.replace(inertia.find("spacing = 5.0"), 13, "spacing = 5.0\nrotational_inertia = \"rigid\"");
+  const ExecResult r = run_dem_solver(kMaterial + inertia + kTime + "dt = \"auto\"\n", "rotational_inertia");
+  CHECK(r.exit_code == 1);
+  CHECK(contains(r.output, "key 'packing.rotational_inertia' = \"rigid\": unknown value: expected one of \"balanced\", \"cell\""));
+  const ExecResult s = run_dem_solver(kMaterial + packing + "[packing.calibration]\nsample = \"torus\"\n" + kTime +
+                                          "dt = \"auto\"\n",
+                                      "calibration_sample");
+  CHECK(s.exit_code == 1);
+  CHECK(contains(s.output, "key 'packing.calibration.sample' = \"torus\": unknown value: expected one of \"periodic\", \"bounded\""));
+  // The lattice has no rotations: the key is unknown there.
+  std::string lattice = kLattice;
+  lattice.replace(lattice.find("spacing = 5.0"), 13, "spacing = 5.0\nrotational_inertia = \"cell\"");
+  const ExecResult l = run_dem_solver(kMaterial + lattice + kTime + "dt = \"auto\"\n", "lattice_inertia");
+  CHECK(l.exit_code == 1);
+  CHECK(contains(l.output, "unknown key 'packing.rotational_inertia'"));
+}
+
 TEST_CASE("dem_solver: a critical strain <= 0", "[integration][dem][bad_input]") {
   for (const char* value : {"0.0", "-1e-3"}) {
     const ExecResult r = run_dem_solver(kMaterial + kLattice + "[breaking]\nnormal_strain = " + value + "\n" + kTime +

@@ -1,7 +1,8 @@
 // Lamb's problem in DEM against the project's exact solution (common/lamb_analytic.hpp).
 //   * lattice, configs/lamb_dem.toml at its default resolution (5 m): CI-sized as it is (1.8e5 particles);
 //   * Voronoi, configs/lamb_dem_voronoi_small.toml (the default resolution and calibration of
-//     lamb_dem_voronoi.toml in a smaller box, x500 only) in CTest, the full configuration as [slow];
+//     lamb_dem_voronoi.toml in a smaller box, x500 only) in CTest, the full configuration as [slow]; each also
+//     with the seed perturbation 0.10 instead of 0.25 (the 10 % target is met there);
 //   * lattice at 2.5 m as [slow], to show that the lattice error converges.
 // The issue's targets (5 % lattice, 10 % Voronoi, at x500 and x1000) are asserted where they are met; where the
 // default resolution misses them (issue 3 stays open for it), the test prints the target as MISSED and
@@ -99,22 +100,49 @@ TEST_CASE("DEM lattice at 2.5 m against Lamb's analytic solution", "[integration
 
 TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 (CI-sized box)", "[integration][dem][lamb]") {
   auto misfits = lamb_misfits(load("lamb_dem_voronoi_small.toml"), "Voronoi 5 m (small box)");
-  // The issue's 10 % target is not met at 5 m: the Rayleigh wave of the random packing is slightly fast and
-  // 5–7 % weak, and the waveform misfit after the best time shift and scale is still ~10 % (docs/DEM.md); the
-  // misfit depends on the realisation (14 % and 22 % for ux at x500 in the full and in this box). Reported,
-  // with a regression bound at the measured value plus ~15 %.
+  // The issue's 10 % target is not met at 5 m with the perturbation 0.25: after the periodic calibration and
+  // the balanced rotational inertia (docs/DEM.md) the misfit is 10.6 / 17.3 % (was 14.2 / 21.6 %), half of it
+  // a coda of waves scattered by the packing's disorder and the rest a realisation-dependent Rayleigh travel
+  // time (1.2 ms early for ux in this box). Reported, with a regression bound at the measured value + ~15 %.
   report_target(misfits["x500"].uz, 0.10, "uz");
   report_target(misfits["x500"].ux, 0.10, "ux");
-  CHECK(misfits["x500"].uz <= 0.25);
-  CHECK(misfits["x500"].ux <= 0.25);
+  CHECK(misfits["x500"].uz <= 0.125);
+  CHECK(misfits["x500"].ux <= 0.20);
+}
+
+TEST_CASE("DEM Voronoi packing with perturbation 0.10 against Lamb's analytic solution at x500 (CI-sized box)",
+          "[integration][dem][lamb]") {
+  // The same box and calibration procedure with seeds moved by up to 0.10 a: less disorder, less scattering.
+  // Measured 4.21 / 7.28 % (uz / ux): the 10 % target is met. (With the former bounded-sample calibration and
+  // cell inertia this packing missed Lamb by 24-48 %: a bulk 1 % too stiff in shear and a rotational branch
+  // at ~60 Hz, docs/DEM.md.)
+  auto config = load("lamb_dem_voronoi_small.toml");
+  config.packing.seeds.perturbation = 0.10;
+  auto misfits = lamb_misfits(config, "Voronoi 5 m, perturbation 0.10 (small box)");
+  CHECK(misfits["x500"].uz <= 0.10);
+  CHECK(misfits["x500"].ux <= 0.10);
 }
 
 TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 and x1000", "[integration][dem][lamb][slow]") {
+  // Measured 12.69 / 12.72 % at x500 and 11.28 / 12.82 % at x1000 (before the periodic calibration and the
+  // balanced rotational inertia: 11.5 / 14.5 % and 17.3 / 14.1 %): the 10 % target is MISSED (docs/DEM.md).
   auto misfits = lamb_misfits(load("lamb_dem_voronoi.toml"), "Voronoi 5 m");
   for (const char* name : {"x500", "x1000"}) {
     report_target(misfits[name].uz, 0.10, "uz");
     report_target(misfits[name].ux, 0.10, "ux");
-    CHECK(misfits[name].uz <= 0.20);
-    CHECK(misfits[name].ux <= 0.20);
+    CHECK(misfits[name].uz <= 0.15);
+    CHECK(misfits[name].ux <= 0.15);
+  }
+}
+
+TEST_CASE("DEM Voronoi packing with perturbation 0.10 against Lamb's analytic solution at x500 and x1000",
+          "[integration][dem][lamb][slow]") {
+  // Measured 2.79 / 3.93 % at x500 and 2.95 / 4.81 % at x1000: the 10 % target is met.
+  auto config = load("lamb_dem_voronoi.toml");
+  config.packing.seeds.perturbation = 0.10;
+  auto misfits = lamb_misfits(config, "Voronoi 5 m, perturbation 0.10");
+  for (const char* name : {"x500", "x1000"}) {
+    CHECK(misfits[name].uz <= 0.10);
+    CHECK(misfits[name].ux <= 0.10);
   }
 }

@@ -9,6 +9,8 @@
 //   perturbation = 0.25             # voronoi, perturbed lattice: displacement radius / a, [0, 0.5)
 //   min_distance = 0.85             # voronoi, Poisson disk: minimum distance / a, (0, 1]
 //   seed = 2026                     # voronoi: random seed (same seed, same packing)
+//   rotational_inertia = "balanced" # voronoi: "balanced" (I = m k_θθ/k_uu, default) or "cell" (the cell's
+//                                   # polar moment; rigid cells), see packing.hpp and docs/DEM.md
 //   [packing.region]                # a rectangle ...
 //   type = "rectangle"
 //   xmin = -820.0                   # m
@@ -22,6 +24,8 @@
 //   shear_ratio = 0.1               # given: α = ks / kn
 //   tolerance = 0.03                # relative tolerance on E and ν
 //   sample_size = 60.0              # side of the square calibration sample, in spacings (8..400)
+//   sample = "periodic"             # "periodic": a torus, the bulk moduli (default); "bounded": the kinematic
+//                                   # tests on a bounded square (biased low on μ by its boundary layer)
 //
 //   [breaking]                      # optional; without it links never break
 //   normal_strain = 1.0e-3          # critical tensile strain δn / l, > 0
@@ -39,6 +43,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/problem_config.hpp"
+#include "cosim/dem/calibration.hpp"
 #include "cosim/dem/geometry.hpp"
 #include "cosim/dem/link_operator.hpp"
 #include "cosim/dem/packing.hpp"
@@ -55,6 +60,7 @@ struct CalibrationConfig {
   double shear_ratio = 0.0;            ///< given: α = ks / kn
   double tolerance = 0.03;             ///< relative, on E and on ν
   double sample_size = 60.0;           ///< calibration sample side, in spacings
+  CalibrationSample sample = CalibrationSample::periodic;  ///< which sample is measured (calibration.hpp)
 };
 
 struct PackingConfig {
@@ -64,6 +70,7 @@ struct PackingConfig {
   std::optional<Vec2> origin;      ///< lattice: a particle position
   SeedParameters seeds;            ///< voronoi
   std::vector<Vec2> given_seeds;   ///< voronoi, seeding = "given": the particle centres, m
+  RotationalInertia rotational_inertia = RotationalInertia::balanced;  ///< voronoi
   CalibrationConfig calibration;   ///< voronoi
 };
 

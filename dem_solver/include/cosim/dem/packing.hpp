@@ -92,8 +92,44 @@ std::vector<Vec2> make_seeds(const ConvexRegion& region, const SeedParameters& p
 Packing make_voronoi_packing(const ConvexRegion& region, const std::vector<Vec2>& seeds, double spacing,
                              const Material& material, const VoronoiLinkParameters& links);
 
+/// A Voronoi packing on the torus [0, width) × [0, height): no boundary anywhere, the sample of the bulk that
+/// the calibration measures (docs/DEM.md, "Calibration"). A link joins particle `first` to the nearest
+/// periodic image of `second`: nx, nz, length and section are those of that image, so the link operator
+/// acting on periodic displacements is the periodic stiffness. on_boundary is 0 everywhere.
+struct PeriodicPacking {
+  Packing packing;
+  double width = 0.0, height = 0.0;  ///< the periods, m
+};
+
+/// Seeds of `parameters` on a torus of about `sample_size` × `sample_size` spacings, by the same processes as
+/// make_seeds without its boundary rows: the perturbed lattice on n_columns × n_rows sites (n_rows even, so
+/// that the triangular lattice itself is periodic; width n_columns·a, height n_rows·(√3/2)a), or Bridson's
+/// Poisson-disk process with periodic distances (a square of sample_size·a). Then the periodic Delaunay links
+/// (the triangulation of the 3 × 3 tiling) and the Voronoi cells (areas sum to width × height). Throws
+/// cosim::Error for overlapping seeds or a torus too small for its links (sample_size < 6).
+PeriodicPacking make_periodic_voronoi_packing(const SeedParameters& parameters, double sample_size,
+                                              const Material& material, const VoronoiLinkParameters& links);
+
 /// Sets kn = c_n·s/l and ks = α·kn on every link of a Voronoi packing (after calibration).
 void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links);
+
+/// The rotational inertia of the particles of a Voronoi packing (`[packing] rotational_inertia`).
+enum class RotationalInertia {
+  /// I_i = m_i · k_θθ,i / k_uu,i (default), with k_θθ,i = Σ ks h² and k_uu,i = ½ Σ (kn + ks) the rotational and
+  /// (mean) translational diagonal stiffnesses of particle i: its rotation alone oscillates at the frequency
+  /// of its translation alone. The rotations are micro-degrees of freedom of the model (the target continuum
+  /// has none); with the cell's polar moment the rotational (optical) branch sits at ≈ 130 Hz for α = 0.09 at
+  /// a = 5 m (∝ √α: ≈ 60 Hz for α = 0.017), close enough to the waves to slow shear and Rayleigh waves
+  /// (−0.8 % at 35 Hz, 10 particles per wavelength, docs/DEM.md). Balanced, it is 2–4× higher and does not
+  /// lower the stable time step.
+  balanced,
+  cell,  ///< ρ × the polar moment of the clipped Voronoi cell about the particle (rigid cells)
+};
+
+/// Sets the rotational inertia of a normal–shear packing by `rule`, from its current link stiffnesses (call
+/// after set_voronoi_link_stiffness). A particle without shear springs keeps its cell inertia (its rotation
+/// is then decoupled). `cell` recomputes nothing: it keeps the inertia the packing was built with.
+void set_rotational_inertia(Packing& packing, RotationalInertia rule);
 
 /// The energy-partition hook of the coupling (DESIGN §3): multiplies each particle's mass and inertia by
 /// weight(x_particle) and each link's stiffnesses by weight(x_link midpoint). weight must be > 0.
