@@ -54,15 +54,16 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][l
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured 3.95 / 4.32 % against the monolithic SEM and 3.63 / 4.02 % against Lamb: the targets are MISSED
-  // (8.02 / 8.35 and 7.62 / 7.98 % when the multiplier window was half a spacing and left gaps along Γ1).
-  // The Voronoi DEM alone misses Lamb by 14-22 % at x500 in this box (docs/DEM.md: a too-fast, too-small
-  // Rayleigh wave from the packing's near-surface properties); the wave that crosses the patch carries part of
-  // that error to x1000. Regression bounds ~15 % above the measured values.
-  CHECK(m.vs_mono_uz <= 0.046);
-  CHECK(m.vs_mono_ux <= 0.05);
-  CHECK(m.vs_exact_uz <= 0.042);
-  CHECK(m.vs_exact_ux <= 0.046);
+  // Seeds moved by up to 0.10 a (as configs/lamb_dem_voronoi.toml). Measured 8.84 / 8.68 % against the
+  // monolithic SEM and 8.54 / 8.38 % against Lamb: the targets are MISSED. The error is a delay: with the best
+  // time shift (+0.8 ms) it is 3.1 / 2.9 %, the lattice's level. The delay is made where the wave crosses the
+  // bands of a disordered patch and depends on the realisation (+0.5 to +1.3 ms over three seeds), not on the
+  // patch's length; the DEM interior carries the Rayleigh wave on time (docs/COUPLING.md). Regression bounds
+  // ~15 % above the measured values.
+  CHECK(m.vs_mono_uz <= 0.102);
+  CHECK(m.vs_mono_ux <= 0.10);
+  CHECK(m.vs_exact_uz <= 0.098);
+  CHECK(m.vs_exact_ux <= 0.096);
 }
 
 TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -93,12 +94,11 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coup
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Measured (27 s for `coupler run`): 9.91 / 10.92 % against the monolithic SEM and 9.55 / 10.58 % against
-  // Lamb (13.98 / 16.36 and 13.58 / 15.98 % with the half-spacing multiplier window): the targets are MISSED, as
-  // by the Voronoi DEM alone in its full box (docs/DEM.md: 11.5-17.3 %); the 400 m deep patch carries more of
-  // the packing's error than the CI-sized one. Regression bounds ~15 % above.
-  CHECK(m.vs_mono_uz <= 0.115);
-  CHECK(m.vs_mono_ux <= 0.125);
-  CHECK(m.vs_exact_uz <= 0.11);
-  CHECK(m.vs_exact_ux <= 0.12);
+  // Seeds moved by up to 0.10 a. Measured (30 s for `coupler run`): 10.51 / 10.39 % against the monolithic SEM
+  // and 10.14 / 10.02 % against Lamb: the targets are MISSED; with the best time shift (+1.0 ms) 1.3 / 1.0 %.
+  // (Perturbation 0.25: 14.2 / 14.6 %.) Regression bounds ~15 % above.
+  CHECK(m.vs_mono_uz <= 0.121);
+  CHECK(m.vs_mono_ux <= 0.12);
+  CHECK(m.vs_exact_uz <= 0.117);
+  CHECK(m.vs_exact_ux <= 0.115);
 }

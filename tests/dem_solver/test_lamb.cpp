@@ -1,11 +1,12 @@
 // Lamb's problem in DEM against the project's exact solution (common/lamb_analytic.hpp).
 //   * lattice, configs/lamb_dem.toml at its default resolution (5 m): CI-sized as it is (1.8e5 particles);
-//   * Voronoi, configs/lamb_dem_voronoi_small.toml (the default resolution and calibration of
-//     lamb_dem_voronoi.toml in a smaller box, x500 only) in CTest, the full configuration as [slow];
+//   * Voronoi, configs/lamb_dem_voronoi.toml (5 m, seed perturbation 0.10) in CTest; with the perturbation
+//     0.25 (more disorder: the 10 % target is missed there) in the CI-sized box of lamb_dem_voronoi_small.toml
+//     (x500 only) in CTest and in the full box as [slow];
 //   * lattice at 2.5 m as [slow], to show that the lattice error converges.
-// The issue's targets (5 % lattice, 10 % Voronoi, at x500 and x1000) are asserted where they are met (the
-// lattice); where the default resolution misses them (the Voronoi packing), the test prints the target as
-// MISSED and asserts a regression bound at the present accuracy; the numbers are in docs/DEM.md.
+// The issue's targets (5 % lattice, 10 % Voronoi, at x500 and x1000) are asserted where they are met; where
+// they are missed (the Voronoi packing with perturbation 0.25 at 5 m) the test prints the target as MISSED and
+// asserts a regression bound at the present accuracy; the numbers are in docs/DEM.md.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -105,24 +106,44 @@ TEST_CASE("DEM lattice at 2.5 m against Lamb's analytic solution", "[integration
   CHECK(misfits["x1000"].ux <= 0.05);
 }
 
-TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 (CI-sized box)", "[integration][dem][lamb]") {
-  auto misfits = lamb_misfits(load("lamb_dem_voronoi_small.toml"), "Voronoi 5 m (small box)");
-  // The issue's 10 % target is not met at 5 m: the Rayleigh wave of the random packing is slightly fast and
-  // 5–7 % weak, and the waveform misfit after the best time shift and scale is still ~10 % (docs/DEM.md); the
-  // misfit depends on the realisation (14 % and 22 % for ux at x500 in the full and in this box). Reported,
-  // with a regression bound at the measured value plus ~15 %.
+TEST_CASE("DEM Voronoi packing with perturbation 0.25 against Lamb's analytic solution at x500 (CI-sized box)",
+          "[integration][dem][lamb]") {
+  // More disorder, more scattering: 10.6 / 17.3 % (was 14.2 / 21.6 % with the former calibration and inertia),
+  // half of it a coda of waves scattered by the disorder, the rest a realisation-dependent Rayleigh travel
+  // time (1.2 ms early for ux in this box). The 10 % target is MISSED at 5 m with this disorder (the 2.5 m
+  // packing meets it, docs/DEM.md): reported, with a regression bound at the measured value + ~15 %.
+  auto config = load("lamb_dem_voronoi_small.toml");
+  config.packing.seeds.perturbation = 0.25;
+  auto misfits = lamb_misfits(config, "Voronoi 5 m, perturbation 0.25 (small box)");
   report_target(misfits["x500"].uz, 0.10, "uz");
   report_target(misfits["x500"].ux, 0.10, "ux");
-  CHECK(misfits["x500"].uz <= 0.25);
-  CHECK(misfits["x500"].ux <= 0.25);
+  CHECK(misfits["x500"].uz <= 0.125);
+  CHECK(misfits["x500"].ux <= 0.20);
 }
 
-TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 and x1000", "[integration][dem][lamb][slow]") {
-  auto misfits = lamb_misfits(load("lamb_dem_voronoi.toml"), "Voronoi 5 m");
+TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 and x1000", "[integration][dem][lamb]") {
+  // configs/lamb_dem_voronoi.toml: seeds moved by up to 0.10 a, periodic calibration, balanced rotational
+  // inertia (docs/DEM.md); 1.9e5 particles, ~25 s. Measured 2.79 / 3.92 % at x500 and 2.95 / 4.80 % at x1000
+  // (uz / ux): the issue's 10 % target is met. (With the former bounded-sample calibration and cell inertia
+  // this packing missed Lamb by 24-56 %: a bulk 1 % too stiff in shear and a rotational branch at ~60 Hz.)
+  auto misfits = lamb_misfits(load("lamb_dem_voronoi.toml"), "Voronoi 5 m, perturbation 0.10");
+  for (const char* name : {"x500", "x1000"}) {
+    CHECK(misfits[name].uz <= 0.10);
+    CHECK(misfits[name].ux <= 0.10);
+  }
+}
+
+TEST_CASE("DEM Voronoi packing with perturbation 0.25 against Lamb's analytic solution at x500 and x1000",
+          "[integration][dem][lamb][slow]") {
+  // Measured 12.69 / 12.72 % at x500 and 11.28 / 12.82 % at x1000 (before the periodic calibration and the
+  // balanced rotational inertia: 11.5 / 14.5 % and 17.3 / 14.1 %): the 10 % target is MISSED (docs/DEM.md).
+  auto config = load("lamb_dem_voronoi.toml");
+  config.packing.seeds.perturbation = 0.25;
+  auto misfits = lamb_misfits(config, "Voronoi 5 m, perturbation 0.25");
   for (const char* name : {"x500", "x1000"}) {
     report_target(misfits[name].uz, 0.10, "uz");
     report_target(misfits[name].ux, 0.10, "ux");
-    CHECK(misfits[name].uz <= 0.20);
-    CHECK(misfits[name].ux <= 0.20);
+    CHECK(misfits[name].uz <= 0.15);
+    CHECK(misfits[name].ux <= 0.15);
   }
 }
