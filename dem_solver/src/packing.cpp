@@ -6,6 +6,7 @@
 #include <numeric>
 #include <random>
 #include <sstream>
+#include <utility>
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
@@ -20,6 +21,36 @@ constexpr double kSqrt3 = 1.7320508075688772;
 /// Uniform double in [0, 1) from the standard-defined mt19937_64 sequence (std::uniform_real_distribution is
 /// implementation-defined: this keeps packings identical across standard libraries).
 double uniform(std::mt19937_64& generator) { return static_cast<double>(generator() >> 11) * 0x1.0p-53; }
+
+/// Bridson's dart throwing from the active seeds `active` of `seeds`: up to 30 candidates in the annulus
+/// [r, 2r) around a random active seed (area-uniform radius), `place(candidate)` maps a candidate to the plane
+/// (identity, or a wrap onto a torus), `accept(p)` decides, `insert(p)` adds an accepted seed to `seeds` and
+/// its background grid; a seed with no accepted candidate leaves the active set. The draws are in the same
+/// order for the bounded and the periodic samples.
+template <class Place, class Accept, class Insert>
+void throw_darts(const std::vector<Vec2>& seeds, std::vector<std::size_t> active, double r,
+                 std::mt19937_64& generator, Place place, Accept accept, Insert insert) {
+  constexpr int kAttempts = 30;
+  while (!active.empty()) {
+    const auto pick = static_cast<std::size_t>(uniform(generator) * static_cast<double>(active.size()));
+    const Vec2 centre = seeds[active[pick]];
+    bool placed = false;
+    for (int attempt = 0; attempt < kAttempts; ++attempt) {
+      const double radius = r * std::sqrt(1.0 + 3.0 * uniform(generator));
+      const double angle = 2.0 * M_PI * uniform(generator);
+      const Vec2 p = place(Vec2{centre.x + radius * std::cos(angle), centre.z + radius * std::sin(angle)});
+      if (!accept(p)) continue;
+      active.push_back(seeds.size());
+      insert(p);
+      placed = true;
+      break;
+    }
+    if (!placed) {
+      active[pick] = active.back();
+      active.pop_back();
+    }
+  }
+}
 
 /// Per-particle adjacency from a sorted link list.
 std::vector<std::vector<int>> adjacency(std::size_t n, const std::vector<std::array<int, 2>>& links) {
@@ -337,26 +368,9 @@ std::vector<Vec2> make_seeds(const ConvexRegion& region, const SeedParameters& p
     for (const Vec2& p : boundary) insert(p);
     std::vector<std::size_t> active(seeds.size());
     std::iota(active.begin(), active.end(), 0);
-    constexpr int kAttempts = 30;
-    while (!active.empty()) {
-      const auto pick = static_cast<std::size_t>(uniform(generator) * static_cast<double>(active.size()));
-      const Vec2 centre = seeds[active[pick]];
-      bool placed = false;
-      for (int attempt = 0; attempt < kAttempts; ++attempt) {
-        const double radius = r * std::sqrt(1.0 + 3.0 * uniform(generator));
-        const double angle = 2.0 * M_PI * uniform(generator);
-        const Vec2 p{centre.x + radius * std::cos(angle), centre.z + radius * std::sin(angle)};
-        if (region.signed_distance(p) < margin || !far_enough(p)) continue;
-        active.push_back(seeds.size());
-        insert(p);
-        placed = true;
-        break;
-      }
-      if (!placed) {
-        active[pick] = active.back();
-        active.pop_back();
-      }
-    }
+    throw_darts(
+        seeds, std::move(active), r, generator, [](Vec2 p) { return p; },
+        [&](Vec2 p) { return region.signed_distance(p) >= margin && far_enough(p); }, insert);
   }
   return seeds;
 }
@@ -463,27 +477,9 @@ std::vector<Vec2> make_periodic_seeds(const SeedParameters& parameters, double s
     seeds.push_back(p);
   };
   insert({uniform(generator) * width, uniform(generator) * height});
-  std::vector<std::size_t> active{0};
-  constexpr int kAttempts = 30;
-  while (!active.empty()) {
-    const auto pick = static_cast<std::size_t>(uniform(generator) * static_cast<double>(active.size()));
-    const Vec2 centre = seeds[active[pick]];
-    bool placed = false;
-    for (int attempt = 0; attempt < kAttempts; ++attempt) {
-      const double radius = r * std::sqrt(1.0 + 3.0 * uniform(generator));
-      const double angle = 2.0 * M_PI * uniform(generator);
-      const Vec2 p{wrap(centre.x + radius * std::cos(angle), width), wrap(centre.z + radius * std::sin(angle), height)};
-      if (!far_enough(p)) continue;
-      active.push_back(seeds.size());
-      insert(p);
-      placed = true;
-      break;
-    }
-    if (!placed) {
-      active[pick] = active.back();
-      active.pop_back();
-    }
-  }
+  throw_darts(
+      seeds, {0}, r, generator, [&](Vec2 p) { return Vec2{wrap(p.x, width), wrap(p.z, height)}; }, far_enough,
+      insert);
   return seeds;
 }
 
