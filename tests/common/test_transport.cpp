@@ -123,6 +123,25 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// Freezes the forked peer process `child` (SIGSTOP) and waits on `local` for a message from `peer` that is
+// never due, so that only the heartbeat can end the wait; then kills and reaps the child. Returns how long the
+// wait took (s) and the PeerLostError's message (empty if none was thrown).
+std::pair<double, std::string> time_frozen_peer(Endpoint& local, const std::string& peer, pid_t child) {
+  REQUIRE(::kill(child, SIGSTOP) == 0);
+  const auto start = std::chrono::steady_clock::now();
+  std::string lost;
+  try {
+    (void)local.receive_from(peer, 10s);
+  } catch (const PeerLostError& error) {
+    lost = error.what();
+  }
+  const double elapsed = seconds_since(start);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  return {elapsed, lost};
+}
+
 // Captures what this process writes to stderr (the endpoints' log lines) while it lives.
 class StderrCapture {
  public:
@@ -677,18 +696,7 @@ TEST_CASE("zeromq heartbeat detects a frozen participant process", "[integration
   }
   auto coupler = make_bound_endpoint(url, "coupler", test_options());
   (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
-  REQUIRE(::kill(child, SIGSTOP) == 0);
-  const auto start = std::chrono::steady_clock::now();
-  std::string lost;
-  try {
-    (void)coupler->receive_from("dem", 5s);
-  } catch (const PeerLostError& error) {
-    lost = error.what();
-  }
-  const double elapsed = seconds_since(start);
-  ::kill(child, SIGKILL);
-  int status = 0;
-  ::waitpid(child, &status, 0);
+  const auto [elapsed, lost] = time_frozen_peer(*coupler, "dem", child);
   std::printf("[zeromq ipc] frozen participant detected after %.3f s (heartbeat 200 ms, timeout 1000 ms): %s\n",
               elapsed, lost.c_str());
   CHECK_THAT(lost, Catch::Contains("lost its connection to 'dem'") && Catch::Contains("no heartbeat for 1000 ms"));
@@ -727,19 +735,7 @@ std::pair<double, std::string> frozen_participant(const std::string& url, const 
   ::close(address_pipe[1]);
   (void)accept_participants(*coupler, {{"dem", Role::point_owner}}, kHash, 5s);
   std::this_thread::sleep_for(50ms);  // the participant is inside its receive, its heartbeat running
-  REQUIRE(::kill(child, SIGSTOP) == 0);
-  const auto start = std::chrono::steady_clock::now();
-  std::string lost;
-  try {
-    (void)coupler->receive_from("dem", 10s);  // no message is due: only the heartbeat can tell
-  } catch (const PeerLostError& error) {
-    lost = error.what();
-  }
-  const double elapsed = seconds_since(start);
-  ::kill(child, SIGKILL);
-  int status = 0;
-  ::waitpid(child, &status, 0);
-  return {elapsed, lost};
+  return time_frozen_peer(*coupler, "dem", child);  // no message is due: only the heartbeat can tell
 }
 
 }  // namespace
@@ -809,18 +805,7 @@ TEST_CASE("heartbeats from the configuration: a frozen coupler is detected by a 
   char byte = 0;
   REQUIRE(::read(ready[0], &byte, 1) == 1);
   ::close(ready[0]);
-  REQUIRE(::kill(child, SIGSTOP) == 0);
-  const auto start = std::chrono::steady_clock::now();
-  std::string lost;
-  try {
-    (void)dem->receive_from("coupler", 10s);
-  } catch (const PeerLostError& error) {
-    lost = error.what();
-  }
-  const double elapsed = seconds_since(start);
-  ::kill(child, SIGKILL);
-  int status = 0;
-  ::waitpid(child, &status, 0);
+  const auto [elapsed, lost] = time_frozen_peer(*dem, "coupler", child);
   std::printf(
       "[zeromq ipc] frozen coupler detected by 'dem' after %.3f s (configured heartbeat %.2f s, timeout "
       "%.2f s): %s\n",

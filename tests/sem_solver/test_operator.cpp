@@ -68,6 +68,23 @@ std::vector<double> random_vector(std::size_t n, unsigned seed) {
   return v;
 }
 
+// ||K r|| / ||K u_random|| (scaled to the same norm) at worst over the three rigid-body modes r: the two
+// translations and the infinitesimal rotation (−z, x). `ku` = K `u`, u a random vector.
+double worst_rigid_body_response(const SpectralMesh& sm, const ElasticOperator& op, const std::vector<double>& u,
+                                 const std::vector<double>& ku) {
+  double worst = 0.0;
+  for (int mode = 0; mode < 3; ++mode) {
+    std::vector<double> r(op.n_dofs()), kr(op.n_dofs());
+    for (int g = 0; g < op.n_points(); ++g) {
+      r[2 * g] = mode == 0 ? 1.0 : (mode == 1 ? 0.0 : -sm.z()[g]);
+      r[2 * g + 1] = mode == 0 ? 0.0 : (mode == 1 ? 1.0 : sm.x()[g]);
+    }
+    op.apply_stiffness(r.data(), kr.data());
+    worst = std::max(worst, norm(kr) / (norm(ku) * norm(r) / norm(u)));
+  }
+  return worst;
+}
+
 // Heterogeneous material and weight used by several tests (smooth functions of position on [0, 3]²).
 cosim::Material varying_material(double x, double z) {
   return cosim::Material::from_young_poisson(2000.0 + 100.0 * x, 2.0e10 * (1.0 + 0.2 * std::sin(x + 2.0 * z)),
@@ -304,18 +321,8 @@ TEST_CASE("Stiffness is symmetric and annihilates rigid-body modes", "[unit]") {
     op.apply_stiffness(u.data(), ku.data());
     op.apply_stiffness(v.data(), kv.data());
     const double asym = std::abs(dot(v, ku) - dot(u, kv)) / (norm(v) * norm(ku));
-    // Rigid modes: translations and the infinitesimal rotation (−z, x). Scale: ||K r|| for a random r of the
-    // same norm.
-    double worst_rigid = 0.0;
-    for (int mode = 0; mode < 3; ++mode) {
-      std::vector<double> r(op.n_dofs()), kr(op.n_dofs());
-      for (int g = 0; g < op.n_points(); ++g) {
-        r[2 * g] = mode == 0 ? 1.0 : (mode == 1 ? 0.0 : -sm.z()[g]);
-        r[2 * g + 1] = mode == 0 ? 0.0 : (mode == 1 ? 1.0 : sm.x()[g]);
-      }
-      op.apply_stiffness(r.data(), kr.data());
-      worst_rigid = std::max(worst_rigid, norm(kr) / (norm(ku) * norm(r) / norm(u)));
-    }
+    // Rigid modes: translations and the infinitesimal rotation. Scale: ||K r|| for a random r of the same norm.
+    const double worst_rigid = worst_rigid_body_response(sm, op, u, ku);
     std::printf("N=%d: |v.Ku - u.Kv|/(|v||Ku|) = %.2e; rigid-body ||Kr||/||K rand|| = %.2e\n", n, asym, worst_rigid);
     // Round-off of sums of O(n_dofs) terms: ~1e-16 × sqrt(n); 1e-13 required.
     CHECK(asym < 1e-13);
@@ -606,16 +613,7 @@ TEST_CASE("A constant-alpha band on element edges: each element integrates its o
         const double err_point = (kuu - ref_point).norm() / ref_point.norm();
         const double asym = std::abs(dot(v, ku) - dot(u, kv)) / (norm(v) * norm(ku));
         // Rigid-body modes: each element's α_e B_eᵀ D B_e annihilates them on its own.
-        double worst_rigid = 0.0;
-        for (int mode = 0; mode < 3; ++mode) {
-          std::vector<double> r(op.n_dofs()), kr(op.n_dofs());
-          for (int g = 0; g < op.n_points(); ++g) {
-            r[2 * g] = mode == 0 ? 1.0 : (mode == 1 ? 0.0 : -sm.z()[g]);
-            r[2 * g + 1] = mode == 0 ? 0.0 : (mode == 1 ? 1.0 : sm.x()[g]);
-          }
-          op.apply_stiffness(r.data(), kr.data());
-          worst_rigid = std::max(worst_rigid, norm(kr) / (norm(ku) * norm(r) / norm(u)));
-        }
+        const double worst_rigid = worst_rigid_body_response(sm, op, u, ku);
         // Mass: element-wise assembly of α_e ρ J w, and the exact integral of α.
         std::vector<double> m_elem(op.n_points(), 0.0), m_point(op.n_points(), 0.0);
         const int npe = sm.points_per_element();
