@@ -27,9 +27,12 @@ Packing build_packing(const DemConfig& config, PackingReport* report) {
       const Vec2 origin = pc.origin.value_or(Vec2{box[0], box[3]});
       packing = make_triangular_lattice(region, pc.spacing, origin, config.material);
       const std::size_t n_surface = apply_surface_mass_correction(packing, region, pc.surface_mass_correction);
-      if (pc.surface_mass_correction > 0.0) {
+      if (pc.surface_mass_correction > 0.0 && n_surface > 0) {
         logger.info("free-surface row: " + std::to_string(n_surface) + " particles on the region's top edge, masses x " +
                     format_number(1.0 + pc.surface_mass_correction) + " (surface_mass_correction, docs/DEM.md)");
+      } else if (pc.surface_mass_correction > 0.0) {
+        logger.warning("surface_mass_correction not applied: no row of particles lies on a horizontal top edge of the "
+                       "region (its top is a vertex, or packing.origin puts no row at z_max)");
       }
     } else {
       const CalibrationConfig& cc = pc.calibration;

@@ -163,7 +163,7 @@ TEST_CASE("dem_solver: unknown key and receiver outside the packing", "[integrat
   CHECK(contains(far.output, "receiver 'far' at (x, z) = (500, 0) m is outside the packing"));
 }
 
-TEST_CASE("dem_solver: a surface mass correction out of range or on a Voronoi packing", "[integration][dem][bad_input]") {
+TEST_CASE("dem_solver: a surface mass correction out of range, on a Voronoi packing, or with no surface row", "[integration][dem][bad_input]") {
   std::string lattice = kLattice;
   lattice.insert(lattice.find("[packing.region]"), "surface_mass_correction = -0.01\n");
   const ExecResult negative = run_dem_solver(kMaterial + lattice + kTime + "dt = \"auto\"\n", "surface_negative");
@@ -177,6 +177,27 @@ TEST_CASE("dem_solver: a surface mass correction out of range or on a Voronoi pa
   CHECK(wrong_type.exit_code == 1);
   CHECK(contains(wrong_type.output, "surface_mass_correction"));
   CHECK(contains(wrong_type.output, "applies to type = \"triangular_lattice\" only"));
+  // A region whose top is a vertex has no free-surface row: the run goes on, and says the correction is not applied.
+  const std::string peaked = R"(
+[packing]
+type = "triangular_lattice"
+spacing = 5.0
+origin = [50.0, 0.0]
+[packing.region]
+type = "polygon"
+[[packing.region.vertices]]
+x = 0.0
+z = -50.0
+[[packing.region.vertices]]
+x = 100.0
+z = -50.0
+[[packing.region.vertices]]
+x = 50.0
+z = 0.0
+)";
+  const ExecResult vertex_top = run_dem_solver(kMaterial + peaked + kTime + "dt = \"auto\"\n", "surface_vertex_top");
+  CHECK(vertex_top.exit_code == 0);
+  CHECK(contains(vertex_top.output, "surface_mass_correction not applied: no row of particles lies on a horizontal top edge"));
 }
 
 TEST_CASE("dem_solver --help documents every option", "[integration][dem][bad_input]") {
