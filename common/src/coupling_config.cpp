@@ -86,6 +86,8 @@ PartitionOfUnity parse_overlap(ConfigTable table) {
     pu.minimum = table.number_or("minimum", 0.05, Range::open(0.0, 0.5));
   }
   pu.top_on_free_surface = table.boolean_or("top_on_free_surface", true);
+  const std::string multipliers = table.choice_or("multipliers", "edges", {"edges", "band"});
+  pu.multipliers = multipliers == "band" ? MultiplierPlacement::band : MultiplierPlacement::edges;
   try {
     pu.validate();
   } catch (const Error& error) {

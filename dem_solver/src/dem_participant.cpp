@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "cosim/common/config.hpp"
+#include "cosim/common/error.hpp"
 #include "cosim/common/coupling_config.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/transport.hpp"
@@ -15,30 +16,60 @@ namespace cosim::dem {
 DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap) : config_(config) {
   overlap.validate();
   Packing packing = build_packing(config);
+  // Tied over the band, the DEM there follows the SEM's smooth field (Cauchy–Born): its links take the law whose
+  // affine response is the continuum's (affine_link_parameters), before the energy weights. The lattice's central
+  // springs already are that law.
+  if (overlap.multipliers == MultiplierPlacement::band && packing.law == LinkLaw::normal_shear) {
+    VoronoiLinkParameters affine;
+    try {
+      affine = affine_link_parameters(config.material);
+    } catch (const Error& error) {
+      throw Error(config.source_file + ": [coupling.overlap] multipliers = \"band\" with a Voronoi packing: " +
+                  error.what() + "; use multipliers = \"edges\"");
+    }
+    std::size_t n_band_links = 0;
+    for (std::size_t l = 0; l < packing.n_links(); ++l) {
+      const auto i = static_cast<std::size_t>(packing.first[l]);
+      const auto j = static_cast<std::size_t>(packing.second[l]);
+      const double depth = overlap.depth_in_patch(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
+      if (depth > overlap.overlap_width) continue;
+      packing.normal_stiffness[l] = affine.normal_modulus * packing.section[l] / packing.length[l];
+      packing.shear_stiffness[l] = affine.shear_ratio * packing.normal_stiffness[l];
+      ++n_band_links;
+    }
+    Logger("dem").info("tied band: " + std::to_string(n_band_links) + " links take the affine link law c_n = " +
+                       format_number(affine.normal_modulus / (4.0 * config.material.mu)) + " x 4 mu, ks/kn = " +
+                       format_number(affine.shear_ratio) + " (docs/COUPLING.md)");
+  }
   // α2 on every particle and link: 1 in the DEM-only region, the ramp's complement in the band.
   // A particle on Γ2 may compute a depth of −1e-13: it takes the band's edge value, never 0.
   const double edge_value = overlap.profile == WeightProfile::constant ? 1.0 - overlap.constant_value : overlap.minimum;
   apply_energy_weight(packing, [overlap, edge_value](double x, double z) {
     return overlap.depth_in_patch(x, z) < 0.0 ? edge_value : overlap.discrete_weight(x, z);
   });
-  // Multipliers: the particles within one spacing of Γ2 (the patch's edge facing the SEM) or of Γ1 (the hole's
-  // edge), on the band's side of each, so that every multiplier point lies inside both models. The issue's
-  // "within half a spacing of Γ" (a window a wide, centred on Γ) would put points of Γ1 inside the SEM's hole;
-  // a one-sided window must be a whole spacing wide, or a lattice row (0.866 a apart) can miss it — with a/2,
-  // lamb_coupled_small.toml had no multiplier on the bottom of Γ1 and missed monolithic by 12 % (docs/COUPLING.md).
+  // Multipliers. With `multipliers = "edges"`: the particles within one spacing of Γ2 (the patch's edge facing
+  // the SEM) or of Γ1 (the hole's edge), on the band's side of each, so that every multiplier point lies inside
+  // both models. The "within half a spacing of Γ" (a window a wide, centred on Γ) would put points of Γ1
+  // inside the SEM's hole; a one-sided window must be a whole spacing wide, or a lattice row (0.866 a apart) can
+  // miss it — with a/2, lamb_coupled_small.toml had no multiplier on the bottom of Γ1 and missed monolithic by
+  // 12 % (docs/COUPLING.md). With `multipliers = "band"`: every particle of the band, 0 ≤ d ≤ w.
   const double window = packing.spacing;
   const double tolerance = 1e-9 * packing.spacing;
+  const double w = overlap.overlap_width;
+  const bool whole_band = overlap.multipliers == MultiplierPlacement::band;
   for (std::size_t i = 0; i < packing.x.size(); ++i) {
     const double depth = overlap.depth_in_patch(packing.x[i], packing.z[i]);
+    const bool in_band = depth >= -tolerance && depth <= w + tolerance;
     // Half-open windows [0, a) and (w − a, w]: one particle per lattice row across a vertical edge, one row (two
     // when a row lies within 0.134 a of Γ) along a horizontal one.
     const bool near_gamma2 = depth >= -tolerance && depth < window - tolerance;
-    const bool near_gamma1 =
-        depth > overlap.overlap_width - window + tolerance && depth <= overlap.overlap_width + tolerance;
-    if (near_gamma2 || near_gamma1) interface_particles_.push_back(i);
+    const bool near_gamma1 = depth > w - window + tolerance && depth <= w + tolerance;
+    if (whole_band ? in_band : (near_gamma2 || near_gamma1)) interface_particles_.push_back(i);
   }
-  require(!interface_particles_.empty(), config.source_file + ": no DEM particle lies within one spacing of the "
-                                                              "overlap's edges; check [coupling.overlap] against the packing");
+  require(!interface_particles_.empty(),
+          config.source_file + (whole_band ? ": no DEM particle lies in the overlap band"
+                                           : ": no DEM particle lies within one spacing of the overlap's edges") +
+              "; check [coupling.overlap] against the packing");
   model_ = std::make_unique<DemModel>(std::move(packing), config.material, config.breaking, config.source,
                                       config.receivers, config.source_file);
   for (const Receiver& receiver : model_->receivers()) {

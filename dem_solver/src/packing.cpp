@@ -579,6 +579,16 @@ void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& l
   }
 }
 
+VoronoiLinkParameters affine_link_parameters(const Material& material) {
+  require(material.lambda <= material.mu * (1.0 + 1e-12),
+          "the affine link law needs lambda <= mu (Poisson's ratio <= 1/4 in plane strain): a spring network strained "
+          "affinely cannot have a larger Poisson's ratio (got nu = " + format_number(material.poisson_ratio) + ")");
+  VoronoiLinkParameters links;
+  links.normal_modulus = 2.0 * (material.lambda + material.mu);
+  links.shear_ratio = std::max(0.0, (material.mu - material.lambda) / (material.mu + material.lambda));
+  return links;
+}
+
 void set_rotational_inertia(Packing& packing, RotationalInertia rule) {
   if (rule == RotationalInertia::cell || packing.law != LinkLaw::normal_shear) return;
   const std::size_t n = packing.n_particles();

@@ -20,6 +20,9 @@ double patch_weight(const PartitionOfUnity& overlap, double x, double z, double 
 
 PatchInterface select_patch_interface(const SpectralMesh& mesh, const PartitionOfUnity& overlap, double tolerance,
                                       const std::string& source_file) {
+  require(overlap.multipliers == MultiplierPlacement::edges,
+          source_file + ": [coupling.overlap] multipliers = \"band\" is not available with a SEM as the point owner, "
+                        "which ties its GLL points on Γ1 and Γ2 only; use multipliers = \"edges\" (docs/COUPLING.md)");
   PatchInterface interface;
   const double w = overlap.overlap_width;
   // Γ1's sides: x = xmin + w, x = xmax − w, z = zmin + w (and z = zmax − w with a coupled top).

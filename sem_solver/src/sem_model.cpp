@@ -327,21 +327,39 @@ SparseTriplets SemModel::interface_operator() const {
   SparseTriplets h;
   h.n_rows = static_cast<std::int64_t>(n_interface_rows());
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
-  // Points sharing a GLL point couple: loop over pairs through a point → interface-rows map.
+  // H1 = C1 M1⁻¹ C1ᵀ, the same for both components (M1 is lumped): rows i and j couple through every GLL point
+  // g they share, by w_i(g) w_j(g) / m(g). Assembled row by row with a dense accumulator, so that each entry is
+  // sent once: points in the same element share all its GLL points, and with multipliers over the whole band
+  // (~18 points per element) the unassembled sum had tens of times more terms than H has entries.
   std::vector<std::vector<std::pair<std::size_t, double>>> rows_of_point(static_cast<std::size_t>(mesh_->n_points()));
   for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
     for (const auto& [point, w] : interface_weights_[i].weights) rows_of_point[static_cast<std::size_t>(point)].emplace_back(i, w);
   }
-  for (std::size_t g = 0; g < rows_of_point.size(); ++g) {
-    const auto& entries = rows_of_point[g];
-    for (const auto& [i, wi] : entries) {
-      for (const auto& [j, wj] : entries) {
-        const double value = wi * wj * inverse_mass[g];
-        for (int c = 0; c < 2; ++c) {
-          h.add(static_cast<std::int64_t>(2 * i + c), static_cast<std::int64_t>(2 * j + c), value);
+  std::vector<double> row_values(interface_weights_.size(), 0.0);
+  std::vector<char> touched(interface_weights_.size(), 0);
+  std::vector<std::size_t> columns;
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    for (const auto& [point, wi] : interface_weights_[i].weights) {
+      const auto g = static_cast<std::size_t>(point);
+      for (const auto& [j, wj] : rows_of_point[g]) {
+        if (touched[j] == 0) {
+          touched[j] = 1;
+          columns.push_back(j);
         }
+        row_values[j] += wi * wj * inverse_mass[g];
       }
     }
+    std::sort(columns.begin(), columns.end());
+    for (int c = 0; c < 2; ++c) {
+      for (const std::size_t j : columns) {
+        h.add(static_cast<std::int64_t>(2 * i + c), static_cast<std::int64_t>(2 * j + c), row_values[j]);
+      }
+    }
+    for (const std::size_t j : columns) {
+      row_values[j] = 0.0;
+      touched[j] = 0;
+    }
+    columns.clear();
   }
   return h;
 }

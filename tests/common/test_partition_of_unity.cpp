@@ -2,7 +2,10 @@
 #include <catch2/catch.hpp>
 
 #include <cstdio>
+#include <string>
 
+#include "cosim/common/config.hpp"
+#include "cosim/common/coupling_config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/partition_of_unity.hpp"
 
@@ -56,4 +59,23 @@ TEST_CASE("partition of unity: bad geometry is refused", "[unit][coupling]") {
   pu.profile = cosim::WeightProfile::constant;
   pu.constant_value = 1.0;
   CHECK_THROWS_WITH(pu.validate(), Catch::Contains("must be in (0, 1)"));
+}
+
+TEST_CASE("partition of unity: [coupling.overlap] multipliers = \"edges\" | \"band\"", "[unit][coupling][config]") {
+  const std::string geometry = "[coupling.overlap]\nxmin = 0.0\nxmax = 100.0\nzmin = -100.0\nzmax = 0.0\nwidth = 20.0\n";
+  auto parse = [&](const std::string& extra) {
+    const auto document = cosim::ConfigDocument::parse_string(geometry + extra, "overlap.toml");
+    return cosim::parse_overlap(document->root().table("coupling").table("overlap"));
+  };
+  CHECK(parse("").multipliers == cosim::MultiplierPlacement::edges);  // the seed's and DESIGN's default
+  CHECK(parse("multipliers = \"edges\"\n").multipliers == cosim::MultiplierPlacement::edges);
+  CHECK(parse("multipliers = \"band\"\n").multipliers == cosim::MultiplierPlacement::band);
+  try {
+    (void)parse("multipliers = \"everywhere\"\n");
+    FAIL("an unknown placement was accepted");
+  } catch (const cosim::Error& error) {
+    std::printf("  message: %s\n", error.what());
+    CHECK_THAT(error.what(), Catch::Contains("overlap.toml:7") && Catch::Contains("multipliers") &&
+                                 Catch::Contains("band"));
+  }
 }

@@ -1,8 +1,9 @@
-// Lamb's problem coupled (configs/lamb_coupled_small.toml and _fine.toml): `coupler run` with sem_solver and dem_solver as
-// separate processes, against the monolithic SEM of the same mesh (configs/lamb_sem_small.toml) and the exact
-// solution. Asserted: the interface drift at round-off and the global energy balance; the issue's targets at
-// x1000 (2 % against monolithic, 3 % against Lamb) on the reference problem (5 m lattice) and with the 2.5 m
-// lattice in the CI box; the 5 m lattice in the CI box's shallow patch, a regression bound.
+// Lamb's problem coupled (configs/lamb_coupled.toml, _small.toml, _small_fine.toml, _small_seed.toml): `coupler
+// run` with sem_solver and dem_solver as separate processes, against the monolithic SEM of the same mesh
+// (configs/lamb_sem*.toml) and the exact solution. Asserted: the interface drift at round-off and the global
+// energy balance; the issue's targets at x1000 (2 % against monolithic, 3 % against Lamb) on the reference
+// problem and in the CI box with the 5 m and the 2.5 m lattice; the seed's scheme (constant α = ½, multipliers on
+// Γ only) in the CI box, a regression bound.
 // The running and scoring is tests/support/coupled_lamb.hpp.
 #include <catch2/catch.hpp>
 
@@ -30,14 +31,24 @@ cosim::testing::ReceiverMisfits run_coupled_lamb(const std::string& config_name)
 
 }  // namespace
 
-TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: drift, energy, misfits", "[integration][coupler][lamb]") {
+TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
   const auto m = run_coupled_lamb("lamb_coupled_small.toml");
-  // Measured 2.93 / 2.86 % against the monolithic SEM and 2.97 / 2.88 % against Lamb at x1000. This patch is
-  // shallow (200 m, its DEM-only part 140 m: about one Rayleigh wavelength at fc), so the wave's path runs
-  // near the 5 m lattice's bottom rows and Γ1's horizontal edge, whose multipliers sit 2.9 m inside the band
-  // (the reference patch, 400 m deep, meets the targets below; the 2.5 m lattice here too). Regression bounds
-  // ~15 % above the measured values (before the one-spacing multiplier window the bottom of Γ1 had no
-  // multiplier at all: 11.9 / 12.7 %).
+  // The ramp, multipliers over the band: measured 0.26 / 0.30 % against the monolithic SEM and 0.61 / 0.60 %
+  // against Lamb (with the seed's scheme, the test below: 2.93 / 2.86 and 2.97 / 2.88 %).
+  CHECK(m.vs_mono_uz <= 0.02);
+  CHECK(m.vs_mono_ux <= 0.02);
+  CHECK(m.vs_exact_uz <= 0.03);
+  CHECK(m.vs_exact_ux <= 0.03);
+}
+
+TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice, the seed's scheme (constant 1/2, multipliers on Gamma)",
+          "[integration][coupler][lamb]") {
+  const auto m = run_coupled_lamb("lamb_coupled_small_seed.toml");
+  // Measured 2.93 / 2.86 % against the monolithic SEM and 2.97 / 2.88 % against Lamb at x1000: the 2 % target
+  // is missed. This patch is shallow (200 m, its DEM-only part 140 m: about one Rayleigh wavelength at fc), so
+  // the wave runs along Γ1's horizontal edge, whose multipliers sit 2.9 m inside the band, and the band's halves,
+  // tied on Γ only, ring. Regression bounds ~15 % above the measured values (before the one-spacing multiplier
+  // window the bottom of Γ1 had no multiplier at all: 11.9 / 12.7 %).
   CHECK(m.vs_mono_uz <= 0.034);
   CHECK(m.vs_mono_ux <= 0.034);
   CHECK(m.vs_exact_uz <= 0.034);
@@ -46,8 +57,8 @@ TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: drift, energy, misfits", "[integra
 
 TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
   const auto m = run_coupled_lamb("lamb_coupled_small_fine.toml");
-  // Measured 0.28 / 0.37 % against the monolithic SEM and 0.52 / 0.58 % against Lamb (with the lattice's
-  // free-surface mass correction; 0.89 / 0.98 and 1.33 / 1.39 % without it).
+  // Measured 0.44 / 0.44 % against the monolithic SEM and 0.27 / 0.21 % against Lamb (the seed's scheme:
+  // 0.28 / 0.37 and 0.52 / 0.58 %; both with the lattice's free-surface mass correction).
   CHECK(m.vs_mono_uz <= 0.02);
   CHECK(m.vs_mono_ux <= 0.02);
   CHECK(m.vs_exact_uz <= 0.03);
@@ -57,7 +68,8 @@ TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at 
 TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (verifications 1 3 4)",
           "[integration][coupler][lamb]") {
   // configs/lamb_coupled.toml at its default resolution (SEM 20 m / N = 4 in the 4 km box, 5 m lattice patch
-  // [300, 900] x [-400, 0], band 60 m, alpha = 1/2) against configs/lamb_sem.toml and Lamb: ~25 s + 16 s here.
+  // [300, 900] x [-400, 0], band 60 m, the ramp, multipliers over the band) against configs/lamb_sem.toml and
+  // Lamb: ~35 s + 16 s here.
   const auto score = cosim::testing::run_coupled_lamb("lamb_coupled.toml", "lamb_sem.toml",
                                                       {{"sem", "x250"}, {"dem", "x500"}, {"sem", "x1000"},
                                                        {"sem", "x1500"}});
@@ -77,9 +89,10 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   }
   const auto& x1000 = score.at("x1000");
   const auto& x1500 = score.at("x1500");
-  // The issue's targets, met: measured 0.73 / 0.94 % against the monolithic SEM at x1000, 0.57 / 0.60 % at
-  // x1500, 1.15 / 1.24 % against Lamb at x1000. (Before the lattice's free-surface mass correction, docs/DEM.md,
-  // its Rayleigh wave arrived ~0.3 ms early over the 600 m patch: 3.37 / 3.33, 3.36 / 3.34 and 3.81 / 3.76 %.)
+  // The issue's targets, met: measured 0.32 / 0.38 % against the monolithic SEM at x1000, 0.29 / 0.33 % at
+  // x1500, 0.69 / 0.71 % against Lamb at x1000. (The seed's scheme, constant ½ and multipliers on Γ: 0.73 / 0.94,
+  // 0.57 / 0.60 and 1.15 / 1.24 %; before the lattice's free-surface mass correction, docs/DEM.md, 3.37 / 3.33,
+  // 3.36 / 3.34 and 3.81 / 3.76 %.)
   CHECK(x1000.vs_mono_uz <= 0.02);
   CHECK(x1000.vs_mono_ux <= 0.02);
   CHECK(x1500.vs_mono_uz <= 0.02);
@@ -87,6 +100,7 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   CHECK(x1000.vs_exact_uz <= 0.03);
   CHECK(x1000.vs_exact_ux <= 0.03);
   const auto& x250 = score.at("x250");
-  CHECK(x250.vs_mono_uz <= 0.021);  // the coupling zone's reflection, before the patch: 1.76 / 1.76 %
-  CHECK(x250.vs_mono_ux <= 0.021);
+  // The coupling zone's reflection, before the patch: 0.24 / 0.23 % (the seed's scheme 1.76 / 1.76 %).
+  CHECK(x250.vs_mono_uz <= 0.005);
+  CHECK(x250.vs_mono_ux <= 0.005);
 }

@@ -4,8 +4,7 @@
 // Γ1 ∪ Γ2 (configs/lamb_coupled_sem_sem*.toml). Each run is scored like the lattice runs
 // (tests/support/coupled_lamb.hpp): drift, energy balance, misfits against the monolithic SEM of the same mesh
 // and against Lamb. The issue's targets: drift ≤ 1e-10 max|u|, balance ≤ 1e-3, at x1000 ≤ 2 % against the
-// monolithic SEM and ≤ 3 % against Lamb. Where a target is not met the test says so and asserts a regression
-// bound ~15-20 % above the measured value instead (docs/COUPLING.md gives the numbers and the reasons).
+// monolithic SEM and ≤ 3 % against Lamb, asserted for both swaps (docs/COUPLING.md gives the numbers).
 #include <catch2/catch.hpp>
 
 #include "../support/coupled_lamb.hpp"
@@ -54,16 +53,15 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][l
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Seeds moved by up to 0.10 a (as configs/lamb_dem_voronoi.toml). Measured 8.84 / 8.68 % against the
-  // monolithic SEM and 8.54 / 8.38 % against Lamb: the targets are MISSED. The error is a delay: with the best
-  // time shift (+0.8 ms) it is 3.1 / 2.9 %, the lattice's level. The delay is made where the wave crosses the
-  // bands of a disordered patch and depends on the realisation (+0.5 to +1.3 ms over three seeds), not on the
-  // patch's length; the DEM interior carries the Rayleigh wave on time (docs/COUPLING.md). Regression bounds
-  // ~15 % above the measured values.
-  CHECK(m.vs_mono_uz <= 0.102);
-  CHECK(m.vs_mono_ux <= 0.10);
-  CHECK(m.vs_exact_uz <= 0.098);
-  CHECK(m.vs_exact_ux <= 0.096);
+  // Seeds moved by up to 0.10 a (as configs/lamb_dem_voronoi.toml); the ramp, multipliers over the band, where
+  // the DEM's links take the affine link law (affine_link_parameters). Measured 0.63 / 0.63 % against the
+  // monolithic SEM and 0.75 / 0.72 % against Lamb: the targets are met. (Other realisations, seeds 1 and 7:
+  // 1.36 and 1.69 %. With the calibrated, relaxed law in the tied band: 2.66 / 2.69 %, an early arrival of
+  // 0.25 ms; with the seed's scheme, constant ½ and multipliers on Γ: 8.84 / 8.68 %, a delay of 0.8 ms.)
+  CHECK(m.vs_mono_uz <= 0.02);
+  CHECK(m.vs_mono_ux <= 0.02);
+  CHECK(m.vs_exact_uz <= 0.03);
+  CHECK(m.vs_exact_ux <= 0.03);
 }
 
 TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -94,11 +92,15 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coup
   check_interface_and_energy(score);
   const auto& m = score.at("x1000");
   report_x1000(m);
-  // Seeds moved by up to 0.10 a. Measured (30 s for `coupler run`): 10.51 / 10.39 % against the monolithic SEM
-  // and 10.14 / 10.02 % against Lamb: the targets are MISSED; with the best time shift (+1.0 ms) 1.3 / 1.0 %.
-  // (Perturbation 0.25: 14.2 / 14.6 %.) Regression bounds ~15 % above.
-  CHECK(m.vs_mono_uz <= 0.121);
-  CHECK(m.vs_mono_ux <= 0.12);
-  CHECK(m.vs_exact_uz <= 0.117);
-  CHECK(m.vs_exact_ux <= 0.115);
+  // Seeds moved by up to 0.10 a; the ramp, multipliers over the band, the affine link law there. Measured (38 s
+  // for `coupler run`): x1000 0.48 / 0.50 % against the monolithic SEM and 0.59 / 0.64 % against Lamb, x1500
+  // 0.43 / 0.48 % against the monolithic SEM: the targets are met. (The relaxed law in the band: 2.66 / 2.88 %;
+  // the seed's scheme: 10.51 / 10.39 %.)
+  CHECK(m.vs_mono_uz <= 0.02);
+  CHECK(m.vs_mono_ux <= 0.02);
+  CHECK(m.vs_exact_uz <= 0.03);
+  CHECK(m.vs_exact_ux <= 0.03);
+  const auto& x1500 = score.at("x1500");
+  CHECK(x1500.vs_mono_uz <= 0.02);
+  CHECK(x1500.vs_mono_ux <= 0.02);
 }

@@ -1,6 +1,6 @@
 // Plane P and S waves crossing the DEM–SEM overlap (issue 4, verification item 5; DESIGN §6 item 6): how much
 // of a plane wave the coupling zone reflects, as a function of the wavelength in lattice spacings, the band
-// width and the α profile.
+// width, the α profile and where the multipliers sit (on Γ, or over the whole band).
 //
 // Set-up (x to the right, z up; all lengths in m):
 //   SEM box [0, L] x [−H, 0], 20 m elements of degree 4, Stacey on the left and right edges, free top and
@@ -58,6 +58,7 @@
 
 namespace {
 
+using cosim::MultiplierPlacement;
 using cosim::WeightProfile;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -74,7 +75,21 @@ constexpr double kSafetyFactor = 0.44;     // dt = 0.44 x the smallest stable st
 enum class WaveType { p, s };
 
 const char* name_of(WaveType wave) { return wave == WaveType::p ? "P" : "S"; }
-const char* name_of(WeightProfile profile) { return profile == WeightProfile::constant ? "constant 1/2" : "linear ramp"; }
+// The coupling scheme: the α profile and the multipliers' placement.
+struct Scheme {
+  WeightProfile profile = WeightProfile::constant;
+  MultiplierPlacement multipliers = MultiplierPlacement::edges;
+  bool operator<(const Scheme& other) const {
+    return std::tie(profile, multipliers) < std::tie(other.profile, other.multipliers);
+  }
+};
+// The seed's (constant ½, multipliers on Γ) and the Lamb configurations' (the ramp, multipliers over the band).
+constexpr Scheme kSeedScheme{WeightProfile::constant, MultiplierPlacement::edges};
+constexpr Scheme kBandScheme{WeightProfile::linear_ramp, MultiplierPlacement::band};
+std::string name_of(const Scheme& scheme) {
+  return std::string(scheme.profile == WeightProfile::constant ? "constant 1/2" : "linear ramp") +
+         (scheme.multipliers == MultiplierPlacement::band ? ", tied over the band" : ", tied on Γ");
+}
 
 const cosim::Material& material() {
   static const cosim::Material m = cosim::Material::from_young_poisson(kDensity, kYoungModulus, kPoissonRatio);
@@ -175,7 +190,7 @@ cosim::dem::DemConfig dem_config(const CrossingGeometry& g) {
   return cosim::dem::parse_dem_config(*cosim::ConfigDocument::parse_string(text, "plane_wave_dem.toml"));
 }
 
-cosim::PartitionOfUnity overlap(const CrossingGeometry& g, int band_elements, WeightProfile profile) {
+cosim::PartitionOfUnity overlap(const CrossingGeometry& g, int band_elements, const Scheme& scheme) {
   cosim::PartitionOfUnity pu;
   pu.xmin = g.patch_xmin;
   pu.xmax = g.patch_xmax;
@@ -183,7 +198,8 @@ cosim::PartitionOfUnity overlap(const CrossingGeometry& g, int band_elements, We
   pu.zmin = -g.mesh_height - 10.0 * kElementSize;  // below the box: bands on the left and right sides only
   pu.top_on_free_surface = true;
   pu.overlap_width = band_elements * kElementSize;
-  pu.profile = profile;
+  pu.profile = scheme.profile;
+  pu.multipliers = scheme.multipliers;
   pu.constant_value = 0.5;
   pu.minimum = 0.05;
   return pu;
@@ -282,11 +298,11 @@ struct CoupledRun {
 };
 
 // The coupler, the SEM and the DEM in three threads over the in-process transport (as test_coupling_loop.cpp).
-CoupledRun run_coupled(WaveType wave, const CrossingGeometry& g, int band_elements, WeightProfile profile) {
+CoupledRun run_coupled(WaveType wave, const CrossingGeometry& g, int band_elements, const Scheme& scheme) {
   static std::atomic<int> run_counter{0};
   const std::string url = "inproc-hub://plane-wave-" + std::to_string(run_counter++);
   const std::string hash = cosim::protocol::configuration_hash("test_plane_wave_crossing");
-  const cosim::PartitionOfUnity pu = overlap(g, band_elements, profile);
+  const cosim::PartitionOfUnity pu = overlap(g, band_elements, scheme);
   cosim::coupler::CouplerSettings settings;
   settings.point_owner = "dem";
   settings.point_receiver = "sem";
@@ -514,11 +530,11 @@ struct ReferenceRun {
 };
 
 // One coupled case; the reference is computed on the first call for its (wave, wavelength) and reused.
-CrossingResult run_case(WaveType wave, double particles_per_wavelength, int band_elements, WeightProfile profile,
+CrossingResult run_case(WaveType wave, double particles_per_wavelength, int band_elements, const Scheme& scheme,
                         ReferenceRun& reference) {
   const auto start = std::chrono::steady_clock::now();
   const CrossingGeometry g = make_geometry(wave, particles_per_wavelength);
-  CoupledRun coupled = run_coupled(wave, g, band_elements, profile);
+  CoupledRun coupled = run_coupled(wave, g, band_elements, scheme);
   if (reference.n_steps != coupled.n_steps || reference.time_step != coupled.time_step) {
     reference.traces = run_monolithic(wave, g, coupled.time_step, coupled.n_steps);
     reference.check = check_reference(wave, g, reference.traces, coupled.time_step);
@@ -530,14 +546,14 @@ CrossingResult run_case(WaveType wave, double particles_per_wavelength, int band
   return result;
 }
 
-void print_case(WaveType wave, double particles_per_wavelength, int band_elements, WeightProfile profile,
+void print_case(WaveType wave, double particles_per_wavelength, int band_elements, const Scheme& scheme,
                 const CrossingResult& r, const ReferenceRun& reference) {
   const CrossingGeometry g = make_geometry(wave, particles_per_wavelength);
   std::printf("%s wave, %g particles/λ (λ = %g m), band %d elements (%g m), α %s: reflected / incident energy "
               "%.3e (%.4f %%; spread over 3 receivers %.1e; last 10 %% of the run holds %.1e of it); incident %.4e "
-              "J/m^2; box %g x %g m, %zu particles (%zu on Γ), %lld steps of %.4g s, drift %.1e m; %.1f s\n",
+              "J/m^2; box %g x %g m, %zu particles (%zu tied), %lld steps of %.4g s, drift %.1e m; %.1f s\n",
               name_of(wave), particles_per_wavelength, g.wavelength, band_elements, band_elements * kElementSize,
-              name_of(profile), r.reflection, 100.0 * r.reflection, r.reflection_spread, r.reflected_energy_late,
+              name_of(scheme).c_str(), r.reflection, 100.0 * r.reflection, r.reflection_spread, r.reflected_energy_late,
               r.incident_energy, g.mesh_xmax, g.mesh_height, r.coupled.n_particles, r.coupled.n_interface_particles,
               static_cast<long long>(r.coupled.n_steps), r.coupled.time_step, r.coupled.max_drift, r.wall_seconds);
   std::printf("  monochromatic |R|^2:");
@@ -561,22 +577,26 @@ double monochromatic_at_peak(const CrossingResult& r, double particles_per_wavel
   return r.spectral_reflection[static_cast<std::size_t>(it - kSpectralParticlesPerWavelength.begin())];
 }
 
-TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles per wavelength (alpha = 1/2)",
+TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles per wavelength",
           "[integration][coupler]") {
-  // The default set-up of the coupled Lamb runs: constant α = ½, a band of three 20 m elements, lattice 5 m.
+  // A band of three 20 m elements, lattice 5 m, as in the coupled Lamb runs; the Lamb configurations' scheme
+  // (the ramp, multipliers over the band) and the seed's (constant α = ½, multipliers on Γ).
   const int band_elements = 3;
-  // The broadband ratio of the Ricker pulses (measured: P 4.09 / 0.60 %, S 0.33 / 0.08 % at 10 / 20 particles per
-  // dominant wavelength): 1 % is met but for P at 10, whose energy above the peak frequency (up to ~2.5 f0, i.e.
-  // 4-7 particles per wavelength) reflects much more (docs/COUPLING.md): a regression bound ~15 % above there.
-  const std::map<std::pair<WaveType, double>, double> broadband_bound = {{{WaveType::p, 10.0}, 0.047},
-                                                                         {{WaveType::p, 20.0}, 0.01},
-                                                                         {{WaveType::s, 10.0}, 0.01},
-                                                                         {{WaveType::s, 20.0}, 0.01}};
+  // The broadband ratio of the Ricker pulses. Seed scheme, measured P 4.09 / 0.60 %, S 0.33 / 0.08 % at 10 / 20
+  // particles per dominant wavelength: 1 % is met but for P at 10, whose energy above the peak frequency (up to
+  // ~2.5 f0, i.e. 4-7 particles per wavelength) reflects much more (docs/COUPLING.md): a regression bound ~15 %
+  // above there. Band scheme, measured P 0.046 / 0.003 %, S 0.016 / 0.0007 %: the target.
+  const std::map<std::tuple<Scheme, WaveType, double>, double> broadband_bound = {
+      {{kSeedScheme, WaveType::p, 10.0}, 0.047}, {{kSeedScheme, WaveType::p, 20.0}, 0.01},
+      {{kSeedScheme, WaveType::s, 10.0}, 0.01},  {{kSeedScheme, WaveType::s, 20.0}, 0.01},
+      {{kBandScheme, WaveType::p, 10.0}, 0.01},  {{kBandScheme, WaveType::p, 20.0}, 0.01},
+      {{kBandScheme, WaveType::s, 10.0}, 0.01},  {{kBandScheme, WaveType::s, 20.0}, 0.01}};
+  for (const Scheme& scheme : {kBandScheme, kSeedScheme}) {
   for (const WaveType wave : {WaveType::p, WaveType::s}) {
     for (const double particles_per_wavelength : {10.0, 20.0}) {
       ReferenceRun reference;
-      const CrossingResult r = run_case(wave, particles_per_wavelength, band_elements, WeightProfile::constant, reference);
-      print_case(wave, particles_per_wavelength, band_elements, WeightProfile::constant, r, reference);
+      const CrossingResult r = run_case(wave, particles_per_wavelength, band_elements, scheme, reference);
+      print_case(wave, particles_per_wavelength, band_elements, scheme, r, reference);
       const double monochromatic = monochromatic_at_peak(r, particles_per_wavelength);
       // The worst monochromatic |R|² at ≥ 10 particles per wavelength among those the pulse carries.
       double worst_monochromatic = 0.0, worst_at = 0.0;
@@ -590,7 +610,7 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
                   "(1 %%: %s; regression bound %.2f %%)\n",
                   particles_per_wavelength, 100.0 * monochromatic, monochromatic <= 0.01 ? "met" : "MISSED",
                   100.0 * r.reflection, r.reflection <= 0.01 ? "met" : "MISSED",
-                  100.0 * broadband_bound.at({wave, particles_per_wavelength}));
+                  100.0 * broadband_bound.at({scheme, wave, particles_per_wavelength}));
       std::printf("  asserted: worst monochromatic |R|^2 at >= 10 particles/λ = %.3f %% at %g (1 %%: %s)\n",
                   100.0 * worst_monochromatic, worst_at, worst_monochromatic <= 0.01 ? "met" : "MISSED");
       // The reference is a plane wave at the receivers. Its speed: the centroid of v² moves at the group
@@ -605,9 +625,12 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
       // in both runs and cancels in the difference. At 20: 1.9e-7.
       CHECK(reference.check.late_energy_ratio < (particles_per_wavelength >= 20.0 ? 1e-6 : 2e-3));
       CHECK(reference.check.planarity_spread < 1e-3);
-      // The reflected wave is plane (the same ratio at three depths λ/2 apart) and has passed by the end.
+      // The reflected wave is plane (the same ratio at three depths λ/2 apart) and has passed by the end: the
+      // last tenth of the run holds < 5 % of it, or < 1e-4 of the incident energy (the band scheme at 10
+      // particles/λ: 18-26 % of a reflection of 0.02-0.05 %, i.e. 4-8e-5; whatever has not yet arrived cannot
+      // bring such a reflection near the 1 % target).
       CHECK(r.reflection_spread < 0.1 * r.reflection);
-      CHECK(r.reflected_energy_late < 0.05);
+      CHECK((r.reflected_energy_late < 0.05 || r.reflected_energy_late * r.reflection < 1e-4));
       CHECK(r.coupled.max_drift < 1e-12 * kAmplitude);
       // Issue 4, verification item 5, at the pulse's peak wavelength.
       CHECK(monochromatic <= 0.01);
@@ -615,8 +638,9 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
       // P 0.65 % (at 14, from 10) and 0.61 % (at 10, from 20), S 0.20 / 0.19 %: the target holds for both. (With the per-point weight P reached 1.25-1.37 % at 14, where
       // the reflections of Γ2 and Γ1 added up, and had a regression bound of 1.5 %.)
       CHECK(worst_monochromatic <= 0.01);
-      CHECK(r.reflection <= broadband_bound.at({wave, particles_per_wavelength}));
+      CHECK(r.reflection <= broadband_bound.at({scheme, wave, particles_per_wavelength}));
     }
+  }
   }
 }
 
@@ -626,19 +650,19 @@ TEST_CASE("plane waves crossing the overlap: the reflection table of docs/COUPLI
     double broadband = 0.0, monochromatic = 0.0;
   };
   const std::vector<double> wavelengths = {10.0, 20.0, 40.0};
-  std::map<std::tuple<WaveType, WeightProfile, int>, std::vector<Cell>> table;
+  std::map<std::tuple<WaveType, Scheme, int>, std::vector<Cell>> table;
   for (const WaveType wave : {WaveType::p, WaveType::s}) {
     for (const double particles_per_wavelength : wavelengths) {
       ReferenceRun reference;
-      for (const WeightProfile profile : {WeightProfile::constant, WeightProfile::linear_ramp}) {
+      for (const Scheme& scheme : {kSeedScheme, Scheme{WeightProfile::linear_ramp, MultiplierPlacement::edges}, kBandScheme}) {
         for (int band_elements = 1; band_elements <= kMaxBandElements; ++band_elements) {
-          const CrossingResult r = run_case(wave, particles_per_wavelength, band_elements, profile, reference);
-          print_case(wave, particles_per_wavelength, band_elements, profile, r, reference);
+          const CrossingResult r = run_case(wave, particles_per_wavelength, band_elements, scheme, reference);
+          print_case(wave, particles_per_wavelength, band_elements, scheme, r, reference);
           std::fflush(stdout);
           CHECK(std::abs(reference.check.speed_error) < 3e-3);
           CHECK(reference.check.late_energy_ratio < 2e-3);
           CHECK(r.coupled.max_drift < 1e-12 * kAmplitude);
-          table[{wave, profile, band_elements}].push_back({r.reflection, monochromatic_at_peak(r, particles_per_wavelength)});
+          table[{wave, scheme, band_elements}].push_back({r.reflection, monochromatic_at_peak(r, particles_per_wavelength)});
         }
       }
     }
@@ -646,11 +670,11 @@ TEST_CASE("plane waves crossing the overlap: the reflection table of docs/COUPLI
   std::printf("\nReflected / incident energy, %% (lattice a = %g m, SEM h = %g m, degree 4). Ricker: the broadband "
               "ratio of a Ricker pulse peaking at n particles per wavelength; |R|^2: its monochromatic value at n.\n\n",
               kLatticeSpacing, kElementSize);
-  std::printf("| wave | α profile | band | Ricker n = 10 | 20 | 40 | \\|R\\|² n = 10 | 20 | 40 |\n");
+  std::printf("| wave | α profile, multipliers | band | Ricker n = 10 | 20 | 40 | \\|R\\|² n = 10 | 20 | 40 |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [key, cells] : table) {
-    const auto& [wave, profile, band_elements] = key;
-    std::printf("| %s | %s | %d el. (%g m) |", name_of(wave), name_of(profile), band_elements,
+    const auto& [wave, scheme, band_elements] = key;
+    std::printf("| %s | %s | %d el. (%g m) |", name_of(wave), name_of(scheme).c_str(), band_elements,
                 band_elements * kElementSize);
     for (const Cell& c : cells) std::printf(" %.2f |", 100.0 * c.broadband);
     for (const Cell& c : cells) std::printf(" %.2f |", 100.0 * c.monochromatic);

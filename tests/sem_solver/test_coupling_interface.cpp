@@ -95,6 +95,7 @@ TEST_CASE("SEM interface operator H1 = C1 M1^-1 C1^T and the multiplier correcti
   }
   std::printf("H1: %zu rows, %zu stored entries, max |H - H^T| / max |H| = %.3e\n", n, dense.size(), asymmetry / largest);
   CHECK(asymmetry == 0.0);  // built symmetric entry by entry
+  CHECK(dense.size() == h.size());  // assembled: each entry sent once (points in one element share its GLL points)
   for (std::size_t r = 0; r < n; ++r) CHECK(dense[{static_cast<std::int64_t>(r), static_cast<std::int64_t>(r)}] > 0.0);
 
   // Step once with the source, then apply random multipliers: the corrected interface acceleration must be

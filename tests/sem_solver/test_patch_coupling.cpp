@@ -133,6 +133,20 @@ TEST_CASE("SEM point owner: the multipliers sit exactly on the GLL points of Gam
   }
 }
 
+TEST_CASE("SEM point owner: multipliers over the band are refused with the fix", "[unit][sem][coupling][config]") {
+  const auto config = patch_config();
+  const cosim::sem::SemModel model(config, owner_options());
+  auto pu = overlap();
+  pu.multipliers = cosim::MultiplierPlacement::band;
+  try {
+    (void)cosim::sem::select_patch_interface(model.mesh(), pu, 1e-7, "patch.toml");
+    FAIL("a SEM point owner accepted multipliers = \"band\"");
+  } catch (const cosim::Error& error) {
+    std::printf("  message: %s\n", error.what());
+    CHECK_THAT(error.what(), Catch::Contains("patch.toml") && Catch::Contains("multipliers = \"edges\""));
+  }
+}
+
 TEST_CASE("SEM point owner: alpha2-weighted masses, H2 = diag(1/m), C2 = -selection", "[unit][sem][coupling]") {
   const auto config = patch_config();
   cosim::sem::SemModel model(config, owner_options());  // what SemParticipant holds, driven directly here

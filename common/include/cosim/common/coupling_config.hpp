@@ -29,9 +29,11 @@
 //   [coupling.overlap]        # the DEM patch and its bridging band (cosim::PartitionOfUnity)
 //   xmin = 300.0  xmax = 900.0  zmin = -400.0  zmax = 0.0   # m
 //   width = 60.0              # m
-//   profile = "constant"      # or "linear_ramp" (see docs/COUPLING.md: the ramp reflects)
-//   value = 0.5               # α1 in the band; for the ramp: minimum = 0.05 (α_min)
+//   profile = "linear_ramp"   # (default) or "constant"
+//   minimum = 0.05            # α_min of the ramp; for "constant": value = 0.5 (α1 in the band)
 //   top_on_free_surface = true
+//   multipliers = "edges"     # (default) on Γ1 and Γ2 only, or "band": at every point of the band (with the
+//                             # ramp, what configs/lamb_coupled*.toml use; docs/COUPLING.md)
 //
 //   [coupling.participants]   # name = command line; {bin} (the coupler's own directory), {config}, {url},
 //                             # {output} and {name} are substituted

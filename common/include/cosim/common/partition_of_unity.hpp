@@ -10,12 +10,22 @@
 //   in the band, d ≤ w:  constant:  α1 = value;   linear ramp:  α1 = (1 − α_min) − (1 − 2 α_min) d / w
 //   deeper (d > w):      α1 = 0                   (DEM only: the SEM's hole)
 // Both weights stay ≥ α_min > 0 in the band (DESIGN: α1, α2 > 0 on Ω_c).
+//
+// Where the Lagrange multipliers sit (the point owner's points, `multipliers` below): on Γ = Γ1 ∪ Γ2 only, as in
+// the seed (§3.2) and DESIGN §3, or at every point of the band, as in the bridging-domain method (Xiao and
+// Belytschko, Comput. Methods Appl. Mech. Engrg. 193, 2004). docs/COUPLING.md compares the two.
 
 #include <string>
 
 namespace cosim {
 
 enum class WeightProfile { constant, linear_ramp };
+
+/// Which of the point owner's points carry multipliers.
+enum class MultiplierPlacement {
+  edges,  ///< the points on Γ1 and Γ2 (the seed's and DESIGN's choice)
+  band    ///< every point of the band, 0 ≤ d ≤ w: the models are tied over the whole overlap
+};
 
 struct PartitionOfUnity {
   double xmin = 0.0, xmax = 0.0, zmin = 0.0, zmax = 0.0;  ///< the DEM patch P, m
@@ -24,6 +34,7 @@ struct PartitionOfUnity {
   WeightProfile profile = WeightProfile::linear_ramp;
   double constant_value = 0.5;  ///< α1 in the band for the constant profile, in (0, 1)
   double minimum = 0.05;        ///< α_min for the ramp, in (0, 0.5)
+  MultiplierPlacement multipliers = MultiplierPlacement::edges;
 
   /// Distance (m) from (x, z) inside P to Γ2, inwards; negative outside P.
   [[nodiscard]] double depth_in_patch(double x, double z) const;

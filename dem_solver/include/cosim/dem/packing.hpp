@@ -128,6 +128,16 @@ PeriodicPacking make_periodic_voronoi_packing(const SeedParameters& parameters, 
 /// Sets kn = c_n·s/l and ks = α·kn on every link of a Voronoi packing (after calibration).
 void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links);
 
+/// The link law whose *affine* (Cauchy–Born) response is the target continuum's, for any packing with an
+/// isotropic distribution of link directions: with kn = c·s/l and ks = α·kn, a uniform strain ε stores
+/// W = (c/8)(1 − α)(tr ε)² + (c/4)(1 + α) ε:ε per unit area (Σ s·l = 2 × area, ⟨n⊗n⊗n⊗n⟩ isotropic), so
+/// λ = c(1 − α)/4 and μ = c(1 + α)/4 give c = 2(λ + μ), α = (μ − λ)/(μ + λ). For ν = 1/4 (λ = μ) this is the
+/// lattice's central spring c = 4μ, α = 0. Where the DEM is tied at every particle to the SEM's smooth field
+/// (`multipliers = "band"`), it deforms affinely and needs this law, not the relaxed calibration (which is
+/// ~1.6 % stiffer in shear when strained affinely; docs/COUPLING.md). Throws cosim::Error for λ > μ
+/// (ν > 1/4 in plane strain: α would be negative, the Cauchy limit of spring networks).
+[[nodiscard]] VoronoiLinkParameters affine_link_parameters(const Material& material);
+
 /// The rotational inertia of the particles of a Voronoi packing (`[packing] rotational_inertia`).
 enum class RotationalInertia {
   /// I_i = m_i · k_θθ,i / k_uu,i (default), with k_θθ,i = Σ ks h² and k_uu,i = ½ Σ (kn + ks) the rotational and

@@ -34,7 +34,7 @@ struct PatchInterface {
   std::size_t n_on_gamma2 = 0;
 };
 
-/// Throws cosim::Error naming `source_file` when a side of Γ1 (the left, right and bottom lines of the hole,
+/// Throws cosim::Error naming `source_file` for `multipliers = "band"` (not available here), and when a side of Γ1 (the left, right and bottom lines of the hole,
 /// and the top line when P's top is not on the free surface) passes through no GLL point of `mesh`.
 [[nodiscard]] PatchInterface select_patch_interface(const SpectralMesh& mesh, const PartitionOfUnity& overlap,
                                                     double tolerance, const std::string& source_file);
