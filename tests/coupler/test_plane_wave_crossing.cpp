@@ -676,8 +676,8 @@ TEST_CASE("plane waves crossing the overlap: the reflection table of docs/COUPLI
     const auto& [wave, scheme, band_elements] = key;
     std::printf("| %s | %s | %d el. (%g m) |", name_of(wave), name_of(scheme).c_str(), band_elements,
                 band_elements * kElementSize);
-    for (const Cell& c : cells) std::printf(" %.2f |", 100.0 * c.broadband);
-    for (const Cell& c : cells) std::printf(" %.2f |", 100.0 * c.monochromatic);
+    for (const Cell& c : cells) std::printf(" %.3g |", 100.0 * c.broadband);  // 3 digits: the band scheme's are ~1e-3 %
+    for (const Cell& c : cells) std::printf(" %.3g |", 100.0 * c.monochromatic);
     std::printf("\n");
   }
 }
