@@ -22,6 +22,7 @@ struct CondensedSystem::Cholmod {
   cholmod_dense* work_y = nullptr;
   cholmod_dense* work_e = nullptr;
   SparseMatrix full;  // the assembled H, both triangles, for residual checks
+  std::int64_t n_factor_rows = 0;  // n_rows, or n_rows / 2 when the two components share one block (below)
 
   Cholmod() {
     cholmod_l_start(&common);
@@ -79,6 +80,22 @@ void check_symmetric(const SparseMatrix& matrix, const std::string& participant,
   }
 }
 
+// True when H couples only like components (x with x, z with z: rows 2i and 2i + 1 are a point's two
+// components) and both components' blocks are the same matrix, bit for bit: H = Hs ⊗ I2. Both solvers' H_i
+// have that form (lumped masses, the same interpolation weights for u_x and u_z), so H Λ = S is two solves
+// with one factor of the half-size Hs: half the factorisation and one pass over the factor for both.
+bool has_identical_component_blocks(const SparseMatrix& matrix) {
+  if (matrix.rows() % 2 != 0) return false;
+  for (std::int64_t col = 0; col < matrix.outerSize(); ++col) {
+    for (SparseMatrix::InnerIterator it(matrix, col); it; ++it) {
+      if ((it.row() - col) % 2 != 0) return false;
+      if (col % 2 == 0 && matrix.coeff(it.row() + 1, col + 1) != it.value()) return false;
+      if (col % 2 == 1 && matrix.coeff(it.row() - 1, col - 1) != it.value()) return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<OperatorContribution>& contributions,
@@ -98,17 +115,32 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
   cholmod_->full = total;
   n_nonzeros_ = total.nonZeros();
 
-  // Lower triangle in CHOLMOD's own storage (stype = -1).
-  const SparseMatrix lower = SparseMatrix(total.triangularView<Eigen::Lower>());
+  // The matrix CHOLMOD factorises: Hs (every other row and column) when H = Hs ⊗ I2, else H itself; its lower
+  // triangle in CHOLMOD's own storage (stype = -1).
+  split_components_ = has_identical_component_blocks(total);
+  SparseMatrix factored = total;
+  if (split_components_) {
+    std::vector<Eigen::Triplet<double, std::int64_t>> entries;
+    entries.reserve(static_cast<std::size_t>(total.nonZeros() / 2));
+    for (std::int64_t col = 0; col < total.outerSize(); col += 2) {
+      for (SparseMatrix::InnerIterator it(total, col); it; ++it) entries.emplace_back(it.row() / 2, col / 2, it.value());
+    }
+    factored = SparseMatrix(n_rows / 2, n_rows / 2);
+    factored.setFromTriplets(entries.begin(), entries.end());
+    factored.makeCompressed();
+  }
+  const std::int64_t n_factor = factored.rows();
+  cholmod_->n_factor_rows = n_factor;
+  const SparseMatrix lower = SparseMatrix(factored.triangularView<Eigen::Lower>());
   cholmod_common* common = &cholmod_->common;
-  cholmod_->matrix = cholmod_l_allocate_sparse(static_cast<std::size_t>(n_rows), static_cast<std::size_t>(n_rows),
+  cholmod_->matrix = cholmod_l_allocate_sparse(static_cast<std::size_t>(n_factor), static_cast<std::size_t>(n_factor),
                                                static_cast<std::size_t>(lower.nonZeros()), 1, 1, -1, CHOLMOD_REAL,
                                                common);
   require(cholmod_->matrix != nullptr, "condensed system: CHOLMOD could not allocate H");
   auto* column_pointers = static_cast<SuiteSparse_long*>(cholmod_->matrix->p);
   auto* row_indices = static_cast<SuiteSparse_long*>(cholmod_->matrix->i);
   auto* values = static_cast<double*>(cholmod_->matrix->x);
-  for (std::int64_t col = 0; col <= n_rows; ++col) column_pointers[col] = lower.outerIndexPtr()[col];
+  for (std::int64_t col = 0; col <= n_factor; ++col) column_pointers[col] = lower.outerIndexPtr()[col];
   for (std::int64_t k = 0; k < lower.nonZeros(); ++k) {
     row_indices[k] = lower.innerIndexPtr()[k];
     values[k] = lower.valuePtr()[k];
@@ -119,17 +151,20 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
                                            std::to_string(common->status) + ")");
   cholmod_l_factorize(cholmod_->matrix, cholmod_->factor, common);
   if (common->status == CHOLMOD_NOT_POSDEF ||
-      cholmod_->factor->minor < static_cast<std::size_t>(n_rows)) {
+      cholmod_->factor->minor < static_cast<std::size_t>(n_factor)) {
+    // In the split form, row r of Hs is rows 2r and 2r + 1 of H.
+    const std::size_t row = split_components_ ? 2 * cholmod_->factor->minor : cholmod_->factor->minor;
     std::ostringstream message;
     message << "condensed system H = sum of the interface operators of " << names
-            << " is not positive definite: CHOLMOD stopped at row " << cholmod_->factor->minor << " of " << n_rows
+            << " is not positive definite: CHOLMOD stopped at row " << row << " of " << n_rows
             << ". Is an interface point outside a participant's model, duplicated, or massless?";
     throw Error(message.str());
   }
   require(common->status >= CHOLMOD_OK, "condensed system: CHOLMOD factorisation failed (status " +
                                             std::to_string(common->status) + ")");
   rcond_ = cholmod_l_rcond(cholmod_->factor, common);
-  cholmod_->rhs = cholmod_l_zeros(static_cast<std::size_t>(n_rows), 1, CHOLMOD_REAL, common);
+  // One column per component in the split form (x, z), so that one pass over the factor solves both.
+  cholmod_->rhs = cholmod_l_zeros(static_cast<std::size_t>(n_factor), split_components_ ? 2 : 1, CHOLMOD_REAL, common);
 }
 
 CondensedSystem::~CondensedSystem() = default;
@@ -139,13 +174,28 @@ bool CondensedSystem::supernodal() const { return cholmod_->factor->is_super != 
 void CondensedSystem::solve(const double* rhs, double* solution) {
   cholmod_common* common = &cholmod_->common;
   auto* b = static_cast<double*>(cholmod_->rhs->x);
-  std::copy(rhs, rhs + n_rows_, b);
+  const std::int64_t n = cholmod_->n_factor_rows;
+  if (split_components_) {
+    for (std::int64_t i = 0; i < n; ++i) {
+      b[i] = rhs[2 * i];
+      b[n + i] = rhs[2 * i + 1];
+    }
+  } else {
+    std::copy(rhs, rhs + n_rows_, b);
+  }
   const int ok = cholmod_l_solve2(CHOLMOD_A, cholmod_->factor, cholmod_->rhs, nullptr, &cholmod_->solution, nullptr,
                                   &cholmod_->work_y, &cholmod_->work_e, common);
   require(ok != 0 && cholmod_->solution != nullptr, "condensed system: CHOLMOD solve failed (status " +
                                                         std::to_string(common->status) + ")");
   const auto* x = static_cast<const double*>(cholmod_->solution->x);
-  std::copy(x, x + n_rows_, solution);
+  if (split_components_) {
+    for (std::int64_t i = 0; i < n; ++i) {
+      solution[2 * i] = x[i];
+      solution[2 * i + 1] = x[n + i];
+    }
+  } else {
+    std::copy(x, x + n_rows_, solution);
+  }
 
 }
 

@@ -61,7 +61,9 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
   {
     std::ostringstream out;
     out << "H factorised by CHOLMOD: " << system.n_rows() << " rows, " << system.n_nonzeros()
-        << " non-zeros, reciprocal condition estimate " << system.reciprocal_condition_estimate();
+        << " non-zeros, reciprocal condition estimate " << system.reciprocal_condition_estimate()
+        << (system.split_components() ? "; H = Hs x I2: the half-size Hs factorised, both components solved at once"
+                                      : "");
     logger.info(out.str());
   }
 

@@ -1,6 +1,7 @@
 // The condensed interface system H Λ = S: assembly from participants' triplets, checks, CHOLMOD solve.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -59,6 +60,53 @@ TEST_CASE("condensed system: H = H1 + H2 solved by CHOLMOD to round-off", "[unit
   std::vector<double> again(n);
   system.solve(rhs.data(), again.data());
   CHECK(again == solution);
+}
+
+TEST_CASE("condensed system: two identical component blocks are factorised once, at half size", "[unit][coupler]") {
+  // What both solvers send: H(2i + c, 2j + c) = Hs(i, j) for c = 0 (x) and 1 (z), no x-z coupling.
+  const int n = 300;
+  const OperatorContribution scalar = banded_spd("sem", n, 3);
+  OperatorContribution sem{"sem", {}}, dem{"dem", {}};
+  for (const Triplet& t : scalar.triplets) {
+    for (int c = 0; c < 2; ++c) sem.triplets.push_back({2 * t.row + c, 2 * t.col + c, t.value});
+  }
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < 2; ++c) dem.triplets.push_back({2 * i + c, 2 * i + c, 1.0 / (1000.0 + i)});
+  }
+  std::vector<double> rhs(2 * n), solution(2 * n);
+  for (int i = 0; i < 2 * n; ++i) rhs[i] = std::sin(0.1 * i) + (i % 2 == 1 ? 2.0 : 0.0);
+  cosim::coupler::CondensedSystem split(2 * n, {sem, dem});
+  split.solve(rhs.data(), solution.data());
+  const double residual = split.relative_residual(rhs.data(), solution.data());
+  std::printf("split components %d: relative residual %.3e\n", split.split_components() ? 1 : 0, residual);
+  CHECK(split.split_components());
+  CHECK(residual < 1e-13);
+  // One entry of the z block off by one ulp: the blocks differ, the full system is factorised, same answer.
+  OperatorContribution uneven = dem;
+  uneven.triplets[1].value = std::nextafter(uneven.triplets[1].value, 1.0);
+  cosim::coupler::CondensedSystem full(2 * n, {sem, uneven});
+  std::vector<double> full_solution(2 * n);
+  full.solve(rhs.data(), full_solution.data());
+  CHECK_FALSE(full.split_components());
+  CHECK(full.relative_residual(rhs.data(), full_solution.data()) < 1e-13);
+  double largest_difference = 0.0, largest = 0.0;
+  for (int i = 0; i < 2 * n; ++i) {
+    largest_difference = std::max(largest_difference, std::abs(full_solution[i] - solution[i]));
+    largest = std::max(largest, std::abs(solution[i]));
+  }
+  CHECK(largest_difference <= 1e-12 * largest);
+  // An x-z coupling also keeps the full system.
+  OperatorContribution coupled = dem;
+  coupled.triplets.push_back({0, 1, 1e-9});
+  coupled.triplets.push_back({1, 0, 1e-9});
+  CHECK_FALSE(cosim::coupler::CondensedSystem(2 * n, {sem, coupled}).split_components());
+  // Not positive definite in the split form: the row is reported in H's numbering (2r).
+  OperatorContribution negative{"dem", {}};
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < 2; ++c) negative.triplets.push_back({2 * i + c, 2 * i + c, i == 7 ? -1.0 : 1.0});
+  }
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2 * n, {negative}),
+                    Catch::Contains("not positive definite") && Catch::Contains("row 14 of 600"));
 }
 
 TEST_CASE("condensed system: duplicate triplets are summed", "[unit][coupler]") {

@@ -47,6 +47,9 @@ class CondensedSystem {
   /// CHOLMOD's cheap reciprocal condition estimate of the factor (diagonal-based).
   [[nodiscard]] double reciprocal_condition_estimate() const { return rcond_; }
   [[nodiscard]] bool supernodal() const;
+  /// True when H = Hs ⊗ I2 (only like components coupled, both blocks equal bit for bit: both solvers' operators)
+  /// and CHOLMOD factorises the half-size Hs, solving both components with one pass; else H itself.
+  [[nodiscard]] bool split_components() const { return split_components_; }
   /// ‖H x − b‖∞ / ‖b‖∞ with the assembled H (allocates; for checks, not for every step).
   [[nodiscard]] double relative_residual(const double* rhs, const double* solution) const;
 
@@ -56,6 +59,7 @@ class CondensedSystem {
   std::int64_t n_rows_ = 0;
   std::int64_t n_nonzeros_ = 0;
   double rcond_ = 0.0;
+  bool split_components_ = false;
 };
 
 }  // namespace cosim::coupler
