@@ -13,8 +13,9 @@ namespace {
 
 using cosim::testing::report_target;
 
-// Runs `coupler run` on configs/<config_name> and returns the misfits of the coupled SEM at x1000.
-cosim::testing::ReceiverMisfits run_coupled_lamb(const std::string& config_name) {
+// Runs `coupler run` on configs/<config_name> (the CI box) and checks the coupled SEM's misfits at x1000 against
+// `mono_bound` (vs the monolithic SEM) and `exact_bound` (vs Lamb): the 2 % and 3 %, or a regression bound.
+void check_coupled_lamb(const std::string& config_name, double mono_bound = 0.02, double exact_bound = 0.03) {
   const auto score = cosim::testing::run_coupled_lamb(config_name, "lamb_sem_small.toml",
                                                       {{"sem", "x250"}, {"sem", "x1000"}});
   CHECK(score.max_drift_m < 1e-15);     // displacements ~2e-6 m: measured 1.2e-18 (round-off)
@@ -26,43 +27,34 @@ cosim::testing::ReceiverMisfits run_coupled_lamb(const std::string& config_name)
   report_target("vs monolithic ux", m.vs_mono_ux, 0.02);
   report_target("vs Lamb uz", m.vs_exact_uz, 0.03);
   report_target("vs Lamb ux", m.vs_exact_ux, 0.03);
-  return m;
+  CHECK(m.vs_mono_uz <= mono_bound);
+  CHECK(m.vs_mono_ux <= mono_bound);
+  CHECK(m.vs_exact_uz <= exact_bound);
+  CHECK(m.vs_exact_ux <= exact_bound);
 }
 
 }  // namespace
 
 TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
-  const auto m = run_coupled_lamb("lamb_coupled_small.toml");
+  check_coupled_lamb("lamb_coupled_small.toml");
   // The ramp, multipliers over the band: measured 0.26 / 0.30 % against the monolithic SEM and 0.61 / 0.60 %
   // against Lamb (with the seed's scheme, the test below: 2.93 / 2.86 and 2.97 / 2.88 %).
-  CHECK(m.vs_mono_uz <= 0.02);
-  CHECK(m.vs_mono_ux <= 0.02);
-  CHECK(m.vs_exact_uz <= 0.03);
-  CHECK(m.vs_exact_ux <= 0.03);
 }
 
 TEST_CASE("coupled DEM-SEM Lamb, 5 m lattice, the seed's scheme (constant 1/2, multipliers on Gamma)",
           "[integration][coupler][lamb]") {
-  const auto m = run_coupled_lamb("lamb_coupled_small_seed.toml");
+  check_coupled_lamb("lamb_coupled_small_seed.toml", 0.034, 0.034);
   // Measured 2.93 / 2.86 % against the monolithic SEM and 2.97 / 2.88 % against Lamb at x1000: the 2 % target
   // is missed. This patch is shallow (200 m, its DEM-only part 140 m: about one Rayleigh wavelength at fc), so
   // the wave runs along Γ1's horizontal edge, whose multipliers sit 2.9 m inside the band, and the band's halves,
   // tied on Γ only, ring. Regression bounds ~15 % above the measured values (before the one-spacing multiplier
   // window the bottom of Γ1 had no multiplier at all: 11.9 / 12.7 %).
-  CHECK(m.vs_mono_uz <= 0.034);
-  CHECK(m.vs_mono_ux <= 0.034);
-  CHECK(m.vs_exact_uz <= 0.034);
-  CHECK(m.vs_exact_ux <= 0.034);
 }
 
 TEST_CASE("coupled DEM-SEM Lamb, 2.5 m lattice: the issue's accuracy targets at x1000", "[integration][coupler][lamb]") {
-  const auto m = run_coupled_lamb("lamb_coupled_small_fine.toml");
+  check_coupled_lamb("lamb_coupled_small_fine.toml");
   // Measured 0.44 / 0.44 % against the monolithic SEM and 0.27 / 0.21 % against Lamb (the seed's scheme:
   // 0.28 / 0.37 and 0.52 / 0.58 %; both with the lattice's free-surface mass correction).
-  CHECK(m.vs_mono_uz <= 0.02);
-  CHECK(m.vs_mono_ux <= 0.02);
-  CHECK(m.vs_exact_uz <= 0.03);
-  CHECK(m.vs_exact_ux <= 0.03);
 }
 
 TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (verifications 1 3 4)",
