@@ -7,6 +7,11 @@
 // The running and scoring is tests/support/coupled_lamb.hpp.
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include "../support/coupled_lamb.hpp"
 
 namespace {
@@ -95,4 +100,39 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   // The coupling zone's reflection, before the patch: 0.24 / 0.23 % (the seed's scheme 1.76 / 1.76 %).
   CHECK(x250.vs_mono_uz <= 0.005);
   CHECK(x250.vs_mono_ux <= 0.005);
+}
+
+TEST_CASE("coupled DEM-SEM Lamb: stable at 0.95 of the participants' smallest stable step (band scheme)",
+          "[integration][coupler][lamb]") {
+  // Tied over the band (C Ü = 0 at every level, from a state with C U = C U̇ = 0), the coupled problem is the
+  // two models' problem restricted to the subspace C U = 0. Its largest ω² is the maximum of the Rayleigh quotient
+  // Uᵀ K U / Uᵀ M U over that subspace, which cannot exceed the maximum over all U, i.e. the larger of the
+  // participants' own (each measures its α-weighted operator's): the coupled stable step is at least the smaller
+  // participant's. The Lamb configurations use 0.44 of it; this runs configs/lamb_coupled_small.toml at 0.95 for
+  // its whole 0.85 s (~1320 levels). An unstable mode would grow from round-off to the wave's amplitude within
+  // these levels unless it grew by < 3 % a level: the solvers stop on a non-finite state, or the balance and the
+  // displacements explode. (A configured dt above the participants' limits is refused, so this is the margin.)
+  const std::string source = COSIM_SOURCE_DIR;
+  std::ifstream in(source + "/configs/lamb_coupled_small.toml");
+  REQUIRE(in.good());
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string config = text.str();
+  const std::string key = "safety_factor = 0.44";
+  const auto at = config.find(key);
+  REQUIRE(at != std::string::npos);
+  config.replace(at, key.size(), "safety_factor = 0.95");
+  const std::string directory = std::string(COSIM_BINARY_DIR) + "/test_lamb_coupled_configs";  // not the output
+  std::filesystem::create_directories(directory);
+  const std::string file = directory + "/lamb_coupled_small_dt095.toml";
+  std::ofstream(file) << config;
+  const auto score = cosim::testing::run_coupled_lamb("lamb_coupled_small_dt095.toml", "lamb_sem_small.toml",
+                                                      {{"sem", "x250"}, {"sem", "x1000"}}, "test_lamb_coupled",
+                                                      "sem", file);
+  std::printf("safety factor 0.95: max |u| %.3e m, balance %.3e, drift %.3e m\n", score.max_receiver_displacement_m,
+              score.balance_ratio, score.max_drift_m);
+  CHECK(score.max_drift_m < 1e-15);
+  CHECK(score.balance_ratio < 2e-3);                       // measured 5.8e-4, O(dt²) (at 0.44: 1.25e-4)
+  CHECK(score.max_receiver_displacement_m < 2.5e-6);       // the wave's own peak, 2.04e-6 m at 0.44
+  CHECK(score.at("x1000").vs_mono_uz < 0.02);  // measured 1.43 % (0.44: 0.25 %): the larger step's dispersion
 }

@@ -79,16 +79,18 @@ struct ScoredReceiver {
 
 /// Runs `coupler run` on configs/<config_name> (into BINARY_DIR/<folder>/<config_name>), the monolithic SEM of
 /// configs/<mono_config_name>, and scores `receivers`. Prints every number. `source_participant` is the one
-/// whose source_work column normalises the energy balance.
+/// whose source_work column normalises the energy balance. `config_file`, if given, is run instead of
+/// configs/<config_name> (a variant a test wrote).
 inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const std::string& mono_config_name,
                                          const std::vector<ScoredReceiver>& receivers,
                                          const std::string& folder = "test_lamb_coupled",
-                                         const std::string& source_participant = "sem") {
+                                         const std::string& source_participant = "sem",
+                                         const std::string& config_file = "") {
   const std::string source = COSIM_SOURCE_DIR;
   const std::string output = std::string(COSIM_BINARY_DIR) + "/" + folder + "/" + config_name;
+  const std::string config = config_file.empty() ? source + "/configs/" + config_name : config_file;
   const std::string command = "rm -rf " + output + " && timeout 900 " + std::string(COSIM_BINARY_DIR) +
-                              "/bin/coupler run " + source + "/configs/" + config_name + " --output " + output +
-                              " --quiet";
+                              "/bin/coupler run " + config + " --output " + output + " --quiet";
   CoupledLambScore score;
   const auto start = std::chrono::steady_clock::now();
   const int status = std::system(command.c_str());
