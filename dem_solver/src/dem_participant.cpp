@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/error.hpp"
 #include "cosim/common/coupling_config.hpp"
+#include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/transport.hpp"
 #include "cosim/dem/dem_run.hpp"
@@ -27,16 +27,8 @@ DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& 
       throw Error(config.source_file + ": [coupling.overlap] multipliers = \"band\" with a Voronoi packing: " +
                   error.what() + "; use multipliers = \"edges\"");
     }
-    std::size_t n_band_links = 0;
-    for (std::size_t l = 0; l < packing.n_links(); ++l) {
-      const auto i = static_cast<std::size_t>(packing.first[l]);
-      const auto j = static_cast<std::size_t>(packing.second[l]);
-      const double depth = overlap.depth_in_patch(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
-      if (depth > overlap.overlap_width) continue;
-      packing.normal_stiffness[l] = affine.normal_modulus * packing.section[l] / packing.length[l];
-      packing.shear_stiffness[l] = affine.shear_ratio * packing.normal_stiffness[l];
-      ++n_band_links;
-    }
+    const std::size_t n_band_links = set_voronoi_link_stiffness(
+        packing, affine, [&overlap](double x, double z) { return overlap.depth_in_patch(x, z) <= overlap.overlap_width; });
     Logger("dem").info("tied band: " + std::to_string(n_band_links) + " links take the affine link law c_n = " +
                        format_number(affine.normal_modulus / (4.0 * config.material.mu)) + " x 4 mu, ks/kn = " +
                        format_number(affine.shear_ratio) + " (docs/COUPLING.md)");

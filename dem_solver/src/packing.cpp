@@ -571,12 +571,23 @@ PeriodicPacking make_periodic_voronoi_packing(const SeedParameters& parameters, 
 }
 
 void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links) {
+  (void)set_voronoi_link_stiffness(packing, links, [](double, double) { return true; });
+}
+
+std::size_t set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links,
+                                       const std::function<bool(double x, double z)>& at_midpoint) {
   require(links.normal_modulus > 0.0 && links.shear_ratio >= 0.0,
           "Voronoi link law: expected normal_modulus > 0 and shear_ratio >= 0");
+  std::size_t n_set = 0;
   for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const auto i = static_cast<std::size_t>(packing.first[l]);
+    const auto j = static_cast<std::size_t>(packing.second[l]);
+    if (!at_midpoint(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]))) continue;
     packing.normal_stiffness[l] = links.normal_modulus * packing.section[l] / packing.length[l];
     packing.shear_stiffness[l] = links.shear_ratio * packing.normal_stiffness[l];
+    ++n_set;
   }
+  return n_set;
 }
 
 VoronoiLinkParameters affine_link_parameters(const Material& material) {

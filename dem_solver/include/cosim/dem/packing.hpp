@@ -127,6 +127,9 @@ PeriodicPacking make_periodic_voronoi_packing(const SeedParameters& parameters, 
 
 /// Sets kn = c_n·s/l and ks = α·kn on every link of a Voronoi packing (after calibration).
 void set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links);
+/// The same on the links whose midpoint satisfies `at_midpoint(x, z)` only; returns how many.
+std::size_t set_voronoi_link_stiffness(Packing& packing, const VoronoiLinkParameters& links,
+                                       const std::function<bool(double x, double z)>& at_midpoint);
 
 /// The link law whose *affine* (Cauchy–Born) response is the target continuum's, for any packing with an
 /// isotropic distribution of link directions: with kn = c·s/l and ks = α·kn, a uniform strain ε stores
