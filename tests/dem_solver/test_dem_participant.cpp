@@ -195,3 +195,24 @@ TEST_CASE("DEM point owner: a Voronoi band tied at every particle takes the affi
     }
   }
 }
+
+TEST_CASE("DEM point owner: a tied Voronoi band with nu > 1/4 is refused with the fix", "[unit][dem][coupling][bad_input]") {
+  // The relaxed calibration reaches ν up to 0.255 on this packing (perturbation 0.10), but no spring network strained affinely
+  // exceeds ν = 1/4 (plane strain): the tied band cannot have the continuum's moduli.
+  const std::string text =
+      "[material]\ndensity = 2200.0\nyoung_modulus = 18.8e9\npoisson_ratio = 0.252\n"
+      "[packing]\ntype = \"voronoi\"\nspacing = 5.0\nperturbation = 0.10\nseed = 3\n"
+      "[packing.calibration]\nmode = \"auto\"\nsample_size = 30.0\n"
+      "[packing.region]\ntype = \"rectangle\"\nxmin = 0.0\nxmax = 200.0\nzmin = -100.0\nzmax = 0.0\n"
+      "[time]\nduration = 0.01\ndt = \"auto\"\n";
+  const auto config = cosim::dem::parse_dem_config(*cosim::ConfigDocument::parse_string(text, "nu0252.toml"));
+  CHECK_NOTHROW(cosim::dem::DemParticipant(config, overlap(cosim::MultiplierPlacement::edges)));
+  try {
+    const cosim::dem::DemParticipant participant(config, overlap(cosim::MultiplierPlacement::band));
+    FAIL("a tied Voronoi band with nu = 0.252 was accepted");
+  } catch (const cosim::Error& error) {
+    std::printf("  message: %s\n", error.what());
+    CHECK_THAT(error.what(), Catch::Contains("nu0252.toml") && Catch::Contains("multipliers = \"band\"") &&
+                                 Catch::Contains("Poisson's ratio <= 1/4") && Catch::Contains("multipliers = \"edges\""));
+  }
+}
