@@ -53,6 +53,18 @@ int main(int argc, char** argv) {
     h.values = {1e-6, 1e-6, 2e-6, 2e-6, 5e-7, 5e-7};
     h.stable_dt_s = 3.2e-4;
     write(dir, "interface_operator", h);
+    h.density_kg_per_m3 = {2200.0, 2200.0};
+    h.lambda_Pa = {7.52e9, 7.52e9};
+    h.mu_Pa = {7.52e9, 7.52e9};
+    h.material_origin = "run.toml:40:1 [sem.material]";
+    write(dir, "interface_operator_material", h);
+
+    CoverageQuery query;
+    query.x_m = {400.0, 402.5};
+    query.z_m = {-200.0, -200.0};
+    write(dir, "coverage_query", query);
+    write(dir, "coverage_query_empty", CoverageQuery{});
+    write(dir, "coverage", Coverage{{1, 0}});
 
     RunSettings settings;
     settings.time_step_s = 3.1e-4;

@@ -136,6 +136,11 @@ ConfigError ConfigTable::error(const std::string& key, const std::string& what) 
   return ConfigError(message.str());
 }
 
+std::string ConfigTable::location_of(const std::string& key) const {
+  const toml::node* found = key.empty() ? nullptr : table_->get(key);
+  return location(file(), found != nullptr ? found->source() : table_->source());
+}
+
 bool ConfigTable::has(const std::string& key) const { return table_->contains(key); }
 
 std::vector<std::string> ConfigTable::keys() const {
@@ -267,6 +272,25 @@ std::vector<double> ConfigTable::number_array(const std::string& key, std::size_
       throw error(key, "expected " + expected);
     }
     values.push_back(*element.value<double>());
+  }
+  return values;
+}
+
+std::vector<std::int64_t> ConfigTable::integer_array_or(const std::string& key,
+                                                        const std::vector<std::int64_t>& fallback, std::int64_t low,
+                                                        std::int64_t high) {
+  const toml::node* found = node(key);
+  if (found == nullptr) return fallback;
+  const std::string expected =
+      "an array of integers, each in [" + std::to_string(low) + ", " + std::to_string(high) + "]";
+  const toml::array* array = found->as_array();
+  if (array == nullptr) throw error(key, "wrong type: expected " + expected);
+  std::vector<std::int64_t> values;
+  for (const toml::node& element : *array) {
+    if (!element.is_integer()) throw error(key, "wrong type: expected " + expected);
+    const std::int64_t value = *element.value<std::int64_t>();
+    if (value < low || value > high) throw error(key, "value " + std::to_string(value) + ": expected " + expected);
+    values.push_back(value);
   }
   return values;
 }

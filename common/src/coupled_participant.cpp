@@ -16,6 +16,17 @@ protocol::InterfacePoints CoupledModel::interface_points() const {
   throw Error("this model does not own interface points (it is a point receiver)");
 }
 
+void CoupledModel::set_coverage(const std::vector<std::uint8_t>& covered) {
+  require(covered.empty(), "this model asked about no point but received " + std::to_string(covered.size()) +
+                               " coverage answers");
+}
+
+std::vector<std::uint8_t> CoupledModel::coverage(const protocol::CoverageQuery& query) const {
+  require(query.n_points() == 0, "this model cannot tell which of " + std::to_string(query.n_points()) +
+                                     " queried points it covers");
+  return {};
+}
+
 void CoupledModel::set_interface_points(const protocol::InterfacePoints& /*points*/) {
   throw Error("this model does not receive interface points (it is the point owner)");
 }
@@ -81,13 +92,17 @@ void write_checkpoint(const CoupledModel& model, const ParticipantOptions& optio
   }
 }
 
-protocol::InterfaceOperator to_message(const SparseTriplets& h, double stable_dt) {
+protocol::InterfaceOperator to_message(const SparseTriplets& h, double stable_dt, InterfaceMaterial material) {
   protocol::InterfaceOperator message;  // both triangles, as SparseTriplets holds them
   message.n_rows = h.n_rows;
   message.rows = h.rows;
   message.cols = h.cols;
   message.values = h.values;
   message.stable_dt_s = stable_dt;
+  message.density_kg_per_m3 = std::move(material.density);
+  message.lambda_Pa = std::move(material.lambda);
+  message.mu_Pa = std::move(material.mu);
+  message.material_origin = std::move(material.origin);
   return message;
 }
 
@@ -104,10 +119,21 @@ ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const 
 
   std::size_t n_rows = 0;
   if (model.role() == protocol::Role::point_owner) {
+    const protocol::CoverageQuery query = model.coverage_query();
+    protocol::send_message(endpoint, coupler, query);
+    const auto coverage =
+        protocol::receive_message<protocol::Coverage>(endpoint, coupler, options.setup_timeout, "during setup");
+    require(coverage.covered.size() == query.n_points(),
+            "the coverage answer holds " + std::to_string(coverage.covered.size()) + " values for " +
+                std::to_string(query.n_points()) + " queried points");
+    model.set_coverage(coverage.covered);
     const protocol::InterfacePoints points = model.interface_points();
     n_rows = points.n_rows();
     protocol::send_message(endpoint, coupler, points);
   } else {
+    const auto query =
+        protocol::receive_message<protocol::CoverageQuery>(endpoint, coupler, options.setup_timeout, "during setup");
+    protocol::send_message(endpoint, coupler, protocol::Coverage{model.coverage(query)});
     const auto points =
         protocol::receive_message<protocol::InterfacePoints>(endpoint, coupler, options.setup_timeout, "during setup");
     model.set_interface_points(points);
@@ -117,7 +143,7 @@ ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const 
   const SparseTriplets h = model.interface_operator();
   require(static_cast<std::size_t>(h.n_rows) == n_rows, "interface operator has " + std::to_string(h.n_rows) +
                                                              " rows for " + std::to_string(n_rows) + " interface rows");
-  protocol::send_message(endpoint, coupler, to_message(h, model.stable_time_step()));
+  protocol::send_message(endpoint, coupler, to_message(h, model.stable_time_step(), model.interface_material()));
 
   const auto settings =
       protocol::receive_message<protocol::RunSettings>(endpoint, coupler, options.setup_timeout, "during setup");

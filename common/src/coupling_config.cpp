@@ -72,12 +72,32 @@ transport::EndpointOptions heartbeat_options(const CouplingConfig& coupling) {
 }  // namespace
 
 PartitionOfUnity parse_overlap(ConfigTable table) {
+  if (table.has("top_on_free_surface")) {
+    throw table.error("top_on_free_surface", "replaced by free_surface = [\"top\"] (the list of the patch's sides "
+                                             "that lie on the free surface; none when absent)");
+  }
+  const std::string type = table.choice_or("type", "rectangle", {"rectangle", "polygon"});
   PartitionOfUnity pu;
-  pu.xmin = table.number("xmin", Range::any(), "m");
-  pu.xmax = table.number("xmax", Range::any(), "m");
-  pu.zmin = table.number("zmin", Range::any(), "m");
-  pu.zmax = table.number("zmax", Range::any(), "m");
+  if (type == "rectangle") {
+    const double xmin = table.number("xmin", Range::any(), "m");
+    const double xmax = table.number("xmax", Range::any(), "m");
+    const double zmin = table.number("zmin", Range::any(), "m");
+    const double zmax = table.number("zmax", Range::any(), "m");
+    if (!(xmax > xmin)) throw table.error("xmax", "expected xmax > xmin = " + format_number(xmin));
+    if (!(zmax > zmin)) throw table.error("zmax", "expected zmax > zmin = " + format_number(zmin));
+    pu = PartitionOfUnity::rectangle(
+        xmin, xmax, zmin, zmax, table.string_array_or("free_surface", {}, {"bottom", "right", "top", "left"}));
+  } else {
+    std::vector<std::array<double, 2>> vertices;
+    for (ConfigTable& vertex : table.table_array("vertices", true)) {
+      vertices.push_back({vertex.number("x", Range::any(), "m"), vertex.number("z", Range::any(), "m")});
+      vertex.finish();
+    }
+    const auto sides = table.integer_array_or("free_surface", {}, 0, static_cast<std::int64_t>(vertices.size()) - 1);
+    pu = PartitionOfUnity::polygon(vertices, std::vector<int>(sides.begin(), sides.end()));
+  }
   pu.overlap_width = table.number("width", Range::positive(), "m");
+  pu.origin = table.location_of() + " [coupling.overlap]";
   const std::string profile = table.choice_or("profile", "linear_ramp", {"linear_ramp", "constant"});
   pu.profile = profile == "constant" ? WeightProfile::constant : WeightProfile::linear_ramp;
   if (pu.profile == WeightProfile::constant) {
@@ -85,13 +105,13 @@ PartitionOfUnity parse_overlap(ConfigTable table) {
   } else {
     pu.minimum = table.number_or("minimum", 0.05, Range::open(0.0, 0.5));
   }
-  pu.top_on_free_surface = table.boolean_or("top_on_free_surface", true);
   const std::string multipliers = table.choice_or("multipliers", "edges", {"edges", "band"});
   pu.multipliers = multipliers == "band" ? MultiplierPlacement::band : MultiplierPlacement::edges;
   try {
     pu.validate();
   } catch (const Error& error) {
-    throw table.error("", error.what());
+    const bool about_width = std::string(error.what()).find("overlap width") != std::string::npos;
+    throw table.error(about_width ? "width" : (type == "polygon" ? "vertices" : ""), error.what());
   }
   table.finish();
   return pu;

@@ -159,6 +159,11 @@ class Encoder {
     packer_.pack_bin(static_cast<std::uint32_t>(8 * values.size()));
     append_le(out_, values);  // the bin body follows its header directly
   }
+  void bytes(const char* name, const std::vector<std::uint8_t>& values) {
+    key(name);
+    packer_.pack_bin(static_cast<std::uint32_t>(values.size()));
+    out_.insert(out_.end(), values.begin(), values.end());
+  }
   void energies(const char* name, const std::map<std::string, double>& values) {
     key(name);
     packer_.pack_map(static_cast<std::uint32_t>(values.size()));
@@ -192,13 +197,29 @@ void encode_body(Encoder& e, const InterfacePoints& m) {
   e.blob("z", m.z_m);
 }
 void encode_body(Encoder& e, const InterfaceOperator& m) {
-  e.header(InterfaceOperator::kType, 6);
+  e.header(InterfaceOperator::kType, 11);
   e.field("n_rows", m.n_rows);
   e.field("n_entries", count_of(m.n_entries()));
   e.blob("rows", m.rows);
   e.blob("cols", m.cols);
   e.blob("values", m.values);
   e.field("stable_dt", m.stable_dt_s);
+  e.field("n_material_points", count_of(m.density_kg_per_m3.size()));
+  e.blob("density", m.density_kg_per_m3);
+  e.blob("lambda", m.lambda_Pa);
+  e.blob("mu", m.mu_Pa);
+  e.field("material_origin", m.material_origin);
+}
+void encode_body(Encoder& e, const CoverageQuery& m) {
+  e.header(CoverageQuery::kType, 3);
+  e.field("n_points", count_of(m.n_points()));
+  e.blob("x", m.x_m);
+  e.blob("z", m.z_m);
+}
+void encode_body(Encoder& e, const Coverage& m) {
+  e.header(Coverage::kType, 2);
+  e.field("n_points", count_of(m.covered.size()));
+  e.bytes("covered", m.covered);
 }
 void encode_body(Encoder& e, const RunSettings& m) {
   e.header(RunSettings::kType, 4);
@@ -436,6 +457,15 @@ class Body {
     }
     return load_le<T>(o.via.bin.ptr, size / 8);
   }
+  std::vector<std::uint8_t> bytes(std::string_view name, std::int64_t n, std::string_view count_name) {
+    const msgpack::object& o = take(name, msgpack::type::BIN, "a bin blob of one byte per value");
+    if (o.via.bin.size != static_cast<std::size_t>(n)) {
+      error("blob '" + std::string(name) + "' holds " + std::to_string(o.via.bin.size) + " bytes, but " +
+            std::string(count_name) + " = " + std::to_string(n));
+    }
+    const auto* begin = reinterpret_cast<const std::uint8_t*>(o.via.bin.ptr);
+    return std::vector<std::uint8_t>(begin, begin + o.via.bin.size);
+  }
   std::map<std::string, double> energies(std::string_view name) {
     const msgpack::object& o = take(name, msgpack::type::MAP, "a map of str to float64");
     std::map<std::string, double> values;
@@ -503,6 +533,24 @@ Message decode_body(MessageType type, Body& b) {
       m.cols = b.blob<std::int64_t>("cols", n, "n_entries");
       m.values = b.blob<double>("values", n, "n_entries");
       m.stable_dt_s = b.real("stable_dt");
+      const std::int64_t n_points = b.count("n_material_points");
+      m.density_kg_per_m3 = b.blob<double>("density", n_points, "n_material_points");
+      m.lambda_Pa = b.blob<double>("lambda", n_points, "n_material_points");
+      m.mu_Pa = b.blob<double>("mu", n_points, "n_material_points");
+      m.material_origin = b.string("material_origin");
+      return m;
+    }
+    case MessageType::coverage_query: {
+      CoverageQuery m;
+      const std::int64_t n = b.count("n_points");
+      m.x_m = b.blob<double>("x", n, "n_points");
+      m.z_m = b.blob<double>("z", n, "n_points");
+      return m;
+    }
+    case MessageType::coverage: {
+      Coverage m;
+      const std::int64_t n = b.count("n_points");
+      m.covered = b.bytes("covered", n, "n_points");
       return m;
     }
     case MessageType::run_settings: {
@@ -549,7 +597,7 @@ Message decode_body(MessageType type, Body& b) {
   b.error("unhandled type");  // unreachable: the tag was checked by the caller
 }
 
-bool is_known_tag(std::uint64_t tag) { return tag >= 1 && tag <= 11; }
+bool is_known_tag(std::uint64_t tag) { return tag >= 1 && tag <= 13; }
 
 }  // namespace
 
@@ -584,6 +632,10 @@ std::string to_string(MessageType type) {
       return "Checkpoint";
     case MessageType::checkpoint_written:
       return "CheckpointWritten";
+    case MessageType::coverage_query:
+      return "CoverageQuery";
+    case MessageType::coverage:
+      return "Coverage";
   }
   return "MessageType(" + std::to_string(static_cast<unsigned>(type)) + ")";
 }
@@ -680,6 +732,44 @@ void InterfaceOperator::validate(std::string_view sender) const {
   if (!std::isfinite(stable_dt_s) || stable_dt_s <= 0.0) {
     fail(type_name, sender, "stable_dt_s = " + format_double(stable_dt_s) + " s must be finite and > 0");
   }
+  const auto n_points = static_cast<std::size_t>(n_rows / 2);
+  const std::size_t n_material = density_kg_per_m3.size();
+  if ((n_material != 0 && n_material != n_points) || lambda_Pa.size() != n_material || mu_Pa.size() != n_material) {
+    fail(type_name, sender,
+         "the material arrays have " + std::to_string(density_kg_per_m3.size()) + ", " +
+             std::to_string(lambda_Pa.size()) + " and " + std::to_string(mu_Pa.size()) +
+             " entries; expected one per interface point, n_rows / 2 = " + std::to_string(n_points) +
+             " (or none: no continuum)");
+  }
+  for (std::size_t k = 0; k < n_material; ++k) {
+    const double rho = density_kg_per_m3[k], lambda = lambda_Pa[k], mu = mu_Pa[k];
+    if (!(std::isfinite(rho) && std::isfinite(lambda) && std::isfinite(mu) && rho > 0.0 && mu > 0.0 &&
+          lambda + mu > 0.0)) {
+      fail(type_name, sender,
+           "material at interface point " + std::to_string(k) + ": density " + format_double(rho) + " kg/m^3, lambda " +
+               format_double(lambda) + " Pa, mu " + format_double(mu) +
+               " Pa; expected finite values with density > 0, mu > 0 and lambda + mu > 0");
+    }
+  }
+}
+
+void CoverageQuery::validate(std::string_view sender) const {
+  const std::string type_name = to_string(kType);
+  if (x_m.size() != z_m.size()) {
+    fail(type_name, sender,
+         "x has " + std::to_string(x_m.size()) + " coordinates but z has " + std::to_string(z_m.size()));
+  }
+  check_finite(x_m, "x", type_name, sender);
+  check_finite(z_m, "z", type_name, sender);
+}
+
+void Coverage::validate(std::string_view sender) const {
+  for (std::size_t k = 0; k < covered.size(); ++k) {
+    if (covered[k] > 1) {
+      fail(to_string(kType), sender,
+           "covered[" + std::to_string(k) + "] = " + std::to_string(covered[k]) + " must be 0 or 1");
+    }
+  }
 }
 
 void RunSettings::validate(std::string_view sender) const {
@@ -757,7 +847,7 @@ Message decode(const Bytes& bytes, std::string_view sender) {
          "schema version " + std::to_string(header.schema_version) + ", this build speaks version " +
              std::to_string(kSchemaVersion) + " (build both sides from the same protocol.hpp)");
   }
-  if (!is_known_tag(header.type_tag)) fail(type_name, sender, "unknown type tag (known: 1 to 11)");
+  if (!is_known_tag(header.type_tag)) fail(type_name, sender, "unknown type tag (known: 1 to 13)");
   const auto type = static_cast<MessageType>(header.type_tag);
   Body body(items[3], type_name, sender);
   Message message = decode_body(type, body);
@@ -808,6 +898,8 @@ template Goodbye decode_as<Goodbye>(const Bytes&, std::string_view, std::string_
 template RunSettings decode_as<RunSettings>(const Bytes&, std::string_view, std::string_view);
 template Checkpoint decode_as<Checkpoint>(const Bytes&, std::string_view, std::string_view);
 template CheckpointWritten decode_as<CheckpointWritten>(const Bytes&, std::string_view, std::string_view);
+template CoverageQuery decode_as<CoverageQuery>(const Bytes&, std::string_view, std::string_view);
+template Coverage decode_as<Coverage>(const Bytes&, std::string_view, std::string_view);
 template FreeAcceleration decode_step<FreeAcceleration>(const Bytes&, std::string_view, std::int64_t, std::size_t);
 template Multipliers decode_step<Multipliers>(const Bytes&, std::string_view, std::int64_t, std::size_t);
 

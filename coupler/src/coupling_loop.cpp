@@ -27,6 +27,40 @@ OperatorContribution to_contribution(const std::string& participant, const proto
   return contribution;
 }
 
+// Plane-strain E and ν of Lamé parameters, for messages in the units users write.
+std::string describe_material(double density, double lambda, double mu) {
+  const double young = mu * (3.0 * lambda + 2.0 * mu) / (lambda + mu);
+  const double poisson = lambda / (2.0 * (lambda + mu));
+  std::ostringstream out;
+  out << "density " << format_number(density) << " kg/m^3, E = " << format_number(young) << " Pa, nu = "
+      << format_number(poisson) << " (lambda = " << format_number(lambda) << " Pa, mu = " << format_number(mu) << " Pa)";
+  return out.str();
+}
+
+// Both models must describe the same medium where they are tied: refuses the first interface point where their
+// density or Lamé parameters differ by more than 1e-6 (relative to ρ, λ + 2μ and μ: the same material given as
+// E, ν in one file and derived in another agrees to round-off).
+void check_interface_materials(const protocol::InterfacePoints& points,
+                               const std::vector<std::pair<std::string, protocol::InterfaceOperator>>& operators) {
+  const auto& [name_a, a] = operators[0];
+  const auto& [name_b, b] = operators[1];
+  if (a.density_kg_per_m3.empty() || b.density_kg_per_m3.empty()) return;  // a participant without a continuum
+  constexpr double kTolerance = 1e-6;
+  for (std::size_t k = 0; k < points.n_points(); ++k) {
+    const double modulus = b.lambda_Pa[k] + 2.0 * b.mu_Pa[k];
+    const bool same = std::abs(a.density_kg_per_m3[k] - b.density_kg_per_m3[k]) <= kTolerance * b.density_kg_per_m3[k] &&
+                      std::abs(a.lambda_Pa[k] - b.lambda_Pa[k]) <= kTolerance * modulus &&
+                      std::abs(a.mu_Pa[k] - b.mu_Pa[k]) <= kTolerance * b.mu_Pa[k];
+    if (same) continue;
+    throw Error("coupler: the two models describe different media where they are tied: at interface point " +
+                std::to_string(k) + ", (x, z) = (" + format_number(points.x_m[k]) + ", " + format_number(points.z_m[k]) +
+                ") m, '" + name_a + "' has " + describe_material(a.density_kg_per_m3[k], a.lambda_Pa[k], a.mu_Pa[k]) +
+                " from " + a.material_origin + ", '" + name_b + "' has " +
+                describe_material(b.density_kg_per_m3[k], b.lambda_Pa[k], b.mu_Pa[k]) + " from " + b.material_origin +
+                "; make the two materials agree");
+  }
+}
+
 CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings) {
   const Logger logger("coupler");
   const std::vector<std::string> participants{settings.point_owner, settings.point_receiver};
@@ -37,6 +71,19 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
   logger.info("participants '" + settings.point_owner + "' (point owner) and '" + settings.point_receiver +
               "' (point receiver) joined");
 
+  // Which of the point owner's deep points the receiver still covers (its hole need not follow Γ1).
+  const auto query = protocol::receive_message<protocol::CoverageQuery>(endpoint, settings.point_owner,
+                                                                        settings.setup_timeout, "during setup");
+  protocol::send_message(endpoint, settings.point_receiver, query);
+  const auto coverage = protocol::receive_message<protocol::Coverage>(endpoint, settings.point_receiver,
+                                                                      settings.setup_timeout, "during setup");
+  if (coverage.covered.size() != query.n_points()) {
+    throw protocol::ProtocolError("Coverage from '" + settings.point_receiver + "' answers " +
+                                  std::to_string(coverage.covered.size()) + " points; the query had " +
+                                  std::to_string(query.n_points()));
+  }
+  protocol::send_message(endpoint, settings.point_owner, coverage);
+
   const auto points = protocol::receive_message<protocol::InterfacePoints>(endpoint, settings.point_owner,
                                                                            settings.setup_timeout, "during setup");
   protocol::send_message(endpoint, settings.point_receiver, points);
@@ -44,10 +91,11 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
   logger.info(std::to_string(points.n_points()) + " interface points, " + std::to_string(n_rows) + " multipliers");
 
   std::vector<OperatorContribution> contributions;
+  std::vector<std::pair<std::string, protocol::InterfaceOperator>> operators;
   double smallest_stable = 0.0;
   for (const std::string& name : participants) {
-    const auto h = protocol::receive_message<protocol::InterfaceOperator>(endpoint, name, settings.setup_timeout,
-                                                                          "during setup");
+    auto h = protocol::receive_message<protocol::InterfaceOperator>(endpoint, name, settings.setup_timeout,
+                                                                    "during setup");
     if (h.n_rows != n_rows) {
       throw protocol::ProtocolError("InterfaceOperator from '" + name + "' has " + std::to_string(h.n_rows) +
                                     " rows; the interface has " + std::to_string(n_rows));
@@ -56,7 +104,12 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
     logger.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries, stable dt " +
                 format_number(h.stable_dt_s) + " s");
     contributions.push_back(to_contribution(name, h));
+    h.rows.clear();  // only the material is kept for the check below
+    h.cols.clear();
+    h.values.clear();
+    operators.emplace_back(name, std::move(h));
   }
+  check_interface_materials(points, operators);
   CondensedSystem system(n_rows, contributions);
   {
     std::ostringstream out;

@@ -51,12 +51,20 @@ CalibrationConfig parse_calibration(std::optional<ConfigTable> table) {
   return calibration;
 }
 
-PackingConfig parse_packing(ConfigTable table) {
+// `standalone`: [packing.region] is required; in a coupled run it may be left out (the DEM is then the patch of
+// [coupling.overlap]; when given, the participant checks that it is that patch).
+PackingConfig parse_packing(ConfigTable table, bool standalone) {
   PackingConfig packing;
   const std::string type = table.choice("type", {"triangular_lattice", "voronoi"});
   packing.type = type == "voronoi" ? PackingType::voronoi : PackingType::triangular_lattice;
   packing.spacing = table.number("spacing", Range::positive(), "m");
-  packing.region = parse_region(table.table("region"));
+  if (standalone || table.has("region")) {
+    ConfigTable region = table.table("region");
+    packing.region_origin = region.location_of();
+    packing.region = parse_region(std::move(region));
+  } else {
+    (void)table.optional_table("region");
+  }
   if (packing.type == PackingType::triangular_lattice) {
     if (table.has("origin")) {
       const std::vector<double> origin = table.number_array("origin", 2, Range::any());
@@ -115,7 +123,9 @@ DemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.source_file = document.file();
   config.text = document.text();
   config.material = parse_material(root.table("material"));
-  config.packing = parse_packing(root.table("packing"));
+  config.material_origin =
+      root.table("material").location_of() + " [" + (root.path().empty() ? "" : root.path() + ".") + "material]";
+  config.packing = parse_packing(root.table("packing"), standalone);
   config.breaking = parse_breaking(root.optional_table("breaking"), config.packing.type);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/coupling_config.hpp"
@@ -9,13 +10,50 @@
 #include "cosim/common/log.hpp"
 #include "cosim/common/transport.hpp"
 #include "cosim/dem/dem_run.hpp"
-#include "cosim/dem/dem_participant.hpp"
 
 namespace cosim::dem {
 
-DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap) : config_(config) {
+namespace {
+
+// The patch's polygon as the DEM's region, or the [dem.packing.region] the configuration gives, which must be it.
+std::vector<Vec2> patch_region(const DemConfig& config, const PartitionOfUnity& overlap) {
+  std::vector<Vec2> patch;
+  for (const auto& p : overlap.vertices) patch.push_back({p[0], p[1]});
+  const std::vector<Vec2>& given = config.packing.region;
+  if (given.empty()) return patch;
+  const auto box = overlap.bounding_box();
+  const double tolerance = 1e-9 * std::max(box[1] - box[0], box[3] - box[2]);
+  bool same = given.size() == patch.size();
+  // The same polygon, possibly from another first vertex.
+  for (std::size_t shift = 0; same && shift < patch.size(); ++shift) {
+    bool all = true;
+    for (std::size_t k = 0; k < patch.size() && all; ++k) {
+      const Vec2 a = given[(k + shift) % patch.size()], b = patch[k];
+      all = std::abs(a.x - b.x) <= tolerance && std::abs(a.z - b.z) <= tolerance;
+    }
+    if (all) {
+      std::vector<Vec2> aligned;  // in the patch's order, so that its sides' flags apply
+      for (std::size_t k = 0; k < patch.size(); ++k) aligned.push_back(given[(k + shift) % patch.size()]);
+      return aligned;
+    }
+    if (shift + 1 == patch.size()) same = false;
+  }
+  std::string text;
+  for (const Vec2& p : given) text += " (" + format_number(p.x) + ", " + format_number(p.z) + ")";
+  throw Error(config.packing.region_origin + ": [packing.region] of the DEM is the polygon" + text + " m, but the patch " +
+              "of " + (overlap.origin.empty() ? "[coupling.overlap]" : overlap.origin) + " is " + overlap.describe() +
+              ": the DEM must be that patch; remove [packing.region] from the DEM's section (the patch is then taken "
+              "from [coupling.overlap]) or make the two agree");
+}
+
+}  // namespace
+
+DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap)
+    : config_(config), overlap_(overlap) {
   overlap.validate();
-  Packing packing = build_packing(config);
+  config_.packing.region = patch_region(config, overlap);
+  config_.packing.free_surface_edges = overlap.free_surface;
+  Packing packing = build_packing(config_);
   // Tied over the band, the DEM there follows the SEM's smooth field (Cauchy–Born): its links take the law whose
   // affine response is the continuum's (affine_link_parameters), before the energy weights. The lattice's central
   // springs already are that law.
@@ -33,37 +71,131 @@ DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& 
                        format_number(affine.normal_modulus / (4.0 * config.material.mu)) + " x 4 mu, ks/kn = " +
                        format_number(affine.shear_ratio) + " (docs/COUPLING.md)");
   }
-  // α2 on every particle and link: 1 in the DEM-only region, the ramp's complement in the band.
-  // A particle on Γ2 may compute a depth of −1e-13: it takes the band's edge value, never 0.
-  const double edge_value = overlap.profile == WeightProfile::constant ? 1.0 - overlap.constant_value : overlap.minimum;
-  apply_energy_weight(packing, [overlap, edge_value](double x, double z) {
-    return overlap.depth_in_patch(x, z) < 0.0 ? edge_value : overlap.discrete_weight(x, z);
-  });
+  // The depth of every particle and link midpoint; those deeper than the band (in Q) are asked about: the SEM's
+  // elements that straddle Γ1 may still cover them (overlap_hole.hpp).
+  const double tolerance = 1e-9 * packing.spacing;
+  particle_depth_.resize(packing.n_particles());
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) {
+    particle_depth_[i] = overlap.depth_in_patch(packing.x[i], packing.z[i]);
+    if (particle_depth_[i] > overlap.overlap_width + tolerance) deep_particles_.push_back(i);
+  }
+  link_depth_.resize(packing.n_links());
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const auto i = static_cast<std::size_t>(packing.first[l]), j = static_cast<std::size_t>(packing.second[l]);
+    link_depth_[l] = overlap.depth_in_patch(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
+    if (link_depth_[l] > overlap.overlap_width + tolerance) deep_links_.push_back(l);
+  }
+  unweighted_ = std::make_unique<Packing>(std::move(packing));
+  finish_setup(std::vector<std::uint8_t>(deep_particles_.size() + deep_links_.size(), 0));
+}
+
+protocol::CoverageQuery DemParticipant::coverage_query() const {
+  protocol::CoverageQuery query;
+  const Packing& packing = unweighted_ ? *unweighted_ : model_->packing();
+  for (const std::size_t i : deep_particles_) {
+    query.x_m.push_back(packing.x[i]);
+    query.z_m.push_back(packing.z[i]);
+  }
+  for (const std::size_t l : deep_links_) {
+    const auto i = static_cast<std::size_t>(packing.first[l]), j = static_cast<std::size_t>(packing.second[l]);
+    query.x_m.push_back(0.5 * (packing.x[i] + packing.x[j]));
+    query.z_m.push_back(0.5 * (packing.z[i] + packing.z[j]));
+  }
+  return query;
+}
+
+void DemParticipant::set_coverage(const std::vector<std::uint8_t>& covered) {
+  require(unweighted_ != nullptr, "DemParticipant::set_coverage: called twice");
+  require(covered.size() == deep_particles_.size() + deep_links_.size(),
+          "DemParticipant::set_coverage: " + std::to_string(covered.size()) + " answers for " +
+              std::to_string(deep_particles_.size() + deep_links_.size()) + " queried points");
+  if (std::find(covered.begin(), covered.end(), std::uint8_t{1}) != covered.end()) finish_setup(covered);
+  const auto n_covered = static_cast<std::size_t>(std::count(covered.begin(), covered.begin() + static_cast<long>(deep_particles_.size()), std::uint8_t{1}));
+  if (n_covered > 0) {
+    Logger("dem").info(std::to_string(n_covered) + " particles deeper than the band lie in SEM elements that straddle "
+                       "Γ1: weighted " + format_number(overlap_.inner_discrete_weight()) +
+                       (overlap_.multipliers == MultiplierPlacement::band ? ", and tied" : ""));
+  }
+  unweighted_.reset();  // the set-up copy is no longer needed
+}
+
+void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
+  Packing packing = *unweighted_;
+  const PartitionOfUnity& overlap = overlap_;
+  // α2 on every particle and link: 1 in the DEM-only region, the ramp's complement in the band, and 1 − α1 where
+  // the SEM covers a point of Q. A particle on Γ2 may compute a depth of −1e-13: it takes the band's edge value,
+  // never 0.
+  const double edge_value = overlap.outer_discrete_weight();
+  const double covered_value = overlap.inner_discrete_weight();
+  auto weight = [&](double depth, double x, double z) {
+    return depth < 0.0 ? edge_value : overlap.discrete_weight(x, z);
+  };
+  std::vector<double> particle_weight(packing.n_particles()), link_weight(packing.n_links());
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) {
+    particle_weight[i] = weight(particle_depth_[i], packing.x[i], packing.z[i]);
+  }
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const auto i = static_cast<std::size_t>(packing.first[l]), j = static_cast<std::size_t>(packing.second[l]);
+    link_weight[l] = weight(link_depth_[l], 0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
+  }
+  std::vector<char> particle_covered(packing.n_particles(), 0);
+  for (std::size_t k = 0; k < deep_particles_.size(); ++k) {
+    if (covered[k] == 0) continue;
+    particle_weight[deep_particles_[k]] = covered_value;
+    particle_covered[deep_particles_[k]] = 1;
+  }
+  for (std::size_t k = 0; k < deep_links_.size(); ++k) {
+    if (covered[deep_particles_.size() + k] != 0) link_weight[deep_links_[k]] = covered_value;
+  }
+  apply_energy_weights(packing, particle_weight, link_weight);
   // Multipliers. With `multipliers = "edges"`: the particles within one spacing of Γ2 (the patch's edge facing
   // the SEM) or of Γ1 (the hole's edge), on the band's side of each, so that every multiplier point lies inside
   // both models. The "within half a spacing of Γ" (a window a wide, centred on Γ) would put points of Γ1
   // inside the SEM's hole; a one-sided window must be a whole spacing wide, or a lattice row (0.866 a apart) can
   // miss it — with a/2, lamb_coupled_small.toml had no multiplier on the bottom of Γ1 and missed monolithic by
-  // 12 % (docs/COUPLING.md). With `multipliers = "band"`: every particle of the band, 0 ≤ d ≤ w.
+  // 12 % (docs/COUPLING.md). With `multipliers = "band"`: every particle where both models are present: the
+  // band, 0 ≤ d ≤ w, and the particles of Q that the SEM still covers.
   const double window = packing.spacing;
   const double tolerance = 1e-9 * packing.spacing;
   const double w = overlap.overlap_width;
   const bool whole_band = overlap.multipliers == MultiplierPlacement::band;
-  for (std::size_t i = 0; i < packing.x.size(); ++i) {
-    const double depth = overlap.depth_in_patch(packing.x[i], packing.z[i]);
+  interface_particles_.clear();
+  std::vector<std::size_t> per_side(overlap.n_sides(), 0);
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) {
+    const double depth = particle_depth_[i];
     const bool in_band = depth >= -tolerance && depth <= w + tolerance;
     // Half-open windows [0, a) and (w − a, w]: one particle per lattice row across a vertical edge, one row (two
     // when a row lies within 0.134 a of Γ) along a horizontal one.
     const bool near_gamma2 = depth >= -tolerance && depth < window - tolerance;
     const bool near_gamma1 = depth > w - window + tolerance && depth <= w + tolerance;
-    if (whole_band ? in_band : (near_gamma2 || near_gamma1)) interface_particles_.push_back(i);
+    if (whole_band ? (in_band || particle_covered[i] != 0) : (near_gamma2 || near_gamma1)) {
+      interface_particles_.push_back(i);
+      if (in_band) {  // the interface side it is tied along: the nearest one
+        std::size_t nearest = 0;
+        double best = std::numeric_limits<double>::infinity();
+        for (std::size_t k = 0; k < overlap.n_sides(); ++k) {
+          if (overlap.free_surface[k]) continue;
+          const double distance = overlap.distance_to_side_line(k, packing.x[i], packing.z[i]);
+          if (distance < best) {
+            best = distance;
+            nearest = k;
+          }
+        }
+        ++per_side[nearest];
+      }
+    }
   }
-  require(!interface_particles_.empty(),
-          config.source_file + (whole_band ? ": no DEM particle lies in the overlap band"
-                                           : ": no DEM particle lies within one spacing of the overlap's edges") +
-              "; check [coupling.overlap] against the packing");
-  model_ = std::make_unique<DemModel>(std::move(packing), config.material, config.breaking, config.source,
-                                      config.receivers, config.source_file);
+  for (std::size_t k = 0; k < overlap.n_sides(); ++k) {
+    if (overlap.free_surface[k] || per_side[k] > 0) continue;
+    throw Error(config_.source_file + ": [coupling.overlap] width = " + format_number(w) + " m: the band along the " +
+                "patch's " + overlap.describe_side(k) + " holds no DEM particle " +
+                (whole_band ? "" : "within one spacing of Γ ") + "(packing spacing " + format_number(packing.spacing) +
+                " m), so nothing ties the models there; widen the band (w of a few spacings at least) or refine the "
+                "packing");
+  }
+  model_ = std::make_unique<DemModel>(std::move(packing), config_.material, config_.breaking, config_.source,
+                                      config_.receivers, config_.source_file);
+  seismograms_.clear();
   for (const Receiver& receiver : model_->receivers()) {
     seismograms_.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
   }
@@ -76,6 +208,13 @@ protocol::InterfacePoints DemParticipant::interface_points() const {
     points.z_m.push_back(model_->packing().z[i]);
   }
   return points;
+}
+
+coupling::InterfaceMaterial DemParticipant::interface_material() const {
+  const std::size_t n = interface_particles_.size();
+  const Material& m = config_.material;
+  return {std::vector<double>(n, m.density), std::vector<double>(n, m.lambda), std::vector<double>(n, m.mu),
+          config_.material_origin};
 }
 
 SparseTriplets DemParticipant::interface_operator() const {

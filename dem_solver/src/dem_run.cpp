@@ -26,13 +26,25 @@ Packing build_packing(const DemConfig& config, PackingReport* report) {
       const auto box = region.bounding_box();
       const Vec2 origin = pc.origin.value_or(Vec2{box[0], box[3]});
       packing = make_triangular_lattice(region, pc.spacing, origin, config.material);
-      const std::size_t n_surface = apply_surface_mass_correction(packing, region, pc.surface_mass_correction);
+      std::vector<std::size_t> corrected;
+      const std::size_t n_surface = apply_surface_mass_correction(packing, region, pc.surface_mass_correction,
+                                                                  pc.free_surface_edges, &corrected);
       if (pc.surface_mass_correction > 0.0 && n_surface > 0) {
-        logger.info("free-surface row: " + std::to_string(n_surface) + " particles on the region's top edge, masses x " +
+        std::string rows;
+        for (const std::size_t k : corrected) {
+          const Vec2 p = region.vertices()[k];
+          const Vec2 q = region.vertices()[(k + 1) % region.vertices().size()];
+          rows += (rows.empty() ? "" : ", ") + std::string("z = ") + format_number(p.z) + " m for x in [" +
+                  format_number(q.x) + ", " + format_number(p.x) + "] m";
+        }
+        logger.info("free-surface row: " + std::to_string(n_surface) + " particles (" + rows + "), masses x " +
                     format_number(1.0 + pc.surface_mass_correction) + " (surface_mass_correction, docs/DEM.md)");
-      } else if (pc.surface_mass_correction > 0.0) {
+      } else if (pc.surface_mass_correction > 0.0 && pc.free_surface_edges.empty()) {
         logger.warning("surface_mass_correction not applied: no row of particles lies on a horizontal top edge of the "
                        "region (its top is a vertex, or packing.origin puts no row at z_max)");
+      } else if (pc.surface_mass_correction > 0.0) {
+        logger.info("surface_mass_correction not applied: no row of particles lies on a side of the patch that is on "
+                    "the free surface, horizontal and facing up ([coupling.overlap] free_surface)");
       }
     } else {
       const CalibrationConfig& cc = pc.calibration;

@@ -213,25 +213,38 @@ Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2
   return packing;
 }
 
-std::size_t apply_surface_mass_correction(Packing& packing, const ConvexRegion& region, double excess) {
+std::size_t apply_surface_mass_correction(Packing& packing, const ConvexRegion& region, double excess,
+                                          const std::vector<bool>& free_edges,
+                                          std::vector<std::size_t>* corrected_edges) {
   require(excess >= 0.0 && excess < 1.0, "surface mass correction: the excess must be in [0, 1)");
-  const double tolerance = 1e-9 * packing.spacing;
-  const double z_top = region.bounding_box()[3];
   const auto& vertices = region.vertices();
-  bool horizontal_top_edge = false;
+  require(free_edges.empty() || free_edges.size() == vertices.size(),
+          "surface mass correction: " + std::to_string(free_edges.size()) + " free-edge flags for a region of " +
+              std::to_string(vertices.size()) + " edges");
+  const double tolerance = 1e-9 * packing.spacing;
+  if (corrected_edges != nullptr) corrected_edges->clear();
+  if (excess == 0.0) return 0;
+  // A counter-clockwise edge p → q with q.x < p.x and p.z = q.z has the region below it: it faces up.
+  std::vector<double> surface_z;
   for (std::size_t k = 0; k < vertices.size(); ++k) {
     const Vec2 p = vertices[k];
     const Vec2 q = vertices[(k + 1) % vertices.size()];
-    if (std::abs(p.z - z_top) <= tolerance && std::abs(q.z - z_top) <= tolerance) horizontal_top_edge = true;
+    const bool free = free_edges.empty() || free_edges[k];
+    if (free && std::abs(p.z - q.z) <= tolerance && q.x < p.x) {
+      surface_z.push_back(p.z);
+      if (corrected_edges != nullptr) corrected_edges->push_back(k);
+    }
   }
-  if (!horizontal_top_edge || excess == 0.0) return 0;
   std::size_t n_changed = 0;
   for (std::size_t i = 0; i < packing.n_particles(); ++i) {
-    if (packing.z[i] < z_top - tolerance) continue;
+    bool on_surface = false;
+    for (const double z : surface_z) on_surface = on_surface || std::abs(packing.z[i] - z) <= tolerance;
+    if (!on_surface) continue;
     packing.mass[i] *= 1.0 + excess;
     packing.inertia[i] *= 1.0 + excess;
     ++n_changed;
   }
+  if (n_changed == 0 && corrected_edges != nullptr) corrected_edges->clear();
   return n_changed;
 }
 
@@ -618,17 +631,18 @@ void set_rotational_inertia(Packing& packing, RotationalInertia rule) {
   }
 }
 
-void apply_energy_weight(Packing& packing, const std::function<double(double x, double z)>& weight) {
+void apply_energy_weights(Packing& packing, const std::vector<double>& particle_weights,
+                          const std::vector<double>& link_weights) {
+  require(particle_weights.size() == packing.n_particles() && link_weights.size() == packing.n_links(),
+          "energy weights: expected one weight per particle and one per link");
   for (std::size_t i = 0; i < packing.n_particles(); ++i) {
-    const double w = weight(packing.x[i], packing.z[i]);
+    const double w = particle_weights[i];
     require(w > 0.0 && std::isfinite(w), "energy weight: expected a finite weight > 0 at every particle");
     packing.mass[i] *= w;
     packing.inertia[i] *= w;
   }
   for (std::size_t l = 0; l < packing.n_links(); ++l) {
-    const auto i = static_cast<std::size_t>(packing.first[l]);
-    const auto j = static_cast<std::size_t>(packing.second[l]);
-    const double w = weight(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
+    const double w = link_weights[l];
     require(w > 0.0 && std::isfinite(w), "energy weight: expected a finite weight > 0 at every link midpoint");
     packing.normal_stiffness[l] *= w;
     packing.shear_stiffness[l] *= w;

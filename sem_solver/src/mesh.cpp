@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "cosim/common/error.hpp"
+#include "cosim/sem/element_locator.hpp"
 
 namespace cosim::sem {
 
@@ -192,6 +193,7 @@ SpectralMesh::SpectralMesh(QuadMesh mesh, int degree) : quad_(std::move(mesh)), 
   quad_.validate();
   number_points();
   compute_geometry();
+  locator_ = std::make_shared<const ElementLocator>(quad_);
 }
 
 void SpectralMesh::number_points() {
@@ -277,15 +279,13 @@ void SpectralMesh::compute_geometry() {
       vz[a] = quad_.vertices[quad_.elements[e][a]][1];
     }
     auto& eb = element_bbox_[e];
-    eb = {*std::min_element(vx, vx + 4), *std::max_element(vx, vx + 4), *std::min_element(vz, vz + 4),
-          *std::max_element(vz, vz + 4)};
+    eb = element_bounding_box(quad_, e);
     bool straight = true;  // curved nodes (if any) at their bilinear positions
     if (quad_.is_curved()) {
-      // The patch lies in the convex hull of its Bézier control net: per direction, the control point of
-      // the middle node m between end nodes a, b is 2m − (a + b)/2.
       const auto& mid = quad_.curved_nodes[static_cast<std::size_t>(e)];
       const double ref[5][2] = {{0, -1}, {1, 0}, {0, 1}, {-1, 0}, {0, 0}};
-      const double size0 = std::max(eb[1] - eb[0], eb[3] - eb[2]);
+      const double size0 = std::max(*std::max_element(vx, vx + 4) - *std::min_element(vx, vx + 4),
+                                    *std::max_element(vz, vz + 4) - *std::min_element(vz, vz + 4));
       for (int k = 0; k < 5; ++k) {
         double n[4], dn_dxi[4], dn_deta[4];
         shape(ref[k][0], ref[k][1], n, dn_dxi, dn_deta);
@@ -293,32 +293,6 @@ void SpectralMesh::compute_geometry() {
           double bilinear = 0.0;  // where node k would be on the bilinear element
           for (int a = 0; a < 4; ++a) bilinear += n[a] * (c == 0 ? vx[a] : vz[a]);
           straight = straight && std::abs(mid[k][c] - bilinear) <= 1e-13 * size0;
-        }
-      }
-      auto grow = [&](double x, double z) {
-        eb[0] = std::min(eb[0], x);
-        eb[1] = std::max(eb[1], x);
-        eb[2] = std::min(eb[2], z);
-        eb[3] = std::max(eb[3], z);
-      };
-      const auto& v = quad_.elements[e];
-      const std::array<double, 2> corner[4] = {quad_.vertices[v[0]], quad_.vertices[v[1]], quad_.vertices[v[2]],
-                                               quad_.vertices[v[3]]};
-      // Lagrange grid L[a][b] (a along ξ, b along η) → Bézier net B = T L Tᵀ with T = [[1,0,0],[-½,2,-½],[0,0,1]].
-      const std::array<double, 2> grid[3][3] = {{corner[0], mid[3], corner[3]},
-                                                {mid[0], mid[4], mid[2]},
-                                                {corner[1], mid[1], corner[2]}};
-      const double t[3][3] = {{1, 0, 0}, {-0.5, 2, -0.5}, {0, 0, 1}};
-      for (int a = 0; a < 3; ++a) {
-        for (int b = 0; b < 3; ++b) {
-          double bx = 0.0, bz = 0.0;
-          for (int p = 0; p < 3; ++p) {
-            for (int q = 0; q < 3; ++q) {
-              bx += t[a][p] * t[b][q] * grid[p][q][0];
-              bz += t[a][p] * t[b][q] * grid[p][q][1];
-            }
-          }
-          grow(bx, bz);
         }
       }
     }
@@ -364,32 +338,6 @@ std::array<double, 2> SpectralMesh::map_to_physical(int element, double xi, doub
   return {p.x, p.z};
 }
 
-bool SpectralMesh::inverse_map(int element, double x, double z, double& xi, double& eta) const {
-  const auto& eb = element_bbox_[element];
-  const double size = std::max(eb[1] - eb[0], eb[3] - eb[2]);
-  xi = 0.0;
-  eta = 0.0;
-  for (int it = 0; it < 50; ++it) {
-    const MapPoint p = quad_.map(element, xi, eta);
-    const double fx = p.x - x;
-    const double fz = p.z - z;
-    const double a = p.x_xi, b = p.x_eta, c = p.z_xi, d = p.z_eta;
-    const double det = a * d - b * c;
-    if (!(std::abs(det) > 0.0)) return false;
-    const double dx = (d * fx - b * fz) / det;
-    const double de = (-c * fx + a * fz) / det;
-    xi -= dx;
-    eta -= de;
-    // Keep the iterate in a sane range (the point may be far outside this element).
-    xi = std::clamp(xi, -3.0, 3.0);
-    eta = std::clamp(eta, -3.0, 3.0);
-    if (std::abs(fx) + std::abs(fz) <= 1e-14 * size && std::abs(dx) + std::abs(de) < 1e-14) break;
-    if (std::abs(dx) + std::abs(de) < 1e-15) break;
-  }
-  const double tol = 1e-10;
-  return std::abs(xi) <= 1.0 + tol && std::abs(eta) <= 1.0 + tol;
-}
-
 SpectralMesh::Location SpectralMesh::locate(double x, double z) const {
   const double size = std::max(bbox_[1] - bbox_[0], bbox_[3] - bbox_[2]);
   const double tol = 1e-10 * size;
@@ -400,17 +348,9 @@ SpectralMesh::Location SpectralMesh::locate(double x, double z) const {
                 ? "; the point is inside the bounding box but in no element, e.g. in a hole)"
                 : ")");
   };
-  if (!(std::isfinite(x) && std::isfinite(z))) throw Error(outside_message());
-  for (int e = 0; e < n_elements(); ++e) {
-    const auto& eb = element_bbox_[e];
-    if (x < eb[0] - tol || x > eb[1] + tol || z < eb[2] - tol || z > eb[3] + tol) continue;
-    double xi = 0.0;
-    double eta = 0.0;
-    if (inverse_map(e, x, z, xi, eta)) {
-      return {e, std::clamp(xi, -1.0, 1.0), std::clamp(eta, -1.0, 1.0)};
-    }
-  }
-  throw Error(outside_message());
+  const auto found = locator_->locate(quad_, x, z);
+  if (!found) throw Error(outside_message());
+  return {found->element, found->xi, found->eta};
 }
 
 std::vector<std::pair<int, double>> SpectralMesh::interpolation_weights(double x, double z) const {
@@ -439,6 +379,7 @@ std::size_t SpectralMesh::memory_bytes() const {
             jw_.capacity()) *
            sizeof(double);
   bytes += axis_aligned_.capacity() + element_bbox_.capacity() * sizeof(element_bbox_[0]);
+  bytes += locator_->memory_bytes();
   return bytes;
 }
 

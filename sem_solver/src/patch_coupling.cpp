@@ -12,9 +12,8 @@ double patch_weight(const PartitionOfUnity& overlap, double x, double z, double 
   const double depth = overlap.depth_in_patch(x, z);
   const double w = overlap.overlap_width;
   if (depth > w + tolerance) return 1.0;  // the DEM-only region: the patch alone
-  const bool constant = overlap.profile == WeightProfile::constant;
-  if (depth <= tolerance) return constant ? 1.0 - overlap.constant_value : overlap.minimum;          // Γ2
-  if (depth >= w - tolerance) return constant ? 1.0 - overlap.constant_value : 1.0 - overlap.minimum;  // Γ1
+  if (depth <= tolerance) return overlap.outer_discrete_weight();     // Γ2
+  if (depth >= w - tolerance) return overlap.inner_discrete_weight();  // Γ1
   return overlap.discrete_weight(x, z);
 }
 
@@ -25,17 +24,24 @@ PatchInterface select_patch_interface(const SpectralMesh& mesh, const PartitionO
                         "which ties its GLL points on Γ1 and Γ2 only; use multipliers = \"edges\" (docs/COUPLING.md)");
   PatchInterface interface;
   const double w = overlap.overlap_width;
-  // Γ1's sides: x = xmin + w, x = xmax − w, z = zmin + w (and z = zmax − w with a coupled top).
+  // Γ1's sides: the lines at depth w from the rectangle's interface sides (x = xmin + w, x = xmax − w, z = zmin + w,
+  // z = zmax − w for those that are interfaces).
+  require(overlap.is_rectangle(), source_file + ": a SEM point owner needs a rectangular patch, not " + overlap.describe());
+  const auto box = overlap.bounding_box();
   struct Side {
-    const char* name;
+    std::string name;
     bool vertical;
     double position;
     std::size_t n_points = 0;
   };
-  std::vector<Side> sides = {{"left (x = xmin + w)", true, overlap.xmin + w},
-                             {"right (x = xmax - w)", true, overlap.xmax - w},
-                             {"bottom (z = zmin + w)", false, overlap.zmin + w}};
-  if (!overlap.top_on_free_surface) sides.push_back({"top (z = zmax - w)", false, overlap.zmax - w});
+  std::vector<Side> sides;
+  const Side candidates[4] = {{"bottom (z = zmin + w)", false, box[2] + w},
+                              {"right (x = xmax - w)", true, box[1] - w},
+                              {"top (z = zmax - w)", false, box[3] - w},
+                              {"left (x = xmin + w)", true, box[0] + w}};
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (!overlap.free_surface[k]) sides.push_back(candidates[k]);
+  }
   for (int g = 0; g < mesh.n_points(); ++g) {
     const double x = mesh.x()[static_cast<std::size_t>(g)];
     const double z = mesh.z()[static_cast<std::size_t>(g)];

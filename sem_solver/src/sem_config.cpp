@@ -56,6 +56,8 @@ SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.source_file = document.file();
   config.text = document.text();
   config.material = parse_material(root.table("material"));
+  config.material_origin =
+      root.table("material").location_of() + " [" + (root.path().empty() ? "" : root.path() + ".") + "material]";
   config.mesh = parse_mesh(root.table("mesh"), config.gmsh_mesh);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
@@ -89,12 +91,20 @@ void check_coupling_role(ConfigTable& section, const SemConfig& config, const Co
   }
   if (!is_owner) return;
   ConfigTable mesh = section.table("mesh");
+  if (config.gmsh_mesh) {
+    throw mesh.error("type", "a point-owner SEM is the patch P of [coupling.overlap] on the structured mesher's box; "
+                             "use type = \"structured\" (a Gmsh mesh can be the SEM around the patch)");
+  }
   const RectangleMeshConfig& m = config.mesh;
   const PartitionOfUnity& patch = coupling.overlap;
+  if (!patch.is_rectangle()) {
+    throw section.error("", "a point-owner SEM is the patch P of [coupling.overlap], which must then be a rectangle "
+                            "(the structured mesher's box); " + patch.describe() + " is not");
+  }
+  const auto box = patch.bounding_box();
   const double tolerance = 1e-9 * std::max(m.xmax - m.xmin, m.zmax - m.zmin);
   const std::pair<const char*, std::pair<double, double>> bounds[] = {
-      {"xmin", {m.xmin, patch.xmin}}, {"xmax", {m.xmax, patch.xmax}},
-      {"zmin", {m.zmin, patch.zmin}}, {"zmax", {m.zmax, patch.zmax}}};
+      {"xmin", {m.xmin, box[0]}}, {"xmax", {m.xmax, box[1]}}, {"zmin", {m.zmin, box[2]}}, {"zmax", {m.zmax, box[3]}}};
   for (const auto& [key, values] : bounds) {
     if (std::abs(values.first - values.second) > tolerance) {
       throw mesh.error(key, std::string("a point-owner SEM is the patch P of [coupling.overlap]: expected ") + key +
@@ -119,10 +129,6 @@ SemConfig parse_sem_section(const ConfigDocument& document, const std::string& s
   const CouplingConfig coupling = parse_coupling(root.table("coupling"), document);
   ConfigTable table = root.table(section);
   SemConfig config = parse_tables(table, document, false);
-  if (config.gmsh_mesh) {
-    throw table.table("mesh").error("type", "Gmsh meshes are supported in standalone sem_solver runs only (the coupled "
-                                            "problem cuts its hole in a structured mesh): use the structured mesher");
-  }
   check_coupling_role(table, config, coupling, section);
   // The coupler owns the clock: the duration is the coupling's (dt comes with RunSettings).
   config.time.duration = coupling.duration;

@@ -7,6 +7,7 @@
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/partition_of_unity.hpp"
+#include "cosim/sem/overlap_hole.hpp"
 #include "cosim/sem/patch_coupling.hpp"
 
 namespace cosim::sem {
@@ -26,9 +27,15 @@ BoundaryTag tag_from_name(const std::string& name) {
 SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
     : source_(config.source), receivers_(config.receivers) {
   const RectangleMeshConfig& m = config.mesh;
-  require(!(config.gmsh_mesh && coupling.overlap), config.source_file + ": a Gmsh mesh cannot be coupled (yet)");
-  std::vector<bool> removed;
   OperatorOptions options;
+  QuadMesh quad;
+  if (config.gmsh_mesh) {  // gmsh_mesh.hpp: edges already classified by their physical curves
+    quad = config.gmsh_mesh->mesh->mesh;
+    options.absorbing = {BoundaryTag::absorbing};
+  } else {
+    quad = make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z);
+    for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
+  }
   if (coupling.overlap && coupling.role == protocol::Role::point_owner) {
     // The SEM is the patch itself: no hole, α2 at every GLL point.
     const PartitionOfUnity pu = *coupling.overlap;
@@ -38,42 +45,25 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   } else if (coupling.overlap) {
     const PartitionOfUnity& pu = *coupling.overlap;
     pu.validate();
-    // Remove the elements lying entirely in the DEM-only region. The depth below Γ2 is a minimum of linear
-    // functions (concave), so an element whose four corners are at least w deep is entirely that deep.
-    const double dx = (m.xmax - m.xmin) / m.n_elements_x;
-    const double dz = (m.zmax - m.zmin) / m.n_elements_z;
-    const double tolerance = 1e-9 * std::max(dx, dz);
-    removed.assign(static_cast<std::size_t>(m.n_elements_x) * m.n_elements_z, false);
-    std::size_t n_removed = 0;
-    for (int iz = 0; iz < m.n_elements_z; ++iz) {
-      for (int ix = 0; ix < m.n_elements_x; ++ix) {
-        bool inside = true;
-        for (int corner = 0; corner < 4; ++corner) {
-          const double x = m.xmin + (ix + (corner & 1)) * dx;
-          const double z = m.zmin + (iz + (corner >> 1)) * dz;
-          inside = inside && pu.depth_in_patch(x, z) >= pu.overlap_width - tolerance;
-        }
-        removed[static_cast<std::size_t>(iz) * m.n_elements_x + ix] = inside;
-        n_removed += inside ? 1 : 0;
-      }
-    }
-    require(n_removed > 0, config.source_file + ": the DEM-only region of the overlap contains no whole SEM element; "
-                                                "widen the DEM patch or refine the SEM mesh");
-    // α1 at every GLL point; points on the hole's edge (Γ1) take the band's inner value, never 0. (The operator
-    // integrates each element with its own side's α at its edge points: on Γ2 the outside elements keep α1 = 1.)
-    const double inner_value = pu.profile == WeightProfile::constant ? pu.constant_value : pu.minimum;
+    const std::string origin = config.source_file + ": [coupling.overlap]";
+    check_patch_against_mesh(quad, options.absorbing, pu, origin);
+    // The hole: the elements lying wholly in the DEM-only region (overlap_hole.hpp), from any quad mesh.
+    const std::vector<bool> removed = hole_elements(quad, pu);
+    const auto n_removed = static_cast<std::size_t>(std::count(removed.begin(), removed.end(), true));
+    require(n_removed > 0, origin + ": the DEM-only region of the patch " + pu.describe() +
+                               " (deeper than the band's " + format_number(pu.overlap_width) +
+                               " m) contains no whole SEM element; widen the DEM patch, narrow the band or refine "
+                               "the SEM mesh");
+    quad = remove_elements(quad, removed);
+    // α1 at every GLL point; points of Q (the hole's edge, and the part of Q in the elements that straddle Γ1)
+    // take the band's inner value, never 0. (The operator integrates each element with its own side's α at its
+    // edge points: on Γ2 the outside elements keep α1 = 1.)
+    const double inner_value = pu.inner_continuum_weight();
     options.weight = [pu, inner_value](double x, double z) {
       return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);
     };
   }
-  if (config.gmsh_mesh) {  // gmsh_mesh.hpp: edges already classified by their physical curves
-    mesh_ = std::make_unique<SpectralMesh>(config.gmsh_mesh->mesh->mesh, m.degree);
-    options.absorbing = {BoundaryTag::absorbing};
-  } else {
-    mesh_ = std::make_unique<SpectralMesh>(
-        make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z, removed), m.degree);
-    for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
-  }
+  mesh_ = std::make_unique<SpectralMesh>(std::move(quad), m.degree);
   operator_ = std::make_unique<ElasticOperator>(*mesh_, config.material, options);
 
   auto locate = [&](double x, double z, const std::string& what) {
@@ -263,6 +253,22 @@ SemEnergy SemModel::energy() const {
   energy.absorbed = absorbed_work_;
   energy.source_work = source_work_;
   return energy;
+}
+
+bool SemModel::covers(double x, double z) const {
+  try {
+    (void)mesh_->locate(x, z);
+    return true;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+std::vector<std::uint8_t> SemModel::covers(const std::vector<double>& x, const std::vector<double>& z) const {
+  require(x.size() == z.size(), "SemModel::covers: need as many x as z");
+  std::vector<std::uint8_t> covered(x.size(), 0);
+  for (std::size_t k = 0; k < x.size(); ++k) covered[k] = covers(x[k], z[k]) ? 1 : 0;
+  return covered;
 }
 
 std::array<double, 2> SemModel::receiver_displacement(std::size_t receiver) const {

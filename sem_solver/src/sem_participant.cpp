@@ -37,6 +37,19 @@ void SemParticipant::set_interface_points(const protocol::InterfacePoints& point
   model_.set_interface_points(points.x_m, points.z_m);
 }
 
+std::vector<std::uint8_t> SemParticipant::coverage(const protocol::CoverageQuery& query) const {
+  require(role_ == protocol::Role::point_receiver || query.n_points() == 0,
+          "SemParticipant: a point owner answers no coverage query");
+  return model_.covers(query.x_m, query.z_m);
+}
+
+coupling::InterfaceMaterial SemParticipant::interface_material() const {
+  const std::size_t n = model_.n_interface_rows() / 2;
+  const Material& m = config_.material;
+  return {std::vector<double>(n, m.density), std::vector<double>(n, m.lambda), std::vector<double>(n, m.mu),
+          config_.material_origin};
+}
+
 double SemParticipant::stable_time_step() const { return 0.98 * model_.time_step_limits().stability; }
 
 void SemParticipant::set_time_step(double time_step) {

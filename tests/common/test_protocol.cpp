@@ -60,6 +60,10 @@ InterfaceOperator sample_operator() {
   h.cols = {0, 2, 0, 1, 2, 3, 3};
   h.values = {2.5e-3, -1.0e-4, -1.0e-4, 2.5e-3, 1.0 / 7.0, 1e-3, 2e-3};
   h.stable_dt_s = 1.25e-5;
+  h.density_kg_per_m3 = {2200.0, 2000.0};
+  h.lambda_Pa = {7.52e9, 0.0};
+  h.mu_Pa = {7.52e9, 1.0 / 3.0 * 1e9};
+  h.material_origin = "run.toml:40:1 [sem.material]";
   return h;
 }
 
@@ -130,8 +134,12 @@ Fields valid_acceleration() {
 }
 
 Fields valid_operator() {
-  return {{"n_rows", std::int64_t{4}}, {"n_entries", std::int64_t{2}},    {"rows", int64s({0, 1})},
-          {"cols", int64s({0, 3})},    {"values", doubles({1e-3, 2e-4})}, {"stable_dt", 1e-5}};
+  return {{"n_rows", std::int64_t{4}},           {"n_entries", std::int64_t{2}},
+          {"rows", int64s({0, 1})},              {"cols", int64s({0, 3})},
+          {"values", doubles({1e-3, 2e-4})},     {"stable_dt", 1e-5},
+          {"n_material_points", std::int64_t{2}}, {"density", doubles({2200.0, 2200.0})},
+          {"lambda", doubles({7.52e9, 7.52e9})}, {"mu", doubles({7.52e9, 7.52e9})},
+          {"material_origin", std::string("run.toml:40:1 [sem.material]")}};
 }
 
 Fields valid_points() {
@@ -193,6 +201,27 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
     CHECK(same_bits(out.cols, in.cols));
     CHECK(same_bits(out.values, in.values));
     CHECK(same_bits(out.stable_dt_s, in.stable_dt_s));
+    CHECK(same_bits(out.density_kg_per_m3, in.density_kg_per_m3));
+    CHECK(same_bits(out.lambda_Pa, in.lambda_Pa));
+    CHECK(same_bits(out.mu_Pa, in.mu_Pa));
+    CHECK(out.material_origin == in.material_origin);
+    InterfaceOperator without_material = in;  // a participant without a continuum sends none
+    without_material.density_kg_per_m3.clear();
+    without_material.lambda_Pa.clear();
+    without_material.mu_Pa.clear();
+    CHECK(decode_as<InterfaceOperator>(encode(without_material)).mu_Pa.empty());
+  }
+  SECTION("CoverageQuery and Coverage") {
+    CoverageQuery query;
+    query.x_m = values;
+    query.z_m.assign(values.rbegin(), values.rend());
+    const auto out = decode_as<CoverageQuery>(encode(query));
+    CHECK(same_bits(out.x_m, query.x_m));
+    CHECK(same_bits(out.z_m, query.z_m));
+    CHECK(decode_as<CoverageQuery>(encode(CoverageQuery{})).n_points() == 0);  // may hold no point
+    Coverage coverage;
+    for (std::size_t k = 0; k < 1001; ++k) coverage.covered.push_back(static_cast<std::uint8_t>(k % 3 == 0));
+    CHECK(decode_as<Coverage>(encode(coverage)).covered == coverage.covered);
   }
   SECTION("RunSettings") {
     const RunSettings in{1.0 / 3.0 * 1e-5, 20000, 10, 4000};
@@ -247,9 +276,9 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
 }
 
 TEST_CASE("the envelope has the layout documented in docs/PROTOCOL.md", "[unit][protocol]") {
-  // [ "cosim", 2, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 2 (the schema version), fixint 8, fixmap(0).
+  // [ "cosim", 3, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 3 (the schema version), fixint 8, fixmap(0).
   const Bytes goodbye = encode(Goodbye{});
-  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x02, 0x08, 0x80};
+  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x03, 0x08, 0x80};
   CHECK(goodbye == expected);
   const Header header = peek_header(encode(Multipliers{3, 0.0, {1.0, 2.0}}));
   CHECK(header.schema_version == kSchemaVersion);
@@ -419,8 +448,8 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
                    "config_hash '0123' is not 16 lowercase hex digits"));
     CHECK(contains(decode_error(craft(kHelloTag, with(valid_hello(), "role", std::string("owner")))),
                    "role 'owner' is not one of"));
-    CHECK(contains(decode_error(craft(kHelloTag, with(valid_hello(), "schema_version", std::int64_t{3}))),
-                   "declares schema version 3"));
+    CHECK(contains(decode_error(craft(kHelloTag, with(valid_hello(), "schema_version", std::int64_t{2}))),
+                   "declares schema version 2"));
   }
   SECTION("encode refuses an invalid message") {
     REQUIRE_THROWS_WITH(encode(FreeAcceleration{1, 0.0, {1.0, std::nan("")}}),
@@ -428,6 +457,14 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     InterfaceOperator h = sample_operator();
     h.stable_dt_s = -1.0;
     REQUIRE_THROWS_AS(encode(h), ProtocolError);
+    InterfaceOperator soft = sample_operator();
+    soft.mu_Pa[1] = -1.0;
+    REQUIRE_THROWS_WITH(encode(soft), Catch::Contains("material at interface point 1") && Catch::Contains("mu > 0"));
+    InterfaceOperator short_material = sample_operator();
+    short_material.density_kg_per_m3.pop_back();
+    REQUIRE_THROWS_WITH(encode(short_material), Catch::Contains("one per interface point"));
+    REQUIRE_THROWS_WITH(encode(Coverage{{0, 1, 2}}), Catch::Contains("covered[2] = 2 must be 0 or 1"));
+    REQUIRE_THROWS_WITH(encode(CoverageQuery{{0.0, 1.0}, {0.0}}), Catch::Contains("x has 2 coordinates but z has 1"));
     REQUIRE_THROWS_AS(encode(Abort{""}), ProtocolError);
   }
 }
@@ -444,7 +481,9 @@ TEST_CASE("corrupted bytes give a ProtocolError or a valid message, never anythi
                                          Multipliers{3, 0.5, {1.0, 2.0}},
                                          energy,
                                          Abort{"stop"},
-                                         Goodbye{}};
+                                         Goodbye{},
+                                         CoverageQuery{{0.0, 1.0}, {-1.0, -2.0}},
+                                         Coverage{{0, 1, 1}}};
   std::uint64_t state = 12345;
   std::size_t n_rejected = 0;
   std::size_t n_accepted = 0;

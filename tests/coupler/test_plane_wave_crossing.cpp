@@ -5,8 +5,8 @@
 // Set-up (x to the right, z up; all lengths in m):
 //   SEM box [0, L] x [−H, 0], 20 m elements of degree 4, Stacey on the left and right edges, free top and
 //   bottom. The DEM (triangular lattice, a = 5 m) is a vertical slab [x_b, x_b + 2w + W] x [−H, 0] over the whole
-//   height: a band of width w on each side (the partition of unity's patch reaches below the box, so there is
-//   no band along the bottom), the SEM's hole in between. A plane right-going Ricker pulse (P: u_x, S: u_z),
+//   height: a band of width w on each side (its top and bottom sides lie on the box's free edges:
+//   free_surface = ["top", "bottom"]), the SEM's hole in between. A plane right-going Ricker pulse (P: u_x, S: u_z),
 //   u(x, 0) = A ψ(x − x_s), v(x, 0) = −c A ψ'(x − x_s), is the SEM's initial state; the DEM starts at rest.
 //   Receivers at x_r, between the pulse and the band, near mid-depth.
 //
@@ -191,12 +191,10 @@ cosim::dem::DemConfig dem_config(const CrossingGeometry& g) {
 }
 
 cosim::PartitionOfUnity overlap(const CrossingGeometry& g, int band_elements, const Scheme& scheme) {
-  cosim::PartitionOfUnity pu;
-  pu.xmin = g.patch_xmin;
-  pu.xmax = g.patch_xmax;
-  pu.zmax = 0.0;
-  pu.zmin = -g.mesh_height - 10.0 * kElementSize;  // below the box: bands on the left and right sides only
-  pu.top_on_free_surface = true;
+  // The slab over the whole height: its top and bottom sides lie on the box's free edges, bands on its left and
+  // right sides only.
+  cosim::PartitionOfUnity pu =
+      cosim::PartitionOfUnity::rectangle(g.patch_xmin, g.patch_xmax, -g.mesh_height, 0.0, {"top", "bottom"});
   pu.overlap_width = band_elements * kElementSize;
   pu.profile = scheme.profile;
   pu.multipliers = scheme.multipliers;
@@ -245,6 +243,9 @@ class PlaneWaveSem final : public cosim::coupling::CoupledModel {
   [[nodiscard]] cosim::protocol::Role role() const override { return cosim::protocol::Role::point_receiver; }
   void set_interface_points(const cosim::protocol::InterfacePoints& points) override {
     model_.set_interface_points(points.x_m, points.z_m);
+  }
+  [[nodiscard]] std::vector<std::uint8_t> coverage(const cosim::protocol::CoverageQuery& query) const override {
+    return model_.covers(query.x_m, query.z_m);
   }
   [[nodiscard]] cosim::SparseTriplets interface_operator() const override { return model_.interface_operator(); }
   [[nodiscard]] double stable_time_step() const override { return 0.98 * model_.time_step_limits().stability; }

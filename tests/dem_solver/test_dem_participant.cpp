@@ -32,11 +32,7 @@ cosim::dem::DemConfig lattice_config() {
 }
 
 cosim::PartitionOfUnity overlap(cosim::MultiplierPlacement placement) {
-  cosim::PartitionOfUnity pu;
-  pu.xmin = 0.0;
-  pu.xmax = 200.0;
-  pu.zmin = -100.0;
-  pu.zmax = 0.0;
+  cosim::PartitionOfUnity pu = cosim::PartitionOfUnity::rectangle(0.0, 200.0, -100.0, 0.0, {"top"});
   pu.overlap_width = 20.0;
   pu.profile = cosim::WeightProfile::linear_ramp;
   pu.multipliers = placement;

@@ -41,11 +41,7 @@ dt = "auto"
 }
 
 cosim::PartitionOfUnity patch() {
-  cosim::PartitionOfUnity pu;
-  pu.xmin = 140.0;
-  pu.xmax = 300.0;
-  pu.zmin = -120.0;
-  pu.zmax = 0.0;
+  cosim::PartitionOfUnity pu = cosim::PartitionOfUnity::rectangle(140.0, 300.0, -120.0, 0.0, {"top"});
   pu.overlap_width = 40.0;  // two SEM elements
   pu.minimum = 0.1;
   return pu;

@@ -200,10 +200,7 @@ struct BandCase {
 BandCase band_case(bool patch, bool distorted) {
   BandCase c;
   c.patch = patch;
-  c.pu.xmin = 1.0;
-  c.pu.xmax = 3.0;
-  c.pu.zmin = -1.5;
-  c.pu.zmax = 0.0;
+  c.pu = cosim::PartitionOfUnity::rectangle(1.0, 3.0, -1.5, 0.0, {"top"});
   c.pu.overlap_width = 0.5;
   c.pu.profile = cosim::WeightProfile::constant;
   c.pu.constant_value = 0.5;

@@ -69,11 +69,7 @@ absorbing = )" + absorbing + "\n";
 }
 
 cosim::PartitionOfUnity overlap() {
-  cosim::PartitionOfUnity pu;
-  pu.xmin = kXmin;
-  pu.xmax = kXmax;
-  pu.zmin = kZmin;
-  pu.zmax = kZmax;
+  cosim::PartitionOfUnity pu = cosim::PartitionOfUnity::rectangle(kXmin, kXmax, kZmin, kZmax, {"top"});
   pu.overlap_width = kWidth;
   pu.profile = cosim::WeightProfile::constant;
   pu.constant_value = 0.5;

@@ -73,6 +73,9 @@ class ConfigTable {
   /// Either the string "auto" (returns nullopt) or a number inside `range`.
   std::optional<double> number_or_auto(const std::string& key, const Range& range, const std::string& unit = "");
   std::vector<double> number_array(const std::string& key, std::size_t expected_size, const Range& range);
+  /// An array of integers, each in [low, high] (any length, possibly empty); `fallback` when absent.
+  std::vector<std::int64_t> integer_array_or(const std::string& key, const std::vector<std::int64_t>& fallback,
+                                             std::int64_t low, std::int64_t high);
   std::vector<std::string> string_array_or(const std::string& key, const std::vector<std::string>& fallback,
                                            const std::vector<std::string>& choices);
   /// An array of non-empty strings, each free (names chosen by the user, e.g. Gmsh physical groups).
@@ -88,6 +91,10 @@ class ConfigTable {
 
   /// Builds an error for `key` (or for the table itself when `key` is empty) with file:line:column.
   [[nodiscard]] ConfigError error(const std::string& key, const std::string& what) const;
+
+  /// "file:line:column" of `key` (or of the table itself when `key` is empty or absent), for messages that
+  /// point at a value read earlier (e.g. two sections that must agree).
+  [[nodiscard]] std::string location_of(const std::string& key = "") const;
 
   [[nodiscard]] const std::string& path() const { return path_; }
   [[nodiscard]] const std::string& file() const;

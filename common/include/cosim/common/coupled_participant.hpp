@@ -3,8 +3,10 @@
 //
 // A solver takes part by implementing `CoupledModel` (physics only: no transport) and handing it to
 // `run_coupled_participant`, which speaks the protocol over a transport Endpoint:
-//   Hello ↔ Hello; point owner: send InterfacePoints; point receiver: receive them and build C_i;
-//   send InterfaceOperator (H_i, stable dt); receive RunSettings (the coupler's dt and step count);
+//   Hello ↔ Hello; point owner: send CoverageQuery, receive Coverage, send InterfacePoints; point receiver:
+//   receive the CoverageQuery, answer Coverage, receive the InterfacePoints and build C_i;
+//   send InterfaceOperator (H_i, stable dt, the material at the points); receive RunSettings (the coupler's dt
+//   and step count);
 //   time level 0: send g_i of the initial acceleration, receive Λ, correct it (same initial kinematics);
 //   each step to level k: predict; free acceleration; send g_i = C_i ã_i; receive Λ; ã ← ã − M_i⁻¹ C_iᵀ Λ;
 //   correct; at level 0 and every `energy_every` levels (and the last): send EnergyReport (energies, C_i U_i);
@@ -13,6 +15,7 @@
 //   checkpoint_<k>.h5 and the loop resumes at level k + 1. Any error: Abort to the coupler, then rethrow.
 
 #include <chrono>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -25,6 +28,16 @@
 
 namespace cosim::coupling {
 
+/// What a model is at its interface points, for the coupler's check that both models describe the same medium
+/// there: density (kg/m³) and Lamé parameters (Pa) per point, and where they come from ("file:line [key]").
+/// Empty arrays: the model describes no continuum there (e.g. point masses); the coupler then compares nothing.
+struct InterfaceMaterial {
+  std::vector<double> density;
+  std::vector<double> lambda;
+  std::vector<double> mu;
+  std::string origin;
+};
+
 class CoupledModel {
  public:
   CoupledModel() = default;
@@ -33,12 +46,22 @@ class CoupledModel {
   CoupledModel& operator=(const CoupledModel&) = delete;
 
   [[nodiscard]] virtual protocol::Role role() const = 0;
+  /// Point owner: the points (m) where it needs to know whether the receiver's model is present (the DEM asks
+  /// about its particles and link midpoints deeper than the band). Default: none.
+  [[nodiscard]] virtual protocol::CoverageQuery coverage_query() const { return {}; }
+  /// Point owner: the answer, one 0/1 per queried point; called before interface_points(). Default: expects no
+  /// point.
+  virtual void set_coverage(const std::vector<std::uint8_t>& covered);
+  /// Point receiver: 1 where its model contains the point, 0 elsewhere. Default: refuses a non-empty query.
+  [[nodiscard]] virtual std::vector<std::uint8_t> coverage(const protocol::CoverageQuery& query) const;
   /// Point owner: where the multipliers sit (m). Point receiver: not called.
   [[nodiscard]] virtual protocol::InterfacePoints interface_points() const;
   /// Point receiver: build C_i at these points. Point owner: not called.
   virtual void set_interface_points(const protocol::InterfacePoints& points);
   /// H_i = C_i M_i⁻¹ C_iᵀ, m/kg, both triangles.
   [[nodiscard]] virtual SparseTriplets interface_operator() const = 0;
+  /// The material at each interface point (after the points are known). Default: none (no continuum).
+  [[nodiscard]] virtual InterfaceMaterial interface_material() const { return {}; }
   /// The largest stable time step of this model alone, s.
   [[nodiscard]] virtual double stable_time_step() const = 0;
   /// Sets dt and resets the state to rest at t = 0, with the free initial acceleration M⁻¹F(0) (the

@@ -27,13 +27,19 @@
 //                             # the coupler accepts exactly these keys, each for its participant's name only
 //
 //   [coupling.overlap]        # the DEM patch and its bridging band (cosim::PartitionOfUnity)
-//   xmin = 300.0  xmax = 900.0  zmin = -400.0  zmax = 0.0   # m
+//   type = "rectangle"        # (default) or "polygon"
+//   xmin = 300.0  xmax = 900.0  zmin = -400.0  zmax = 0.0   # m (a rectangle)
+//   # [[coupling.overlap.vertices]]  x = ...  z = ...       # m (a polygon: convex, counter-clockwise)
+//   free_surface = ["top"]    # the sides lying on the model's free surface (no band along them): a rectangle's
+//                             # "bottom", "right", "top", "left"; a polygon's side numbers k (vertex k to k + 1),
+//                             # e.g. free_surface = [2]. Default: none (a buried patch). The SEM checks the list
+//                             # against its mesh and refuses a side listed but inside the medium, or not listed
+//                             # but on the free surface.
 //   width = 60.0              # m
 //   profile = "linear_ramp"   # (default) or "constant"
 //   minimum = 0.05            # α_min of the ramp; for "constant": value = 0.5 (α1 in the band)
-//   top_on_free_surface = true
-//   multipliers = "edges"     # (default) on Γ1 and Γ2 only, or "band": at every point of the band (with the
-//                             # ramp, what configs/lamb_coupled*.toml use; docs/COUPLING.md)
+//   multipliers = "edges"     # (default) on Γ1 and Γ2 only, or "band": at every point where both models are
+//                             # present (with the ramp, what configs/lamb_coupled*.toml use; docs/COUPLING.md)
 //
 //   [coupling.participants]   # name = command line; {bin} (the coupler's own directory), {config}, {url},
 //                             # {output} and {name} are substituted

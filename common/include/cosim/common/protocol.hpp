@@ -3,9 +3,12 @@
 //
 // Exchange (docs/PROTOCOL.md has the full description, enough to write a participant in another language):
 //   setup     participant -> coupler  Hello; coupler -> participant  Hello (after every participant passed the
-//             checks) or Abort; point owner -> coupler  InterfacePoints; coupler -> point receiver  the same
-//             InterfacePoints; participant -> coupler  InterfaceOperator (H_i and its stable time step);
-//             coupler -> participant  RunSettings (the common time step and the number of steps).
+//             checks) or Abort; point owner -> coupler  CoverageQuery; coupler -> point receiver  the same;
+//             point receiver -> coupler  Coverage; coupler -> point owner  the same; point owner -> coupler
+//             InterfacePoints; coupler -> point receiver  the same InterfacePoints; participant -> coupler
+//             InterfaceOperator (H_i, its stable time step and its material at the points; the coupler refuses
+//             materials that differ); coupler -> participant  RunSettings (the common time step and the number
+//             of steps).
 //   each step participant -> coupler  FreeAcceleration g_i = C_i ã_i; coupler -> participant  Multipliers Λ
 //             with (H_1 + H_2) Λ = g_1 + g_2; optionally participant -> coupler  EnergyReport.
 //   end       participant -> coupler  Goodbye; either side, at any time, on an error  Abort.
@@ -38,7 +41,9 @@ namespace cosim::protocol {
 /// Version of the message schema. Bump it whenever a field, a unit or the meaning of a message changes.
 /// The envelope layout [magic, version, type, body] itself never changes, so every version can read the
 /// version of every other and refuse it with a clear message.
-inline constexpr std::int64_t kSchemaVersion = 2;  // 2: checkpoints (Checkpoint, CheckpointWritten, start_level)
+/// 2: checkpoints (Checkpoint, CheckpointWritten, start_level); 3: CoverageQuery, Coverage, and the material at the
+/// interface points in InterfaceOperator.
+inline constexpr std::int64_t kSchemaVersion = 3;
 
 /// First element of every envelope.
 inline constexpr std::string_view kMagic = "cosim";
@@ -74,6 +79,8 @@ enum class MessageType : std::uint8_t {
   run_settings = 9,
   checkpoint = 10,
   checkpoint_written = 11,
+  coverage_query = 12,
+  coverage = 13,
 };
 
 /// "Hello", "InterfacePoints", ... (the struct names); "MessageType(<n>)" for an unknown value.
@@ -120,7 +127,30 @@ struct InterfacePoints {
   void validate(std::string_view sender = {}) const;
 };
 
-/// The interface mass operator H_i = C_i M_i⁻¹ C_iᵀ of one participant, plus its stable time step.
+/// Points where the point owner asks whether the point receiver's model is present, sent by the point owner first
+/// in the set-up; the coupler forwards it to the point receiver. The DEM asks about its particles and link
+/// midpoints deeper than the bridging band (where the SEM has its hole, except in the elements that straddle Γ1:
+/// partition_of_unity.hpp). May hold no point (then the answer holds none either).
+struct CoverageQuery {
+  static constexpr MessageType kType = MessageType::coverage_query;
+  std::vector<double> x_m;  ///< Horizontal coordinate of each point, m. Length n_points >= 0.
+  std::vector<double> z_m;  ///< Vertical coordinate of each point, m. Same length as x_m.
+
+  std::size_t n_points() const { return x_m.size(); }
+  void validate(std::string_view sender = {}) const;
+};
+
+/// The point receiver's answer to CoverageQuery, forwarded by the coupler to the point owner: covered[k] is 1 when
+/// the receiver's model (the SEM's mesh with its hole) contains point k, 0 otherwise.
+struct Coverage {
+  static constexpr MessageType kType = MessageType::coverage;
+  std::vector<std::uint8_t> covered;  ///< 0 or 1 per queried point, in the query's order.
+
+  void validate(std::string_view sender = {}) const;
+};
+
+/// The interface mass operator H_i = C_i M_i⁻¹ C_iᵀ of one participant, plus its stable time step and the material
+/// it models at the interface points (the coupler checks that both participants model the same medium there).
 ///
 /// H_i maps interface forces per unit thickness (N/m) to interface accelerations (m/s²): its unit is
 /// (m/s²)/(N/m) = m/kg (M_i is a mass per unit thickness, kg/m). It is symmetric positive semi-definite.
@@ -135,6 +165,14 @@ struct InterfaceOperator {
   std::vector<std::int64_t> cols;  ///< Column index of each stored entry, 0-based.
   std::vector<double> values;      ///< H_i entries, m/kg. Finite; the summed diagonal is >= 0.
   double stable_dt_s = 0.0;        ///< Largest stable time step of the sender, s. Finite, > 0.
+  /// The sender's material at each interface point (n_rows / 2 entries each, or none when the sender models no
+  /// continuum there, e.g. point masses): density ρ > 0 (kg/m³) and the Lamé parameters λ, μ (Pa) with μ > 0 and
+  /// λ + μ > 0 (plane strain). Finite. On the wire: n_material_points and the blobs density, lambda, mu.
+  std::vector<double> density_kg_per_m3;
+  std::vector<double> lambda_Pa;
+  std::vector<double> mu_Pa;
+  /// Where the sender's material comes from, for the coupler's message (e.g. "run.toml:40:1 [sem.material]").
+  std::string material_origin;
 
   std::size_t n_entries() const { return values.size(); }
   void validate(std::string_view sender = {}) const;
@@ -229,7 +267,7 @@ struct Goodbye {
 };
 
 using Message = std::variant<Hello, InterfacePoints, InterfaceOperator, RunSettings, FreeAcceleration, Multipliers,
-                             EnergyReport, Abort, Goodbye, Checkpoint, CheckpointWritten>;
+                             EnergyReport, Abort, Goodbye, Checkpoint, CheckpointWritten, CoverageQuery, Coverage>;
 
 MessageType type_of(const Message& message);
 

@@ -67,7 +67,12 @@ struct CalibrationConfig {
 struct PackingConfig {
   PackingType type = PackingType::triangular_lattice;
   double spacing = 0.0;            ///< m
-  std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m
+  std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m (coupled: the patch's)
+  /// Where [packing.region] was read ("file:line:column"; empty when absent: a coupled DEM takes the patch).
+  std::string region_origin;
+  /// Per edge of `region`: on the model's free surface. Empty: every edge (a standalone DEM); a coupled DEM
+  /// takes the patch's free-surface sides ([coupling.overlap] free_surface).
+  std::vector<bool> free_surface_edges;
   std::optional<Vec2> origin;      ///< lattice: a particle position
   double surface_mass_correction = kLatticeSurfaceMassExcess;  ///< lattice: top row's relative mass excess
   SeedParameters seeds;            ///< voronoi
@@ -80,6 +85,7 @@ struct DemConfig {
   std::string source_file;  ///< where it was read from (for messages and provenance)
   std::string text;         ///< the configuration text as read
   Material material;
+  std::string material_origin;  ///< "file:line:column [material]" (or [dem.material]), for messages
   PackingConfig packing;
   BreakingThresholds breaking;
   std::optional<PointForceSource> source;

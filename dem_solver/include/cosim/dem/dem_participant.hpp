@@ -1,10 +1,15 @@
 #pragma once
-// The DEM as a participant of a coupled run (DESIGN §2-3): the point owner. Its particles within half a
-// spacing of Γ = Γ1 ∪ Γ2 (on the SEM's side of Γ1, where the SEM can interpolate) carry the multipliers;
-// C2 = −selection, so H2 = C2 M2⁻¹ C2ᵀ is diagonal (1/m per dof, with the α2-weighted masses). Particle
-// masses are weighted by α2(x_particle) and link stiffnesses by α2(link midpoint) (apply_energy_weight).
+// The DEM as a participant of a coupled run (DESIGN §2-3): the point owner. Its region is the patch of
+// [coupling.overlap] (a [dem.packing.region], if given, must be that patch). Its particles near Γ = Γ1 ∪ Γ2, or
+// all those where both models are present (`multipliers = "band"`), carry the multipliers; C2 = −selection, so
+// H2 = C2 M2⁻¹ C2ᵀ is diagonal (1/m per dof, with the α2-weighted masses). Particle masses are weighted by
+// α2(x_particle) and link stiffnesses by α2(link midpoint) (apply_energy_weights); in the DEM-only region Q,
+// α2 = 1 where the SEM has its hole and 1 − α1(Γ1) where an SEM element straddling Γ1 still covers the point,
+// which the coverage query asks the SEM at set-up (coverage_query, set_coverage; docs/PROTOCOL.md).
 
+#include <cstdint>
 #include <map>
+#include <memory>
 #include <vector>
 
 #include "cosim/common/coupled_participant.hpp"
@@ -21,7 +26,14 @@ class DemParticipant final : public coupling::CoupledModel {
   DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap);
 
   [[nodiscard]] protocol::Role role() const override { return protocol::Role::point_owner; }
+  /// The particles and link midpoints deeper than the band (in Q), in that order.
+  [[nodiscard]] protocol::CoverageQuery coverage_query() const override;
+  /// Which of them the SEM covers: re-weights those (1 − α1(Γ1)) and, with `multipliers = "band"`, ties the
+  /// covered particles. Until it is called, none is covered (the hole is all of Q).
+  void set_coverage(const std::vector<std::uint8_t>& covered) override;
   [[nodiscard]] protocol::InterfacePoints interface_points() const override;
+  /// The configuration's material at every interface particle ([dem.material]: what the link law is calibrated to).
+  [[nodiscard]] coupling::InterfaceMaterial interface_material() const override;
   [[nodiscard]] SparseTriplets interface_operator() const override;
   [[nodiscard]] double stable_time_step() const override;
   void set_time_step(double time_step) override;
@@ -48,8 +60,15 @@ class DemParticipant final : public coupling::CoupledModel {
 
  private:
   void record_receivers();
+  /// Weights the set-up packing, chooses the interface particles and builds the model.
+  void finish_setup(const std::vector<std::uint8_t>& covered);
 
   DemConfig config_;
+  PartitionOfUnity overlap_;
+  std::unique_ptr<Packing> unweighted_;   ///< the packing before the energy weights, until set_coverage()
+  std::vector<double> particle_depth_;    ///< depth in the patch of each particle, m
+  std::vector<double> link_depth_;        ///< of each link's midpoint, m
+  std::vector<std::size_t> deep_particles_, deep_links_;  ///< those deeper than the band (in Q)
   std::unique_ptr<DemModel> model_;
   std::vector<std::size_t> interface_particles_;
   std::vector<double> increment_;          ///< u⁺ − u at the interface dofs

@@ -75,11 +75,16 @@ Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2
 /// recomputes both). Scale-free: it depends on no length, frequency or material constant (ν = ¼ is the lattice's).
 inline constexpr double kLatticeSurfaceMassExcess = 0.026;
 
-/// Multiplies by (1 + excess) the masses and rotational inertias of the particles on the region's top edge,
-/// when that edge is horizontal and a row of particles lies on it (the free surface z = z_max of DESIGN §1);
-/// returns how many particles changed (0 when the top of the region is a vertex or no row lies on it).
+/// Multiplies by (1 + excess) the masses and rotational inertias of the particles lying on a free-surface edge of
+/// the region that is horizontal and faces up (the lattice's rows are horizontal, and the correction is that of a
+/// free surface above the medium, DESIGN §1): `free_edges[k]` says whether edge k (vertex k to k + 1) is a free
+/// surface; empty means every edge is (a standalone DEM). In a coupled run only the patch's sides on the model's
+/// free surface are, so a top edge inside the SEM gets none. Returns how many particles changed (0 when no such
+/// edge exists or no row lies on it) and, in `corrected_edges` when given, the edges whose rows were corrected.
 /// Statics are unchanged (no stiffness is touched); the total mass grows by excess × the row's mass.
-std::size_t apply_surface_mass_correction(Packing& packing, const ConvexRegion& region, double excess);
+std::size_t apply_surface_mass_correction(Packing& packing, const ConvexRegion& region, double excess,
+                                          const std::vector<bool>& free_edges = {},
+                                          std::vector<std::size_t>* corrected_edges = nullptr);
 
 /// Periodic triangular lattice of n_columns × n_rows particles (n_rows even), box n_columns·a × n_rows·(√3/2)a
 /// with its lower-left particle at the origin; links wrap around (for plane-wave tests). Every particle has
@@ -160,7 +165,9 @@ enum class RotationalInertia {
 void set_rotational_inertia(Packing& packing, RotationalInertia rule);
 
 /// The energy-partition hook of the coupling (DESIGN §3): multiplies each particle's mass and inertia by
-/// weight(x_particle) and each link's stiffnesses by weight(x_link midpoint). weight must be > 0.
-void apply_energy_weight(Packing& packing, const std::function<double(double x, double z)>& weight);
+/// particle_weights[i] and each link's stiffnesses by link_weights[l] (α2 at the particle and at the link's
+/// midpoint). Every weight must be finite and > 0.
+void apply_energy_weights(Packing& packing, const std::vector<double>& particle_weights,
+                          const std::vector<double>& link_weights);
 
 }  // namespace cosim::dem

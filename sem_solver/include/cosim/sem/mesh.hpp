@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstddef>
+#include <memory>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -18,6 +19,8 @@
 #include "cosim/sem/gll.hpp"
 
 namespace cosim::sem {
+
+class ElementLocator;
 
 /// What a boundary edge is. `interior_hole` marks the edges exposed by removing elements; `absorbing` and
 /// `free_surface` are the edges of an unstructured (Gmsh) mesh, classified by their physical groups.
@@ -135,7 +138,6 @@ class SpectralMesh {
  private:
   void number_points();
   void compute_geometry();
-  bool inverse_map(int element, double x, double z, double& xi, double& eta) const;
 
   QuadMesh quad_;
   GllBasis basis_;
@@ -146,6 +148,7 @@ class SpectralMesh {
   std::vector<std::uint8_t> axis_aligned_;
   std::vector<std::array<double, 4>> element_bbox_;
   std::array<double, 4> bbox_{};
+  std::shared_ptr<const ElementLocator> locator_;  ///< buckets over the element boxes (shared by copies)
 };
 
 }  // namespace cosim::sem

@@ -44,8 +44,9 @@ struct SemConfig {
   std::string source_file;         ///< where it was read from (for messages and provenance)
   std::string text;                ///< the configuration text as read
   Material material;
+  std::string material_origin;     ///< "file:line:column [material]" (or [sem.material]), for messages
   RectangleMeshConfig mesh;  ///< the structured mesh; with gmsh_mesh set, only its degree is meaningful
-  std::optional<GmshMeshConfig> gmsh_mesh;  ///< [mesh] type = "gmsh" (standalone runs only)
+  std::optional<GmshMeshConfig> gmsh_mesh;  ///< [mesh] type = "gmsh"
   std::optional<PointForceSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;

@@ -12,6 +12,7 @@
 // degrees of freedom they involve (source and absorbing edges), as force·(u⁺ − u) with the trapezoidal rule.
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -49,8 +50,9 @@ struct TimeStepLimits {
 
 /// What the coupled problem adds to a standalone SEM model.
 struct SemCouplingOptions {
-  /// The bridging zone. Point receiver (the SEM around the patch): elements lying entirely in its DEM-only
-  /// region are removed (the SEM's hole) and α1 weights the mass and stiffness integrands at every GLL point.
+  /// The bridging zone. Point receiver (the SEM around the patch): the patch is checked against the mesh,
+  /// elements lying entirely in its DEM-only region are removed (the SEM's hole, overlap_hole.hpp; from the
+  /// structured mesher's or a Gmsh mesh) and α1 weights the mass and stiffness integrands at every GLL point.
   /// Point owner (the SEM is the patch P, patch_coupling.hpp): no hole, α2 = 1 − α1 weights them instead.
   std::optional<PartitionOfUnity> overlap;
   protocol::Role role = protocol::Role::point_receiver;
@@ -86,6 +88,10 @@ class SemModel {
   [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
 
   // ---- coupling (DESIGN §2; seed eqs. 14-15) -------------------------------------------------------------
+  /// True when (x, z) lies in the (holed) mesh: what the point owner's CoverageQuery asks.
+  [[nodiscard]] bool covers(double x, double z) const;
+  /// covers() at each point: 1 or 0 per point.
+  [[nodiscard]] std::vector<std::uint8_t> covers(const std::vector<double>& x, const std::vector<double>& z) const;
   /// Sets the interface points (the multipliers' positions, owned by the other participant) and builds C1:
   /// row 2i+c interpolates component c at point i, (C1 u)_{2i+c} = Σ_g φ_g(x_i) u_{2g+c}. Throws
   /// cosim::Error naming a point outside the (holed) mesh or on a Stacey edge.

@@ -24,6 +24,10 @@ class SemParticipant final : public coupling::CoupledModel {
   [[nodiscard]] protocol::InterfacePoints interface_points() const override;
   /// Point receiver only: builds C1 at the owner's points.
   void set_interface_points(const protocol::InterfacePoints& points) override;
+  /// Point receiver: 1 where the (holed) mesh contains the point (SemModel::covers).
+  [[nodiscard]] std::vector<std::uint8_t> coverage(const protocol::CoverageQuery& query) const override;
+  /// The configuration's material at every interface point ([sem.material]).
+  [[nodiscard]] coupling::InterfaceMaterial interface_material() const override;
   [[nodiscard]] SparseTriplets interface_operator() const override { return model_.interface_operator(); }
   /// 0.98 × 2/sqrt(λ_max(M⁻¹K)) (the same margin as a standalone run).
   [[nodiscard]] double stable_time_step() const override;
