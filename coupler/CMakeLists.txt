@@ -15,3 +15,9 @@ target_link_libraries(coupler PRIVATE cosim::coupler cosim::sem cosim::dem CLI11
 # Round-trip latency of one coupling exchange over each transport (a benchmark, not a test).
 add_executable(exchange_bench bench/exchange_bench.cpp)
 target_link_libraries(exchange_bench PRIVATE cosim::common CLI11::CLI11 Threads::Threads)
+
+# GCC 12's false "may be used uninitialized" inside its own avx512fintrin.h for Eigen's dense products with
+# -march=native on AVX-512 machines (as for sem_solver/src/elastic_operator.cpp).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/condensed_system.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+endif()

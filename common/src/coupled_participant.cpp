@@ -92,12 +92,17 @@ void write_checkpoint(const CoupledModel& model, const ParticipantOptions& optio
   }
 }
 
-protocol::InterfaceOperator to_message(const SparseTriplets& h, double stable_dt, InterfaceMaterial material) {
+protocol::InterfaceOperator to_message(InterfaceOperatorParts h, double stable_dt, InterfaceMaterial material) {
   protocol::InterfaceOperator message;  // both triangles, as SparseTriplets holds them
-  message.n_rows = h.n_rows;
-  message.rows = h.rows;
-  message.cols = h.cols;
-  message.values = h.values;
+  message.n_rows = h.matrix.n_rows;
+  message.rows = std::move(h.matrix.rows);
+  message.cols = std::move(h.matrix.cols);
+  message.values = std::move(h.matrix.values);
+  message.n_inner = h.n_inner;
+  message.factor_rows = std::move(h.factor_rows);
+  message.factor_cols = std::move(h.factor_cols);
+  message.factor_values = std::move(h.factor_values);
+  message.inner = std::move(h.inner);
   message.stable_dt_s = stable_dt;
   message.density_kg_per_m3 = std::move(material.density);
   message.lambda_Pa = std::move(material.lambda);
@@ -140,10 +145,10 @@ ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const 
     n_rows = points.n_rows();
   }
   logger.info(std::to_string(n_rows / 2) + " interface points");
-  const SparseTriplets h = model.interface_operator();
-  require(static_cast<std::size_t>(h.n_rows) == n_rows, "interface operator has " + std::to_string(h.n_rows) +
-                                                             " rows for " + std::to_string(n_rows) + " interface rows");
-  protocol::send_message(endpoint, coupler, to_message(h, model.stable_time_step(), model.interface_material()));
+  InterfaceOperatorParts h = model.interface_operator();
+  require(static_cast<std::size_t>(h.n_rows()) == n_rows, "interface operator has " + std::to_string(h.n_rows()) +
+                                                              " rows for " + std::to_string(n_rows) + " interface rows");
+  protocol::send_message(endpoint, coupler, to_message(std::move(h), model.stable_time_step(), model.interface_material()));
 
   const auto settings =
       protocol::receive_message<protocol::RunSettings>(endpoint, coupler, options.setup_timeout, "during setup");

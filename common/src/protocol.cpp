@@ -197,12 +197,18 @@ void encode_body(Encoder& e, const InterfacePoints& m) {
   e.blob("z", m.z_m);
 }
 void encode_body(Encoder& e, const InterfaceOperator& m) {
-  e.header(InterfaceOperator::kType, 11);
+  e.header(InterfaceOperator::kType, 17);
   e.field("n_rows", m.n_rows);
   e.field("n_entries", count_of(m.n_entries()));
   e.blob("rows", m.rows);
   e.blob("cols", m.cols);
   e.blob("values", m.values);
+  e.field("n_inner", m.n_inner);
+  e.field("n_factor_entries", count_of(m.factor_values.size()));
+  e.blob("factor_rows", m.factor_rows);
+  e.blob("factor_cols", m.factor_cols);
+  e.blob("factor_values", m.factor_values);
+  e.blob("inner", m.inner);
   e.field("stable_dt", m.stable_dt_s);
   e.field("n_material_points", count_of(m.density_kg_per_m3.size()));
   e.blob("density", m.density_kg_per_m3);
@@ -532,6 +538,12 @@ Message decode_body(MessageType type, Body& b) {
       m.rows = b.blob<std::int64_t>("rows", n, "n_entries");
       m.cols = b.blob<std::int64_t>("cols", n, "n_entries");
       m.values = b.blob<double>("values", n, "n_entries");
+      m.n_inner = b.count("n_inner");
+      const std::int64_t n_factor = b.count("n_factor_entries");
+      m.factor_rows = b.blob<std::int64_t>("factor_rows", n_factor, "n_factor_entries");
+      m.factor_cols = b.blob<std::int64_t>("factor_cols", n_factor, "n_factor_entries");
+      m.factor_values = b.blob<double>("factor_values", n_factor, "n_factor_entries");
+      m.inner = b.blob<double>("inner", m.n_inner, "n_inner");
       m.stable_dt_s = b.real("stable_dt");
       const std::int64_t n_points = b.count("n_material_points");
       m.density_kg_per_m3 = b.blob<double>("density", n_points, "n_material_points");
@@ -716,6 +728,31 @@ void InterfaceOperator::validate(std::string_view sender) const {
     if (r == c) diagonal.emplace_back(r, values[k]);
   }
   check_finite(values, "values", type_name, sender);
+  if (n_inner < 0 || n_inner > kMaxCount || inner.size() != static_cast<std::size_t>(n_inner)) {
+    fail(type_name, sender,
+         "n_inner = " + std::to_string(n_inner) + " with " + std::to_string(inner.size()) + " inner values");
+  }
+  if (factor_rows.size() != factor_values.size() || factor_cols.size() != factor_values.size()) {
+    fail(type_name, sender,
+         "factor triplet arrays differ in length: rows " + std::to_string(factor_rows.size()) + ", cols " +
+             std::to_string(factor_cols.size()) + ", values " + std::to_string(factor_values.size()));
+  }
+  for (std::size_t k = 0; k < factor_values.size(); ++k) {
+    if (factor_rows[k] < 0 || factor_rows[k] >= n_rows || factor_cols[k] < 0 || factor_cols[k] >= n_inner) {
+      fail(type_name, sender,
+           "factor entry " + std::to_string(k) + " (row " + std::to_string(factor_rows[k]) + ", col " +
+               std::to_string(factor_cols[k]) + ") is outside [0, n_rows = " + std::to_string(n_rows) +
+               ") x [0, n_inner = " + std::to_string(n_inner) + ")");
+    }
+  }
+  check_finite(factor_values, "factor_values", type_name, sender);
+  check_finite(inner, "inner", type_name, sender);
+  for (std::size_t k = 0; k < inner.size(); ++k) {
+    if (inner[k] < 0.0) {
+      fail(type_name, sender, "inner[" + std::to_string(k) + "] = " + format_double(inner[k]) +
+                                  " m/kg is negative; B diag(d) B^T is positive semi-definite");
+    }
+  }
   // H_i = C_i M_i⁻¹ C_iᵀ is positive semi-definite, so every (summed) diagonal entry is >= 0.
   std::sort(diagonal.begin(), diagonal.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (std::size_t k = 0; k < diagonal.size();) {

@@ -5,6 +5,7 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 #include "cosim/common/error.hpp"
@@ -13,50 +14,93 @@ namespace cosim::coupler {
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, std::int64_t>;
 
-struct CondensedSystem::Cholmod {
-  cholmod_common common{};
-  cholmod_sparse* matrix = nullptr;  // lower triangle (stype = -1)
-  cholmod_factor* factor = nullptr;
-  cholmod_dense* rhs = nullptr;
-  cholmod_dense* solution = nullptr;
-  cholmod_dense* work_y = nullptr;
-  cholmod_dense* work_e = nullptr;
-  SparseMatrix full;  // the assembled H, both triangles, for residual checks
-  std::int64_t n_factor_rows = 0;  // n_rows, or n_rows / 2 when the two components share one block (below)
-
-  Cholmod() {
-    cholmod_l_start(&common);
-    common.print = 0;     // no messages on stdout: failures become cosim::Error below
-    common.final_ll = 1;  // LLᵀ also in the simplicial path, so that an indefinite H fails (LDLᵀ would not)
-  }
-  ~Cholmod() {
-    cholmod_l_free_dense(&work_e, &common);
-    cholmod_l_free_dense(&work_y, &common);
-    cholmod_l_free_dense(&solution, &common);
-    cholmod_l_free_dense(&rhs, &common);
-    cholmod_l_free_factor(&factor, &common);
-    cholmod_l_free_sparse(&matrix, &common);
-    cholmod_l_finish(&common);
-  }
-  Cholmod(const Cholmod&) = delete;
-  Cholmod& operator=(const Cholmod&) = delete;
-};
-
 namespace {
 
-SparseMatrix assemble(std::int64_t n_rows, const std::vector<Triplet>& triplets, const std::string& participant) {
+// A CHOLMOD LLᵀ factorisation of one symmetric positive definite matrix, solved for `n_columns` right-hand sides
+// at once with reused workspaces (no allocation after the first solve).
+class CholmodFactor {
+ public:
+  // `not_positive_definite(row)` gives the error text when the factorisation stops at `row`.
+  CholmodFactor(const SparseMatrix& matrix, int n_columns,
+                const std::function<std::string(std::size_t)>& not_positive_definite)
+      : n_(matrix.rows()), n_columns_(n_columns) {
+    cholmod_l_start(&common_);
+    common_.print = 0;     // no messages on stdout: failures become cosim::Error below
+    common_.final_ll = 1;  // LLᵀ also in the simplicial path, so that an indefinite matrix fails (LDLᵀ would not)
+    const SparseMatrix lower = SparseMatrix(matrix.triangularView<Eigen::Lower>());
+    matrix_ = cholmod_l_allocate_sparse(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_),
+                                        static_cast<std::size_t>(lower.nonZeros()), 1, 1, -1, CHOLMOD_REAL, &common_);
+    require(matrix_ != nullptr, "condensed system: CHOLMOD could not allocate the matrix");
+    auto* column_pointers = static_cast<SuiteSparse_long*>(matrix_->p);
+    auto* row_indices = static_cast<SuiteSparse_long*>(matrix_->i);
+    auto* values = static_cast<double*>(matrix_->x);
+    for (std::int64_t col = 0; col <= n_; ++col) column_pointers[col] = lower.outerIndexPtr()[col];
+    for (std::int64_t k = 0; k < lower.nonZeros(); ++k) {
+      row_indices[k] = lower.innerIndexPtr()[k];
+      values[k] = lower.valuePtr()[k];
+    }
+    factor_ = cholmod_l_analyze(matrix_, &common_);
+    require(factor_ != nullptr, "condensed system: CHOLMOD analysis failed (status " + std::to_string(common_.status) + ")");
+    cholmod_l_factorize(matrix_, factor_, &common_);
+    if (common_.status == CHOLMOD_NOT_POSDEF || factor_->minor < static_cast<std::size_t>(n_)) {
+      throw Error(not_positive_definite(factor_->minor));
+    }
+    require(common_.status >= CHOLMOD_OK,
+            "condensed system: CHOLMOD factorisation failed (status " + std::to_string(common_.status) + ")");
+    rcond_ = cholmod_l_rcond(factor_, &common_);
+    rhs_ = cholmod_l_zeros(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_columns), CHOLMOD_REAL, &common_);
+  }
+  ~CholmodFactor() {
+    cholmod_l_free_dense(&work_e_, &common_);
+    cholmod_l_free_dense(&work_y_, &common_);
+    cholmod_l_free_dense(&solution_, &common_);
+    cholmod_l_free_dense(&rhs_, &common_);
+    cholmod_l_free_factor(&factor_, &common_);
+    cholmod_l_free_sparse(&matrix_, &common_);
+    cholmod_l_finish(&common_);
+  }
+  CholmodFactor(const CholmodFactor&) = delete;
+  CholmodFactor& operator=(const CholmodFactor&) = delete;
+
+  // The right-hand sides, column-major n × n_columns: fill, then solve().
+  double* rhs() { return static_cast<double*>(rhs_->x); }
+  const double* solve() {
+    const int ok = cholmod_l_solve2(CHOLMOD_A, factor_, rhs_, nullptr, &solution_, nullptr, &work_y_, &work_e_, &common_);
+    require(ok != 0 && solution_ != nullptr,
+            "condensed system: CHOLMOD solve failed (status " + std::to_string(common_.status) + ")");
+    return static_cast<const double*>(solution_->x);
+  }
+  [[nodiscard]] std::int64_t n_rows() const { return n_; }
+  [[nodiscard]] double rcond() const { return rcond_; }
+  [[nodiscard]] bool supernodal() const { return factor_->is_super != 0; }
+
+ private:
+  cholmod_common common_{};
+  std::int64_t n_ = 0;
+  int n_columns_ = 1;
+  cholmod_sparse* matrix_ = nullptr;  // lower triangle (stype = -1)
+  cholmod_factor* factor_ = nullptr;
+  cholmod_dense* rhs_ = nullptr;
+  cholmod_dense* solution_ = nullptr;
+  cholmod_dense* work_y_ = nullptr;
+  cholmod_dense* work_e_ = nullptr;
+  double rcond_ = 0.0;
+};
+
+SparseMatrix assemble(std::int64_t n_rows, std::int64_t n_cols, const std::vector<Triplet>& triplets,
+                      const std::string& participant, const char* what) {
   std::vector<Eigen::Triplet<double, std::int64_t>> entries;
   entries.reserve(triplets.size());
   for (const Triplet& t : triplets) {
-    if (t.row < 0 || t.row >= n_rows || t.col < 0 || t.col >= n_rows || !std::isfinite(t.value)) {
+    if (t.row < 0 || t.row >= n_rows || t.col < 0 || t.col >= n_cols || !std::isfinite(t.value)) {
       std::ostringstream message;
-      message << "interface operator of '" << participant << "': entry (" << t.row << ", " << t.col
-              << ") = " << t.value << " is outside the " << n_rows << " x " << n_rows << " system or not finite";
+      message << what << " of '" << participant << "': entry (" << t.row << ", " << t.col << ") = " << t.value
+              << " is outside the " << n_rows << " x " << n_cols << " system or not finite";
       throw Error(message.str());
     }
     entries.emplace_back(t.row, t.col, t.value);
   }
-  SparseMatrix matrix(n_rows, n_rows);
+  SparseMatrix matrix(n_rows, n_cols);
   matrix.setFromTriplets(entries.begin(), entries.end());
   matrix.makeCompressed();
   return matrix;
@@ -80,12 +124,10 @@ void check_symmetric(const SparseMatrix& matrix, const std::string& participant,
   }
 }
 
-// True when H couples only like components (x with x, z with z: rows 2i and 2i + 1 are a point's two
-// components) and both components' blocks are the same matrix, bit for bit: H = Hs ⊗ I2. Both solvers' H_i
-// have that form (lumped masses, the same interpolation weights for u_x and u_z), so H Λ = S is two solves
-// with one factor of the half-size Hs: half the factorisation and one pass over the factor for both.
+// True when `matrix` (rows and columns interleaved by component: 2i is x, 2i + 1 is z) couples only like
+// components and both components' blocks are the same matrix, bit for bit: M = Ms ⊗ I2.
 bool has_identical_component_blocks(const SparseMatrix& matrix) {
-  if (matrix.rows() % 2 != 0) return false;
+  if (matrix.rows() % 2 != 0 || matrix.cols() % 2 != 0) return false;
   for (std::int64_t col = 0; col < matrix.outerSize(); ++col) {
     for (SparseMatrix::InnerIterator it(matrix, col); it; ++it) {
       if ((it.row() - col) % 2 != 0) return false;
@@ -96,115 +138,268 @@ bool has_identical_component_blocks(const SparseMatrix& matrix) {
   return true;
 }
 
+bool has_identical_pairs(const std::vector<double>& values) {
+  if (values.size() % 2 != 0) return false;
+  for (std::size_t k = 0; k < values.size(); k += 2) {
+    if (values[k] != values[k + 1]) return false;
+  }
+  return true;
+}
+
+// Every other row and column (the x components) of a matrix with identical component blocks.
+SparseMatrix half_block(const SparseMatrix& matrix) {
+  std::vector<Eigen::Triplet<double, std::int64_t>> entries;
+  entries.reserve(static_cast<std::size_t>(matrix.nonZeros() / 2));
+  for (std::int64_t col = 0; col < matrix.outerSize(); col += 2) {
+    for (SparseMatrix::InnerIterator it(matrix, col); it; ++it) entries.emplace_back(it.row() / 2, col / 2, it.value());
+  }
+  SparseMatrix half(matrix.rows() / 2, matrix.cols() / 2);
+  half.setFromTriplets(entries.begin(), entries.end());
+  half.makeCompressed();
+  return half;
+}
+
+std::vector<double> every_other(const std::vector<double>& values) {
+  std::vector<double> half(values.size() / 2);
+  for (std::size_t k = 0; k < half.size(); ++k) half[k] = values[2 * k];
+  return half;
+}
+
 }  // namespace
+
+struct CondensedSystem::Impl {
+  // Direct path: H itself (both triangles), for the residual.
+  SparseMatrix full;
+  // Woodbury path: H = A + B D Bᵀ with A = diag(a), kept at full size for the residual, and the (possibly
+  // half-size) pieces the solve uses.
+  std::vector<double> a, d;
+  SparseMatrix b;
+  std::vector<double> solve_inverse_a;  // 1/a, per solved row
+  Eigen::VectorXd solve_a;              // a, per solved row
+  std::vector<double> solve_d;          // D at the solved size
+  SparseMatrix solve_b, solve_bt;       // B and Bᵀ at the solved size
+  Eigen::MatrixXd y, bu, first, residual;  // n × columns work arrays
+  Eigen::MatrixXd inner_work;              // n_inner × columns
+  std::vector<double> s, lambda;           // S and Λ, column-major n × columns
+  std::unique_ptr<CholmodFactor> factor;
+  std::int64_t n_solved = 0;  // rows per component block solved: n_rows, or n_rows / 2 when split
+  int n_columns = 1;
+};
 
 CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<OperatorContribution>& contributions,
                                  double symmetry_tolerance)
-    : cholmod_(std::make_unique<Cholmod>()), n_rows_(n_rows) {
+    : impl_(std::make_unique<Impl>()), n_rows_(n_rows) {
   require(n_rows > 0, "condensed system: no interface degrees of freedom");
   require(!contributions.empty(), "condensed system: no participant contributed an interface operator");
-  SparseMatrix total(n_rows, n_rows);
+  SparseMatrix explicit_sum(n_rows, n_rows);
+  std::vector<Eigen::Triplet<double, std::int64_t>> factor_entries;
+  std::vector<double> inner;
   std::string names;
   for (const OperatorContribution& contribution : contributions) {
-    const SparseMatrix part = assemble(n_rows, contribution.triplets, contribution.participant);
+    const SparseMatrix part =
+        assemble(n_rows, n_rows, contribution.triplets, contribution.participant, "interface operator");
     check_symmetric(part, contribution.participant, symmetry_tolerance);
-    total += part;
+    explicit_sum += part;
     names += (names.empty() ? "'" : ", '") + contribution.participant + "'";
-  }
-  total.makeCompressed();
-  cholmod_->full = total;
-  n_nonzeros_ = total.nonZeros();
-
-  // The matrix CHOLMOD factorises: Hs (every other row and column) when H = Hs ⊗ I2, else H itself; its lower
-  // triangle in CHOLMOD's own storage (stype = -1).
-  split_components_ = has_identical_component_blocks(total);
-  SparseMatrix factored = total;
-  if (split_components_) {
-    std::vector<Eigen::Triplet<double, std::int64_t>> entries;
-    entries.reserve(static_cast<std::size_t>(total.nonZeros() / 2));
-    for (std::int64_t col = 0; col < total.outerSize(); col += 2) {
-      for (SparseMatrix::InnerIterator it(total, col); it; ++it) entries.emplace_back(it.row() / 2, col / 2, it.value());
+    require(contribution.inner.size() == static_cast<std::size_t>(contribution.n_inner),
+            "interface operator of '" + contribution.participant + "': " + std::to_string(contribution.inner.size()) +
+                " inner values for n_inner = " + std::to_string(contribution.n_inner));
+    const SparseMatrix factor = assemble(n_rows, contribution.n_inner, contribution.factor, contribution.participant,
+                                         "interface operator factor");
+    const auto offset = static_cast<std::int64_t>(inner.size());
+    for (std::int64_t col = 0; col < factor.outerSize(); ++col) {
+      for (SparseMatrix::InnerIterator it(factor, col); it; ++it) factor_entries.emplace_back(it.row(), offset + col, it.value());
     }
-    factored = SparseMatrix(n_rows / 2, n_rows / 2);
-    factored.setFromTriplets(entries.begin(), entries.end());
-    factored.makeCompressed();
+    for (const double value : contribution.inner) {
+      require(std::isfinite(value) && value >= 0.0, "interface operator of '" + contribution.participant +
+                                                         "': an inner value is negative or not finite");
+      inner.push_back(value);
+    }
   }
-  const std::int64_t n_factor = factored.rows();
-  cholmod_->n_factor_rows = n_factor;
-  const SparseMatrix lower = SparseMatrix(factored.triangularView<Eigen::Lower>());
-  cholmod_common* common = &cholmod_->common;
-  cholmod_->matrix = cholmod_l_allocate_sparse(static_cast<std::size_t>(n_factor), static_cast<std::size_t>(n_factor),
-                                               static_cast<std::size_t>(lower.nonZeros()), 1, 1, -1, CHOLMOD_REAL,
-                                               common);
-  require(cholmod_->matrix != nullptr, "condensed system: CHOLMOD could not allocate H");
-  auto* column_pointers = static_cast<SuiteSparse_long*>(cholmod_->matrix->p);
-  auto* row_indices = static_cast<SuiteSparse_long*>(cholmod_->matrix->i);
-  auto* values = static_cast<double*>(cholmod_->matrix->x);
-  for (std::int64_t col = 0; col <= n_factor; ++col) column_pointers[col] = lower.outerIndexPtr()[col];
-  for (std::int64_t k = 0; k < lower.nonZeros(); ++k) {
-    row_indices[k] = lower.innerIndexPtr()[k];
-    values[k] = lower.valuePtr()[k];
+  explicit_sum.makeCompressed();
+  const auto n_inner = static_cast<std::int64_t>(inner.size());
+  SparseMatrix factor(n_rows, n_inner);
+  factor.setFromTriplets(factor_entries.begin(), factor_entries.end());
+  factor.makeCompressed();
+
+  // Woodbury needs A diagonal and positive, and D positive; otherwise H is formed and factorised directly.
+  bool diagonal_a = n_inner > 0;
+  std::vector<double> a(static_cast<std::size_t>(n_rows), 0.0);
+  for (std::int64_t col = 0; col < explicit_sum.outerSize() && diagonal_a; ++col) {
+    for (SparseMatrix::InnerIterator it(explicit_sum, col); it; ++it) {
+      if (it.row() != col && it.value() != 0.0) diagonal_a = false;
+      if (it.row() == col) a[static_cast<std::size_t>(col)] = it.value();
+    }
+  }
+  woodbury_ = diagonal_a && std::all_of(a.begin(), a.end(), [](double v) { return v > 0.0; }) &&
+              std::all_of(inner.begin(), inner.end(), [](double v) { return v > 0.0; });
+
+  Impl& impl = *impl_;
+  if (!woodbury_) {
+    SparseMatrix total = explicit_sum;
+    if (n_inner > 0) {
+      const SparseMatrix scaled = factor * Eigen::Map<const Eigen::VectorXd>(inner.data(), n_inner).asDiagonal();
+      const SparseMatrix product = SparseMatrix(scaled * factor.transpose());
+      total += product;
+    }
+    total.makeCompressed();
+    impl.full = total;
+    n_nonzeros_ = total.nonZeros();
+    split_components_ = has_identical_component_blocks(total);
+    const SparseMatrix solved = split_components_ ? half_block(total) : total;
+    impl.n_columns = split_components_ ? 2 : 1;
+    impl.n_solved = solved.rows();
+    impl.factor = std::make_unique<CholmodFactor>(solved, impl.n_columns, [&](std::size_t minor) {
+      // In the split form, row r of Hs is rows 2r and 2r + 1 of H.
+      const std::size_t row = split_components_ ? 2 * minor : minor;
+      std::ostringstream message;
+      message << "condensed system H = sum of the interface operators of " << names
+              << " is not positive definite: CHOLMOD stopped at row " << row << " of " << n_rows
+              << ". Is an interface point outside a participant's model, duplicated, or massless?";
+      return message.str();
+    });
+    rcond_ = impl.factor->rcond();
+    return;
   }
 
-  cholmod_->factor = cholmod_l_analyze(cholmod_->matrix, common);
-  require(cholmod_->factor != nullptr, "condensed system: CHOLMOD analysis failed (status " +
-                                           std::to_string(common->status) + ")");
-  cholmod_l_factorize(cholmod_->matrix, cholmod_->factor, common);
-  if (common->status == CHOLMOD_NOT_POSDEF ||
-      cholmod_->factor->minor < static_cast<std::size_t>(n_factor)) {
-    // In the split form, row r of Hs is rows 2r and 2r + 1 of H.
-    const std::size_t row = split_components_ ? 2 * cholmod_->factor->minor : cholmod_->factor->minor;
-    std::ostringstream message;
-    message << "condensed system H = sum of the interface operators of " << names
-            << " is not positive definite: CHOLMOD stopped at row " << row << " of " << n_rows
-            << ". Is an interface point outside a participant's model, duplicated, or massless?";
-    throw Error(message.str());
+  // K = D⁻¹ + Bᵀ A⁻¹ B: symmetric positive definite (D, A > 0), the size of the inner space.
+  impl.a = a;
+  impl.d = inner;
+  impl.b = factor;
+  split_components_ = has_identical_pairs(a) && has_identical_pairs(inner) && has_identical_component_blocks(factor);
+  impl.n_columns = split_components_ ? 2 : 1;
+  const std::vector<double> solved_a = split_components_ ? every_other(a) : a;
+  const std::vector<double> solved_d = split_components_ ? every_other(inner) : inner;
+  impl.solve_b = split_components_ ? half_block(factor) : factor;
+  impl.solve_bt = impl.solve_b.transpose();
+  impl.solve_inverse_a.resize(solved_a.size());
+  for (std::size_t k = 0; k < solved_a.size(); ++k) impl.solve_inverse_a[k] = 1.0 / solved_a[k];
+  const Eigen::Map<const Eigen::VectorXd> inverse_a(impl.solve_inverse_a.data(), static_cast<std::int64_t>(solved_a.size()));
+  SparseMatrix k_matrix = SparseMatrix(impl.solve_bt * inverse_a.asDiagonal() * impl.solve_b);
+  SparseMatrix inverse_d(static_cast<std::int64_t>(solved_d.size()), static_cast<std::int64_t>(solved_d.size()));
+  {
+    std::vector<Eigen::Triplet<double, std::int64_t>> diagonal;
+    for (std::size_t k = 0; k < solved_d.size(); ++k) {
+      diagonal.emplace_back(static_cast<std::int64_t>(k), static_cast<std::int64_t>(k), 1.0 / solved_d[k]);
+    }
+    inverse_d.setFromTriplets(diagonal.begin(), diagonal.end());
   }
-  require(common->status >= CHOLMOD_OK, "condensed system: CHOLMOD factorisation failed (status " +
-                                            std::to_string(common->status) + ")");
-  rcond_ = cholmod_l_rcond(cholmod_->factor, common);
-  // One column per component in the split form (x, z), so that one pass over the factor solves both.
-  cholmod_->rhs = cholmod_l_zeros(static_cast<std::size_t>(n_factor), split_components_ ? 2 : 1, CHOLMOD_REAL, common);
+  k_matrix += inverse_d;
+  k_matrix.makeCompressed();
+  n_nonzeros_ = split_components_ ? 2 * k_matrix.nonZeros() : k_matrix.nonZeros();
+  impl.n_solved = static_cast<std::int64_t>(solved_a.size());
+  impl.solve_a = Eigen::Map<const Eigen::VectorXd>(solved_a.data(), impl.n_solved);
+  impl.solve_d = solved_d;
+  for (Eigen::MatrixXd* work : {&impl.y, &impl.bu, &impl.first, &impl.residual}) {
+    work->resize(impl.n_solved, impl.n_columns);
+  }
+  impl.inner_work.resize(static_cast<std::int64_t>(solved_d.size()), impl.n_columns);
+  impl.s.assign(static_cast<std::size_t>(impl.n_solved * impl.n_columns), 0.0);
+  impl.lambda.assign(impl.s.size(), 0.0);
+  impl.factor = std::make_unique<CholmodFactor>(k_matrix, impl.n_columns, [&](std::size_t minor) {
+    std::ostringstream message;
+    message << "condensed system: the inner matrix K = D^-1 + B^T A^-1 B of the interface operators of " << names
+            << " is not positive definite at row " << minor << " of " << k_matrix.rows()
+            << " (a factor with non-finite or huge entries?)";
+    return message.str();
+  });
+  rcond_ = impl.factor->rcond();
 }
 
 CondensedSystem::~CondensedSystem() = default;
 
-bool CondensedSystem::supernodal() const { return cholmod_->factor->is_super != 0; }
+bool CondensedSystem::supernodal() const { return impl_->factor->supernodal(); }
+
+std::int64_t CondensedSystem::n_factor_rows() const { return impl_->factor->n_rows(); }
 
 void CondensedSystem::solve(const double* rhs, double* solution) {
-  cholmod_common* common = &cholmod_->common;
-  auto* b = static_cast<double*>(cholmod_->rhs->x);
-  const std::int64_t n = cholmod_->n_factor_rows;
-  if (split_components_) {
-    for (std::int64_t i = 0; i < n; ++i) {
-      b[i] = rhs[2 * i];
-      b[n + i] = rhs[2 * i + 1];
+  Impl& impl = *impl_;
+  const std::int64_t n = impl.n_solved;
+  const int columns = impl.n_columns;
+  if (!woodbury_) {
+    double* b = impl.factor->rhs();
+    if (split_components_) {
+      for (std::int64_t i = 0; i < n; ++i) {
+        b[i] = rhs[2 * i];
+        b[n + i] = rhs[2 * i + 1];
+      }
+    } else {
+      std::copy(rhs, rhs + n_rows_, b);
     }
-  } else {
-    std::copy(rhs, rhs + n_rows_, b);
-  }
-  const int ok = cholmod_l_solve2(CHOLMOD_A, cholmod_->factor, cholmod_->rhs, nullptr, &cholmod_->solution, nullptr,
-                                  &cholmod_->work_y, &cholmod_->work_e, common);
-  require(ok != 0 && cholmod_->solution != nullptr, "condensed system: CHOLMOD solve failed (status " +
-                                                        std::to_string(common->status) + ")");
-  const auto* x = static_cast<const double*>(cholmod_->solution->x);
-  if (split_components_) {
-    for (std::int64_t i = 0; i < n; ++i) {
-      solution[2 * i] = x[i];
-      solution[2 * i + 1] = x[n + i];
+    const double* x = impl.factor->solve();
+    if (split_components_) {
+      for (std::int64_t i = 0; i < n; ++i) {
+        solution[2 * i] = x[i];
+        solution[2 * i + 1] = x[n + i];
+      }
+    } else {
+      std::copy(x, x + n_rows_, solution);
     }
-  } else {
-    std::copy(x, x + n_rows_, solution);
+    return;
   }
-
+  // Λ = y − A⁻¹ B u with y = A⁻¹ S and K u = Bᵀ y (one column per component when split). The two terms nearly
+  // cancel where the SEM's share of H dominates (near Γ1, where α1 is small), which costs digits (residual
+  // ~1e-14 instead of the direct solve's 1e-16); one step of iterative refinement on the residual
+  // S − H Λ = S − A Λ − B (D Bᵀ Λ) restores them.
+  Eigen::Map<Eigen::MatrixXd> lambda(impl.lambda.data(), n, columns);
+  Eigen::Map<const Eigen::MatrixXd> s(impl.s.data(), n, columns);
+  for (int c = 0; c < columns; ++c) {
+    for (std::int64_t i = 0; i < n; ++i) impl.s[static_cast<std::size_t>(c * n + i)] = rhs[columns * i + c];
+  }
+  const Eigen::Map<const Eigen::VectorXd> inverse_a(impl.solve_inverse_a.data(), n);
+  const Eigen::Map<const Eigen::VectorXd> d(impl.solve_d.data(), static_cast<std::int64_t>(impl.solve_d.size()));
+  const std::int64_t n_inner = impl.factor->n_rows();
+  Eigen::Map<Eigen::MatrixXd> t(impl.factor->rhs(), n_inner, columns);
+  auto apply_inverse = [&](const auto& right, Eigen::MatrixXd& out) {
+    impl.y = inverse_a.asDiagonal() * right;
+    t.noalias() = impl.solve_bt * impl.y;
+    const Eigen::Map<const Eigen::MatrixXd> u(impl.factor->solve(), n_inner, columns);
+    impl.bu.noalias() = impl.solve_b * u;
+    out = impl.y - inverse_a.asDiagonal() * impl.bu;
+  };
+  apply_inverse(s, impl.first);
+  lambda = impl.first;
+  impl.inner_work.noalias() = impl.solve_bt * lambda;
+  impl.inner_work = d.asDiagonal() * impl.inner_work;
+  impl.residual.noalias() = impl.solve_b * impl.inner_work;
+  impl.residual = s - impl.solve_a.asDiagonal() * lambda - impl.residual;
+  apply_inverse(impl.residual, impl.first);
+  lambda += impl.first;
+  for (int c = 0; c < columns; ++c) {
+    for (std::int64_t i = 0; i < n; ++i) solution[columns * i + c] = lambda(i, c);
+  }
 }
 
 double CondensedSystem::relative_residual(const double* rhs, const double* solution) const {
   const Eigen::Map<const Eigen::VectorXd> x(solution, n_rows_);
   const Eigen::Map<const Eigen::VectorXd> b(rhs, n_rows_);
   const double b_norm = b.lpNorm<Eigen::Infinity>();
-  const Eigen::VectorXd residual = cholmod_->full * x - b;
+  Eigen::VectorXd hx;
+  if (woodbury_) {
+    const Impl& impl = *impl_;
+    const Eigen::VectorXd bt_x = impl.b.transpose() * x;
+    const Eigen::VectorXd d_bt_x =
+        Eigen::Map<const Eigen::VectorXd>(impl.d.data(), static_cast<std::int64_t>(impl.d.size())).cwiseProduct(bt_x);
+    hx = Eigen::Map<const Eigen::VectorXd>(impl.a.data(), n_rows_).cwiseProduct(x) + impl.b * d_bt_x;
+  } else {
+    hx = impl_->full * x;
+  }
+  const Eigen::VectorXd residual = hx - b;
   return b_norm > 0.0 ? residual.lpNorm<Eigen::Infinity>() / b_norm : residual.lpNorm<Eigen::Infinity>();
+}
+
+std::string CondensedSystem::describe() const {
+  std::ostringstream out;
+  if (woodbury_) {
+    out << "H = A + B D B^T (A diagonal: " << n_rows_ << " rows; B " << n_rows_ << " x " << impl_->b.cols()
+        << " with " << impl_->b.nonZeros() << " entries): solved through the inner system K = D^-1 + B^T A^-1 B, "
+        << impl_->b.cols() << " rows, " << n_nonzeros_ << " non-zeros, factorised by CHOLMOD";
+  } else {
+    out << "H factorised by CHOLMOD: " << n_rows_ << " rows, " << n_nonzeros_ << " non-zeros";
+  }
+  out << ", reciprocal condition estimate " << rcond_;
+  if (split_components_) out << "; the two components share one half-size block, solved at once";
+  return out.str();
 }
 
 }  // namespace cosim::coupler

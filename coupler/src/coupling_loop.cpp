@@ -24,6 +24,12 @@ OperatorContribution to_contribution(const std::string& participant, const proto
   for (std::size_t k = 0; k < message.n_entries(); ++k) {
     contribution.triplets.push_back({message.rows[k], message.cols[k], message.values[k]});
   }
+  contribution.n_inner = message.n_inner;
+  contribution.factor.reserve(message.factor_values.size());
+  for (std::size_t k = 0; k < message.factor_values.size(); ++k) {
+    contribution.factor.push_back({message.factor_rows[k], message.factor_cols[k], message.factor_values[k]});
+  }
+  contribution.inner = message.inner;
   return contribution;
 }
 
@@ -101,24 +107,24 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
                                     " rows; the interface has " + std::to_string(n_rows));
     }
     smallest_stable = contributions.empty() ? h.stable_dt_s : std::min(smallest_stable, h.stable_dt_s);
-    logger.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries, stable dt " +
-                format_number(h.stable_dt_s) + " s");
+    logger.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries" +
+                (h.n_inner > 0 ? " and a factored part B D B^T (B " + std::to_string(h.factor_values.size()) +
+                                     " entries, " + std::to_string(h.n_inner) + " inner values)"
+                               : std::string()) +
+                ", stable dt " + format_number(h.stable_dt_s) + " s");
     contributions.push_back(to_contribution(name, h));
     h.rows.clear();  // only the material is kept for the check below
     h.cols.clear();
     h.values.clear();
+    h.factor_rows.clear();
+    h.factor_cols.clear();
+    h.factor_values.clear();
     operators.emplace_back(name, std::move(h));
   }
   check_interface_materials(points, operators);
   CondensedSystem system(n_rows, contributions);
-  {
-    std::ostringstream out;
-    out << "H factorised by CHOLMOD: " << system.n_rows() << " rows, " << system.n_nonzeros()
-        << " non-zeros, reciprocal condition estimate " << system.reciprocal_condition_estimate()
-        << (system.split_components() ? "; H = Hs x I2: the half-size Hs factorised, both components solved at once"
-                                      : "");
-    logger.info(out.str());
-  }
+  contributions.clear();
+  logger.info(system.describe());
 
   require(settings.energy_every >= 1, "coupler: energy_every must be >= 1 (the drift check needs the reports)");
   CouplerResult result;

@@ -217,13 +217,15 @@ coupling::InterfaceMaterial DemParticipant::interface_material() const {
           config_.material_origin};
 }
 
-SparseTriplets DemParticipant::interface_operator() const {
-  SparseTriplets h;  // C2 M2⁻¹ C2ᵀ with C2 = −selection: diag(1/m)
-  h.n_rows = static_cast<std::int64_t>(2 * interface_particles_.size());
+InterfaceOperatorParts DemParticipant::interface_operator() const {
+  InterfaceOperatorParts h;  // C2 M2⁻¹ C2ᵀ with C2 = −selection: diag(1/m)
+  h.matrix.n_rows = static_cast<std::int64_t>(2 * interface_particles_.size());
   const std::vector<double>& inverse_mass = model_->inverse_mass();
   for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
     const double value = inverse_mass[interface_particles_[k]];
-    for (int c = 0; c < 2; ++c) h.add(static_cast<std::int64_t>(2 * k + c), static_cast<std::int64_t>(2 * k + c), value);
+    for (int c = 0; c < 2; ++c) {
+      h.matrix.add(static_cast<std::int64_t>(2 * k + c), static_cast<std::int64_t>(2 * k + c), value);
+    }
   }
   return h;
 }

@@ -370,6 +370,33 @@ SparseTriplets SemModel::interface_operator() const {
   return h;
 }
 
+InterfaceOperatorParts SemModel::interface_operator_factors() const {
+  InterfaceOperatorParts h;
+  h.matrix.n_rows = static_cast<std::int64_t>(n_interface_rows());
+  std::vector<int> points;
+  for (const PointWeights& weights : interface_weights_) {
+    for (const auto& [point, w] : weights.weights) points.push_back(point);
+  }
+  std::sort(points.begin(), points.end());
+  points.erase(std::unique(points.begin(), points.end()), points.end());
+  h.n_inner = static_cast<std::int64_t>(2 * points.size());
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  for (const int point : points) {
+    for (int c = 0; c < 2; ++c) h.inner.push_back(inverse_mass[static_cast<std::size_t>(point)]);
+  }
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    for (const auto& [point, w] : interface_weights_[i].weights) {
+      const auto j = static_cast<std::int64_t>(std::lower_bound(points.begin(), points.end(), point) - points.begin());
+      for (int c = 0; c < 2; ++c) {
+        h.factor_rows.push_back(static_cast<std::int64_t>(2 * i + c));
+        h.factor_cols.push_back(2 * j + c);
+        h.factor_values.push_back(w);
+      }
+    }
+  }
+  return h;
+}
+
 void SemModel::interface_acceleration(double* out) const {
   const std::vector<double>& a = integrator_->acceleration();
   for (std::size_t i = 0; i < interface_weights_.size(); ++i) {

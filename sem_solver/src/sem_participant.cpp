@@ -50,6 +50,13 @@ coupling::InterfaceMaterial SemParticipant::interface_material() const {
           config_.material_origin};
 }
 
+InterfaceOperatorParts SemParticipant::interface_operator() const {
+  if (role_ == protocol::Role::point_receiver) return model_.interface_operator_factors();
+  InterfaceOperatorParts h;
+  h.matrix = model_.interface_operator();
+  return h;
+}
+
 double SemParticipant::stable_time_step() const { return 0.98 * model_.time_step_limits().stability; }
 
 void SemParticipant::set_time_step(double time_step) {

@@ -64,6 +64,11 @@ InterfaceOperator sample_operator() {
   h.lambda_Pa = {7.52e9, 0.0};
   h.mu_Pa = {7.52e9, 1.0 / 3.0 * 1e9};
   h.material_origin = "run.toml:40:1 [sem.material]";
+  h.n_inner = 3;
+  h.factor_rows = {0, 1, 2, 3, 3};
+  h.factor_cols = {0, 1, 2, 2, 0};
+  h.factor_values = {0.5, 0.25, 1.0, -0.125, 1.0 / 3.0};
+  h.inner = {1e-6, 2e-6, 0.0};
   return h;
 }
 
@@ -137,6 +142,9 @@ Fields valid_operator() {
   return {{"n_rows", std::int64_t{4}},           {"n_entries", std::int64_t{2}},
           {"rows", int64s({0, 1})},              {"cols", int64s({0, 3})},
           {"values", doubles({1e-3, 2e-4})},     {"stable_dt", 1e-5},
+          {"n_inner", std::int64_t{0}},          {"n_factor_entries", std::int64_t{0}},
+          {"factor_rows", int64s({})},           {"factor_cols", int64s({})},
+          {"factor_values", doubles({})},        {"inner", doubles({})},
           {"n_material_points", std::int64_t{2}}, {"density", doubles({2200.0, 2200.0})},
           {"lambda", doubles({7.52e9, 7.52e9})}, {"mu", doubles({7.52e9, 7.52e9})},
           {"material_origin", std::string("run.toml:40:1 [sem.material]")}};
@@ -201,6 +209,11 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
     CHECK(same_bits(out.cols, in.cols));
     CHECK(same_bits(out.values, in.values));
     CHECK(same_bits(out.stable_dt_s, in.stable_dt_s));
+    CHECK(out.n_inner == 3);
+    CHECK(same_bits(out.factor_rows, in.factor_rows));
+    CHECK(same_bits(out.factor_cols, in.factor_cols));
+    CHECK(same_bits(out.factor_values, in.factor_values));
+    CHECK(same_bits(out.inner, in.inner));
     CHECK(same_bits(out.density_kg_per_m3, in.density_kg_per_m3));
     CHECK(same_bits(out.lambda_Pa, in.lambda_Pa));
     CHECK(same_bits(out.mu_Pa, in.mu_Pa));
@@ -464,6 +477,12 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     short_material.density_kg_per_m3.pop_back();
     REQUIRE_THROWS_WITH(encode(short_material), Catch::Contains("one per interface point"));
     REQUIRE_THROWS_WITH(encode(Coverage{{0, 1, 2}}), Catch::Contains("covered[2] = 2 must be 0 or 1"));
+    InterfaceOperator bad_factor = sample_operator();
+    bad_factor.factor_cols[1] = 3;
+    REQUIRE_THROWS_WITH(encode(bad_factor), Catch::Contains("factor entry 1 (row 1, col 3) is outside"));
+    InterfaceOperator negative_inner = sample_operator();
+    negative_inner.inner[0] = -1.0;
+    REQUIRE_THROWS_WITH(encode(negative_inner), Catch::Contains("inner[0] = -1 m/kg is negative"));
     REQUIRE_THROWS_WITH(encode(CoverageQuery{{0.0, 1.0}, {0.0}}), Catch::Contains("x has 2 coordinates but z has 1"));
     REQUIRE_THROWS_AS(encode(Abort{""}), ProtocolError);
   }

@@ -26,10 +26,10 @@ class PointMasses final : public cosim::coupling::CoupledModel {
     points.z_m = z_;
     return points;
   }
-  cosim::SparseTriplets interface_operator() const override {
-    cosim::SparseTriplets h;
-    h.n_rows = static_cast<std::int64_t>(2 * x_.size());
-    for (std::int64_t r = 0; r < h.n_rows; ++r) h.add(r, r, 1.0 / mass_);  // C2 M2⁻¹ C2ᵀ = M2⁻¹
+  cosim::InterfaceOperatorParts interface_operator() const override {
+    cosim::InterfaceOperatorParts h;
+    h.matrix.n_rows = static_cast<std::int64_t>(2 * x_.size());
+    for (std::int64_t r = 0; r < h.matrix.n_rows; ++r) h.matrix.add(r, r, 1.0 / mass_);  // C2 M2⁻¹ C2ᵀ = M2⁻¹
     return h;
   }
   double stable_time_step() const override { return 1.0; }  // no stiffness: no limit of its own

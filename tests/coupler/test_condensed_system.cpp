@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <random>
 
 #include "cosim/common/error.hpp"
@@ -132,4 +133,114 @@ TEST_CASE("condensed system: non-symmetric, indefinite or malformed operators ar
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {outside}), Catch::Contains("outside the 2 x 2 system"));
   OperatorContribution nan{"sem", {{0, 0, std::nan("")}}};
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(1, {nan}), Catch::Contains("not finite"));
+}
+
+namespace {
+
+// An SEM-like factored part: n_points interface points, each interpolating from `per_point` of n_nodes nodes
+// (B(i, g) = positive weights summing to 1, clustered like a band's elements: a partition of unity, as a
+// Lagrange basis), D = 1/m_g with the α1-weighted masses of GLL points carrying ~25 m² of a 2200 kg/m³ medium;
+// component-interleaved twice.
+OperatorContribution factored_sem(int n_points, int n_nodes, int per_point, unsigned seed) {
+  std::mt19937 generator(seed);
+  std::uniform_real_distribution<double> weight(0.05, 1.0), mass(0.05 * 5.5e4, 0.95 * 5.5e4);
+  OperatorContribution sem{"sem", {}};
+  sem.n_inner = 2 * n_nodes;
+  for (int g = 0; g < n_nodes; ++g) {
+    const double inverse_mass = 1.0 / mass(generator);
+    sem.inner.push_back(inverse_mass);
+    sem.inner.push_back(inverse_mass);
+  }
+  for (int i = 0; i < n_points; ++i) {
+    const int first = std::min(n_nodes - per_point, (i * n_nodes) / n_points);
+    std::vector<double> w(static_cast<std::size_t>(per_point));
+    double sum = 0.0;
+    for (double& value : w) sum += (value = weight(generator));
+    for (int k = 0; k < per_point; ++k) {
+      for (int c = 0; c < 2; ++c) sem.factor.push_back({2 * i + c, 2 * (first + k) + c, w[k] / sum});
+    }
+  }
+  return sem;
+}
+
+OperatorContribution diagonal_dem(int n_points, double heavy) {
+  OperatorContribution dem{"dem", {}};
+  for (int i = 0; i < n_points; ++i) {
+    // Particle masses of a ramped band: α2 from 0.05 to 0.95 of a 5 m lattice cell (4.8e4 kg/m), times `heavy`.
+    const double m = heavy * 4.8e4 * (0.05 + 0.9 * i / (n_points - 1.0));
+    for (int c = 0; c < 2; ++c) dem.triplets.push_back({2 * i + c, 2 * i + c, 1.0 / m});
+  }
+  return dem;
+}
+
+// The same contribution with its factored part multiplied out into explicit triplets.
+OperatorContribution multiplied_out(const OperatorContribution& factored) {
+  std::map<std::pair<std::int64_t, std::int64_t>, double> entries;
+  std::map<std::int64_t, std::vector<std::pair<std::int64_t, double>>> by_column;
+  for (const Triplet& t : factored.factor) by_column[t.col].emplace_back(t.row, t.value);
+  for (const auto& [col, column] : by_column) {
+    for (const auto& [r, vr] : column) {
+      for (const auto& [s, vs] : column) entries[{r, s}] += vr * vs * factored.inner[static_cast<std::size_t>(col)];
+    }
+  }
+  OperatorContribution out{factored.participant, factored.triplets};
+  for (const auto& [key, value] : entries) out.triplets.push_back({key.first, key.second, value});
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("condensed system: a factored H1 = B D Bᵀ is solved through the inner system (Woodbury) to round-off",
+          "[unit][coupler]") {
+  // Many more points than nodes, as when the DEM is tied at every particle of the band: 1200 points share 150
+  // nodes, 25 each.
+  const int n_points = 1200, n_nodes = 150;
+  const OperatorContribution sem = factored_sem(n_points, n_nodes, 25, 11);
+  std::vector<double> rhs(2 * n_points), woodbury_solution(2 * n_points), direct_solution(2 * n_points);
+  for (int i = 0; i < 2 * n_points; ++i) rhs[i] = std::sin(0.01 * i) + (i % 2 == 1 ? 0.5 : 0.0);
+  // The lattice's particles, and particles 100 times heavier (the SEM's share then dominates H: the two terms of
+  // the Woodbury formula nearly cancel, which the refinement step repairs).
+  for (const double heavy : {1.0, 100.0}) {
+    const OperatorContribution dem = diagonal_dem(n_points, heavy);
+    cosim::coupler::CondensedSystem woodbury(2 * n_points, {sem, dem});
+    cosim::coupler::CondensedSystem direct(2 * n_points, {multiplied_out(sem), dem});
+    REQUIRE(woodbury.woodbury());
+    REQUIRE_FALSE(direct.woodbury());
+    CHECK(woodbury.split_components());
+    CHECK(direct.split_components());
+    CHECK(woodbury.n_factor_rows() == n_nodes);       // the inner system, half size
+    CHECK(direct.n_factor_rows() == n_points);
+    woodbury.solve(rhs.data(), woodbury_solution.data());
+    direct.solve(rhs.data(), direct_solution.data());
+    double difference = 0.0, largest = 0.0;
+    for (int i = 0; i < 2 * n_points; ++i) {
+      difference = std::max(difference, std::abs(woodbury_solution[i] - direct_solution[i]));
+      largest = std::max(largest, std::abs(direct_solution[i]));
+    }
+    const double residual = woodbury.relative_residual(rhs.data(), woodbury_solution.data());
+    const double direct_residual = direct.relative_residual(rhs.data(), direct_solution.data());
+    std::printf("Woodbury (particle masses x %g): %s\n  residual %.2e (direct %.2e), max |Λ_W − Λ_direct| / max |Λ| = "
+                "%.2e; H non-zeros %lld direct, K %lld\n",
+                heavy, woodbury.describe().c_str(), residual, direct_residual, difference / largest,
+                static_cast<long long>(direct.n_nonzeros()), static_cast<long long>(woodbury.n_nonzeros()));
+    // Backward stable as the direct solve is (measured: at or below its residual, 2e-15 and 1e-13 here, where
+    // the condition grows with the particles' weight; 2e-16 in the Lamb runs).
+    CHECK(residual < 2.0 * direct_residual + 1e-16);
+    CHECK(difference <= 1e-12 * largest);
+    CHECK(woodbury.n_nonzeros() < direct.n_nonzeros() / 10);
+  }
+  // A non-diagonal explicit part: H is multiplied out and factorised directly, the same Λ.
+  OperatorContribution coupled = diagonal_dem(n_points, 1.0);
+  coupled.triplets.push_back({0, 2, 1e-9});
+  coupled.triplets.push_back({2, 0, 1e-9});
+  cosim::coupler::CondensedSystem fallback(2 * n_points, {sem, coupled});
+  CHECK_FALSE(fallback.woodbury());
+  fallback.solve(rhs.data(), woodbury_solution.data());
+  CHECK(fallback.relative_residual(rhs.data(), woodbury_solution.data()) < 1e-13);
+  // A point no node reaches and no particle holds: H is singular, refused.
+  OperatorContribution orphan = sem;
+  orphan.factor.erase(std::remove_if(orphan.factor.begin(), orphan.factor.end(),
+                                     [](const Triplet& t) { return t.row < 2; }),
+                      orphan.factor.end());
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2 * n_points, {orphan}), Catch::Contains("not positive definite"));
 }

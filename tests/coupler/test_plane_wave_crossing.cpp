@@ -247,7 +247,9 @@ class PlaneWaveSem final : public cosim::coupling::CoupledModel {
   [[nodiscard]] std::vector<std::uint8_t> coverage(const cosim::protocol::CoverageQuery& query) const override {
     return model_.covers(query.x_m, query.z_m);
   }
-  [[nodiscard]] cosim::SparseTriplets interface_operator() const override { return model_.interface_operator(); }
+  [[nodiscard]] cosim::InterfaceOperatorParts interface_operator() const override {
+    return model_.interface_operator_factors();
+  }
   [[nodiscard]] double stable_time_step() const override { return 0.98 * model_.time_step_limits().stability; }
   void set_time_step(double time_step) override {
     model_.set_time_step(time_step);

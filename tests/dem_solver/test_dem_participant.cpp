@@ -84,7 +84,7 @@ TEST_CASE("DEM point owner: the particles that carry multipliers, on Γ or over 
     CHECK(on_right1);
     CHECK(on_bottom1);
     // H2 = C2 M2⁻¹ C2ᵀ with C2 = −selection: diagonal, 1/m of the weighted mass of each chosen particle, twice.
-    const cosim::SparseTriplets h = participant.interface_operator();
+    const cosim::SparseTriplets h = participant.interface_operator().matrix;
     REQUIRE(h.n_rows == static_cast<std::int64_t>(2 * chosen.size()));
     REQUIRE(h.size() == 2 * chosen.size());
     for (std::size_t k = 0; k < h.size(); ++k) {

@@ -58,8 +58,9 @@ class CoupledModel {
   [[nodiscard]] virtual protocol::InterfacePoints interface_points() const;
   /// Point receiver: build C_i at these points. Point owner: not called.
   virtual void set_interface_points(const protocol::InterfacePoints& points);
-  /// H_i = C_i M_i⁻¹ C_iᵀ, m/kg, both triangles.
-  [[nodiscard]] virtual SparseTriplets interface_operator() const = 0;
+  /// H_i = C_i M_i⁻¹ C_iᵀ, m/kg: explicit (both triangles), or as its factors C_i and diag(M_i⁻¹)
+  /// (sparse_triplets.hpp).
+  [[nodiscard]] virtual InterfaceOperatorParts interface_operator() const = 0;
   /// The material at each interface point (after the points are known). Default: none (no continuum).
   [[nodiscard]] virtual InterfaceMaterial interface_material() const { return {}; }
   /// The largest stable time step of this model alone, s.

@@ -41,8 +41,8 @@ namespace cosim::protocol {
 /// Version of the message schema. Bump it whenever a field, a unit or the meaning of a message changes.
 /// The envelope layout [magic, version, type, body] itself never changes, so every version can read the
 /// version of every other and refuse it with a clear message.
-/// 2: checkpoints (Checkpoint, CheckpointWritten, start_level); 3: CoverageQuery, Coverage, and the material at the
-/// interface points in InterfaceOperator.
+/// 2: checkpoints (Checkpoint, CheckpointWritten, start_level); 3: CoverageQuery, Coverage, and in
+/// InterfaceOperator the material at the interface points and the factored part B diag(d) Bᵀ.
 inline constexpr std::int64_t kSchemaVersion = 3;
 
 /// First element of every envelope.
@@ -154,16 +154,25 @@ struct Coverage {
 ///
 /// H_i maps interface forces per unit thickness (N/m) to interface accelerations (m/s²): its unit is
 /// (m/s²)/(N/m) = m/kg (M_i is a mass per unit thickness, kg/m). It is symmetric positive semi-definite.
-/// Storage: triplets of the FULL matrix, both triangles: an off-diagonal entry appears as (r, c) and as (c, r).
+/// H_i = A + B diag(d) Bᵀ: an explicit part A and an optional factored part (n_inner > 0).
+/// A: triplets of the FULL matrix, both triangles: an off-diagonal entry appears as (r, c) and as (c, r).
 /// This costs the setup message a factor < 2 and lets the coupler check that every H_i it receives is
 /// symmetric (validate() does not: that needs a tolerance, which the coupler owns). Duplicate (row, col)
 /// entries are allowed and are summed, as in finite-element assembly. Indices are 0-based, in [0, n_rows).
+/// B: n_rows × n_inner triplets (duplicates summed), d: n_inner values ≥ 0 (m/kg): a participant whose H_i is
+/// C_i M_i⁻¹ C_iᵀ sends B = C_i and d = the diagonal of M_i⁻¹ instead of the product (the SEM: fewer entries,
+/// and the coupler solves through the small inner system; coupler/condensed_system.hpp).
 struct InterfaceOperator {
   static constexpr MessageType kType = MessageType::interface_operator;
   std::int64_t n_rows = 0;         ///< Matrix size: 2 × n_points, >= 2 and even.
   std::vector<std::int64_t> rows;  ///< Row index of each stored entry, 0-based.
   std::vector<std::int64_t> cols;  ///< Column index of each stored entry, 0-based.
   std::vector<double> values;      ///< H_i entries, m/kg. Finite; the summed diagonal is >= 0.
+  std::int64_t n_inner = 0;                ///< Columns of B; 0: no factored part.
+  std::vector<std::int64_t> factor_rows;   ///< Row of each entry of B, in [0, n_rows).
+  std::vector<std::int64_t> factor_cols;   ///< Column of each entry of B, in [0, n_inner).
+  std::vector<double> factor_values;       ///< B entries (dimensionless for interpolation weights). Finite.
+  std::vector<double> inner;               ///< d, n_inner entries, m/kg. Finite, >= 0.
   double stable_dt_s = 0.0;        ///< Largest stable time step of the sender, s. Finite, > 0.
   /// The sender's material at each interface point (n_rows / 2 entries each, or none when the sender models no
   /// continuum there, e.g. point masses): density ρ > 0 (kg/m³) and the Lamé parameters λ, μ (Pa) with μ > 0 and

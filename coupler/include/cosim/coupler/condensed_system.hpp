@@ -4,9 +4,20 @@
 // assembled from the participants' sparse triplets, checked symmetric positive definite, factorised once with
 // CHOLMOD (H is constant while the masses and the interface points are), then solved every time step.
 //
-// Units: H maps interface forces per unit thickness (N/m) to accelerations (m/s²), i.e. m²/(kg) per metre of
-// thickness: [H] = m/(N·s²)·m = 1/(kg/m); S is in m/s² and Λ in N/m.
-// This class sees no mesh and no particle: only interface-sized numbers.
+// Two ways to solve, chosen from what the participants send (common/sparse_triplets.hpp):
+//   direct:   every H_i explicit: H = Σ H_i is factorised.
+//   Woodbury: H = A + B D Bᵀ, with A the sum of the explicit parts and diagonal (the DEM's H2 = diag(1/m): its
+//             C2 selects particles), B D Bᵀ the factored parts (the SEM's C1 M1⁻¹ C1ᵀ, B = C1, D = M1⁻¹ at the
+//             GLL points under the interface). Then H⁻¹ = A⁻¹ − A⁻¹ B K⁻¹ Bᵀ A⁻¹ with the inner matrix
+//             K = D⁻¹ + Bᵀ A⁻¹ B (Woodbury's identity), whose size is the number of GLL points under the
+//             interface and whose sparsity is that of an element mass matrix: tied over a band, H has (points
+//             per element)² entries per element and grows with the fourth power of the particle density; K does
+//             not grow at all. Λ = y − A⁻¹ B u with y = A⁻¹ S and K u = Bᵀ y. The same Λ to round-off.
+// Either way, when H = Hs ⊗ I2 (only like components coupled, both blocks equal bit for bit: both solvers'
+// operators) the half-size system is factorised once and both components solved in one pass.
+//
+// Units: H maps interface forces per unit thickness (N/m) to accelerations (m/s²): [H] = m/kg; S is in m/s² and
+// Λ in N/m. This class sees no mesh and no particle: only interface-sized numbers.
 
 #include <cstdint>
 #include <memory>
@@ -21,15 +32,19 @@ struct Triplet {
   double value = 0.0;
 };
 
-/// One participant's contribution H_i (both triangles given; duplicates are summed).
+/// One participant's contribution H_i = matrix + factor · diag(inner) · factorᵀ: `triplets` n_rows × n_rows (both
+/// triangles; duplicates are summed), `factor` n_rows × n_inner (duplicates summed), `inner` n_inner values ≥ 0.
 struct OperatorContribution {
   std::string participant;
   std::vector<Triplet> triplets;
+  std::int64_t n_inner = 0;
+  std::vector<Triplet> factor;
+  std::vector<double> inner;
 };
 
 class CondensedSystem {
  public:
-  /// Sums the contributions into H (n_rows × n_rows), checks that each is symmetric to
+  /// Sums the contributions into H (n_rows × n_rows), checks that each explicit part is symmetric to
   /// `symmetry_tolerance` relative to its largest entry, and that H is positive definite (CHOLMOD's
   /// factorisation succeeds); throws cosim::Error naming the participant, the entry or the row otherwise.
   CondensedSystem(std::int64_t n_rows, const std::vector<OperatorContribution>& contributions,
@@ -43,23 +58,30 @@ class CondensedSystem {
   void solve(const double* rhs, double* solution);
 
   [[nodiscard]] std::int64_t n_rows() const { return n_rows_; }
+  /// Rows of the matrix CHOLMOD factorises: H's, or the inner K's (Woodbury), halved when split.
+  [[nodiscard]] std::int64_t n_factor_rows() const;
+  /// Non-zeros of the factorised matrix (H, or K), both triangles, before any halving.
   [[nodiscard]] std::int64_t n_nonzeros() const { return n_nonzeros_; }
   /// CHOLMOD's cheap reciprocal condition estimate of the factor (diagonal-based).
   [[nodiscard]] double reciprocal_condition_estimate() const { return rcond_; }
   [[nodiscard]] bool supernodal() const;
-  /// True when H = Hs ⊗ I2 (only like components coupled, both blocks equal bit for bit: both solvers' operators)
-  /// and CHOLMOD factorises the half-size Hs, solving both components with one pass; else H itself.
+  /// True when H = Hs ⊗ I2 and the half-size system is factorised (see the top of this file).
   [[nodiscard]] bool split_components() const { return split_components_; }
-  /// ‖H x − b‖∞ / ‖b‖∞ with the assembled H (allocates; for checks, not for every step).
+  /// True when H is solved through the inner system K (Woodbury), false for the direct factorisation of H.
+  [[nodiscard]] bool woodbury() const { return woodbury_; }
+  /// ‖H x − b‖∞ / ‖b‖∞ with H applied from its parts (allocates; for checks, not for every step).
   [[nodiscard]] double relative_residual(const double* rhs, const double* solution) const;
+  /// One line for the log: which path, sizes, non-zeros, condition estimate.
+  [[nodiscard]] std::string describe() const;
 
  private:
-  struct Cholmod;
-  std::unique_ptr<Cholmod> cholmod_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
   std::int64_t n_rows_ = 0;
   std::int64_t n_nonzeros_ = 0;
   double rcond_ = 0.0;
   bool split_components_ = false;
+  bool woodbury_ = false;
 };
 
 }  // namespace cosim::coupler

@@ -34,7 +34,7 @@ class DemParticipant final : public coupling::CoupledModel {
   [[nodiscard]] protocol::InterfacePoints interface_points() const override;
   /// The configuration's material at every interface particle ([dem.material]: what the link law is calibrated to).
   [[nodiscard]] coupling::InterfaceMaterial interface_material() const override;
-  [[nodiscard]] SparseTriplets interface_operator() const override;
+  [[nodiscard]] InterfaceOperatorParts interface_operator() const override;
   [[nodiscard]] double stable_time_step() const override;
   void set_time_step(double time_step) override;
   void predict() override;

@@ -102,6 +102,11 @@ class SemModel {
   [[nodiscard]] std::size_t n_interface_rows() const { return 2 * interface_weights_.size(); }
   /// H1 = C1 M1⁻¹ C1ᵀ (m/kg), both triangles: H1(2i+c, 2j+c) = Σ_g φ_g(x_i) φ_g(x_j) / M_g.
   [[nodiscard]] SparseTriplets interface_operator() const;
+  /// The same H1 as its factors: B = C1 restricted to the GLL points it touches (numbered j in increasing global
+  /// index; B(2i+c, 2j+c) = φ_{g_j}(x_i)) and inner = 1/M at those points, for the coupler's Woodbury solve.
+  /// Over a band, each element's ~25 GLL points serve all the points inside it: H1 has (points per element)²
+  /// entries per element, B only 25 per point.
+  [[nodiscard]] InterfaceOperatorParts interface_operator_factors() const;
   /// g1 = C1 ã (m/s²), to call after compute_free_acceleration().
   void interface_acceleration(double* out) const;
   /// C1 u (m) at the current displacement.

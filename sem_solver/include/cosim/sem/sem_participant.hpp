@@ -28,7 +28,9 @@ class SemParticipant final : public coupling::CoupledModel {
   [[nodiscard]] std::vector<std::uint8_t> coverage(const protocol::CoverageQuery& query) const override;
   /// The configuration's material at every interface point ([sem.material]).
   [[nodiscard]] coupling::InterfaceMaterial interface_material() const override;
-  [[nodiscard]] SparseTriplets interface_operator() const override { return model_.interface_operator(); }
+  /// Point receiver: H1 as its factors C1 and 1/M (SemModel::interface_operator_factors); point owner: the
+  /// explicit H2 = diag(1/m).
+  [[nodiscard]] InterfaceOperatorParts interface_operator() const override;
   /// 0.98 × 2/sqrt(λ_max(M⁻¹K)) (the same margin as a standalone run).
   [[nodiscard]] double stable_time_step() const override;
   void set_time_step(double time_step) override;
