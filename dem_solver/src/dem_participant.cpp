@@ -85,8 +85,25 @@ DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& 
     link_depth_[l] = overlap.depth_in_patch(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
     if (link_depth_[l] > overlap.overlap_width + tolerance) deep_links_.push_back(l);
   }
+  // A source must lie where the DEM is alone: deeper than the band (its coverage is asked with the rest).
+  if (config_.source) {
+    const double depth = overlap.depth_in_patch(config_.source->x, config_.source->z);
+    if (!(depth > overlap.overlap_width + tolerance)) {
+      throw Error(config_.source_file + ": the DEM's source at (x, z) = (" + format_number(config_.source->x) + ", " +
+                  format_number(config_.source->z) + ") m lies " +
+                  (depth < 0.0 ? std::string("outside the patch") : "in the bridging band (" + format_number(depth) +
+                                                                      " m from the patch's interface sides, < width " +
+                                                                      format_number(overlap.overlap_width) + " m)") +
+                  ", where the models share the medium: put it in the DEM-only region, or give it to the SEM outside "
+                  "the patch");
+    }
+  }
   unweighted_ = std::make_unique<Packing>(std::move(packing));
-  finish_setup(std::vector<std::uint8_t>(deep_particles_.size() + deep_links_.size(), 0));
+  finish_setup(std::vector<std::uint8_t>(n_queried(), 0));
+}
+
+std::size_t DemParticipant::n_queried() const {
+  return deep_particles_.size() + deep_links_.size() + (config_.source ? 1 : 0);
 }
 
 protocol::CoverageQuery DemParticipant::coverage_query() const {
@@ -101,14 +118,22 @@ protocol::CoverageQuery DemParticipant::coverage_query() const {
     query.x_m.push_back(0.5 * (packing.x[i] + packing.x[j]));
     query.z_m.push_back(0.5 * (packing.z[i] + packing.z[j]));
   }
+  if (config_.source) {
+    query.x_m.push_back(config_.source->x);
+    query.z_m.push_back(config_.source->z);
+  }
   return query;
 }
 
 void DemParticipant::set_coverage(const std::vector<std::uint8_t>& covered) {
   require(unweighted_ != nullptr, "DemParticipant::set_coverage: called twice");
-  require(covered.size() == deep_particles_.size() + deep_links_.size(),
-          "DemParticipant::set_coverage: " + std::to_string(covered.size()) + " answers for " +
-              std::to_string(deep_particles_.size() + deep_links_.size()) + " queried points");
+  require(covered.size() == n_queried(), "DemParticipant::set_coverage: " + std::to_string(covered.size()) +
+                                            " answers for " + std::to_string(n_queried()) + " queried points");
+  if (config_.source && covered.back() != 0) {
+    throw Error(config_.source_file + ": the DEM's source at (x, z) = (" + format_number(config_.source->x) + ", " +
+                format_number(config_.source->z) + ") m lies in an SEM element that straddles Γ1, where both models "
+                "are present: move it deeper into the DEM-only region");
+  }
   if (std::find(covered.begin(), covered.end(), std::uint8_t{1}) != covered.end()) finish_setup(covered);
   const auto n_covered = static_cast<std::size_t>(std::count(covered.begin(), covered.begin() + static_cast<long>(deep_particles_.size()), std::uint8_t{1}));
   if (n_covered > 0) {

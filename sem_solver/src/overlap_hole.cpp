@@ -171,22 +171,34 @@ void check_patch_against_mesh(const QuadMesh& mesh, const std::vector<BoundaryTa
     return nearest;
   };
   const std::size_t n_sides = overlap.n_sides();
-  for (std::size_t side = 0; side < n_sides; ++side) {
+  auto samples = [&](std::size_t side) {
     const Point a = overlap.vertices[side];
     const Point b = overlap.vertices[(side + 1) % n_sides];
     const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
     const int n_samples = std::clamp(static_cast<int>(std::ceil(4.0 * length / smallest_element)), 8, 1 << 20);
-    const bool free = overlap.free_surface[side];
+    std::vector<Point> points;
     for (int i = 0; i <= n_samples; ++i) {
       const double t = static_cast<double>(i) / n_samples;
-      const Point p{a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])};
+      points.push_back({a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])});
+    }
+    return points;
+  };
+  // First the whole patch in the mesh, then each side against the boundary.
+  for (std::size_t side = 0; side < n_sides; ++side) {
+    for (const Point& p : samples(side)) {
       if (!locator.locate(mesh, p[0], p[1])) {
         throw Error(origin + ": the patch " + overlap.describe() + " is not inside the SEM mesh (x in [" +
                     format_number(box[0]) + ", " + format_number(box[1]) + "], z in [" + format_number(box[2]) +
                     ", " + format_number(box[3]) + "] m): the point " + point_text(p) + " of its " +
                     overlap.describe_side(side) + " lies in no element; move the patch into the mesh");
       }
-      if (i == 0 || i == n_samples) continue;  // a corner may meet the boundary where a free side ends
+    }
+  }
+  for (std::size_t side = 0; side < n_sides; ++side) {
+    const bool free = overlap.free_surface[side];
+    const std::vector<Point> points = samples(side);
+    for (std::size_t i = 1; i + 1 < points.size(); ++i) {  // a corner may meet the boundary where a free side ends
+      const Point& p = points[i];
       const Edge* edge = boundary_at(p);
       if (free && edge == nullptr) {
         throw Error(origin + ": free_surface lists the patch's " + overlap.describe_side(side) +

@@ -47,6 +47,13 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
     pu.validate();
     const std::string origin = config.source_file + ": [coupling.overlap]";
     check_patch_against_mesh(quad, options.absorbing, pu, origin);
+    // Inside the patch the SEM is weighted by α1 < 1 or absent: a source there belongs to the DEM.
+    if (config.source && pu.depth_in_patch(config.source->x, config.source->z) >= -1e-9 * pu.overlap_width) {
+      throw Error(config.source_file + ": the SEM's source at (x, z) = (" + format_number(config.source->x) + ", " +
+                  format_number(config.source->z) + ") m lies in the DEM patch " + pu.describe() +
+                  ", where the SEM is weighted by alpha1 < 1 or has its hole: give the source to the DEM (its "
+                  "[source] table) in the patch's DEM-only region, or move it out of the patch");
+    }
     // The hole: the elements lying wholly in the DEM-only region (overlap_hole.hpp), from any quad mesh.
     const std::vector<bool> removed = hole_elements(quad, pu);
     const auto n_removed = static_cast<std::size_t>(std::count(removed.begin(), removed.end(), true));

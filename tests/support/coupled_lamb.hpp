@@ -55,7 +55,8 @@ inline void report_target(const char* what, double misfit, double target) {
 /// Misfits of one coupled receiver; vs_mono_* are negative when the monolithic run has no such receiver.
 struct ReceiverMisfits {
   std::string participant, name;
-  double vs_mono_uz = -1.0, vs_mono_ux = -1.0, vs_exact_uz = 0.0, vs_exact_ux = 0.0;
+  /// vs_exact_* are negative where Lamb's surface solution does not apply (a buried receiver).
+  double vs_mono_uz = -1.0, vs_mono_ux = -1.0, vs_exact_uz = -1.0, vs_exact_ux = -1.0;
 };
 
 struct CoupledLambScore {
@@ -63,6 +64,7 @@ struct CoupledLambScore {
   double max_receiver_displacement_m = 0.0;  ///< max |u| over the scored coupled seismograms
   double balance_ratio = 0.0;           ///< max |energy balance| / max |source work|
   double wall_seconds = 0.0;            ///< of `coupler run`
+  double time_step_s = 0.0;             ///< of the coupled run (the monolithic one runs with it too)
   std::vector<ReceiverMisfits> receivers;
 
   [[nodiscard]] const ReceiverMisfits& at(const std::string& name) const {
@@ -79,13 +81,14 @@ struct ScoredReceiver {
 
 /// Runs `coupler run` on configs/<config_name> (into BINARY_DIR/<folder>/<config_name>), the monolithic SEM of
 /// configs/<mono_config_name>, and scores `receivers`. Prints every number. `source_participant` is the one
-/// whose source_work column normalises the energy balance. `config_file`, if given, is run instead of
-/// configs/<config_name> (a variant a test wrote).
+/// whose source_work column normalises the energy balance. `config_file` / `mono_config_file`, if given, are run
+/// instead of configs/<config_name> / configs/<mono_config_name> (variants a test wrote).
 inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const std::string& mono_config_name,
                                          const std::vector<ScoredReceiver>& receivers,
                                          const std::string& folder = "test_lamb_coupled",
                                          const std::string& source_participant = "sem",
-                                         const std::string& config_file = "") {
+                                         const std::string& config_file = "",
+                                         const std::string& mono_config_file = "") {
   const std::string source = COSIM_SOURCE_DIR;
   const std::string output = std::string(COSIM_BINARY_DIR) + "/" + folder + "/" + config_name;
   const std::string config = config_file.empty() ? source + "/configs/" + config_name : config_file;
@@ -131,8 +134,19 @@ inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const s
   REQUIRE(max_work > 0.0);
   score.balance_ratio = max_balance / max_work;
 
-  // Monolithic SEM of the same mesh without the hole, and the exact solution.
-  const auto mono_config = cosim::sem::load_sem_config(source + "/configs/" + mono_config_name);
+  // Monolithic SEM of the same mesh without the hole, at the coupled run's time step (so that the difference is
+  // the coupling's, not the time step's dispersion: the ramp lowers the SEM's stable step, a fine DEM the coupled
+  // one), and the exact solution.
+  auto mono_config = cosim::sem::load_sem_config(mono_config_file.empty() ? source + "/configs/" + mono_config_name
+                                                                           : mono_config_file);
+  {
+    REQUIRE(!receivers.empty());
+    const cosim::Seismogram first = cosim::read_seismogram(
+        output + "/" + receivers.front().participant + "/seismograms.h5", receivers.front().name);
+    REQUIRE(first.time.size() > 1);
+    mono_config.time.time_step = first.time[1] - first.time[0];
+    score.time_step_s = *mono_config.time.time_step;
+  }
   cosim::sem::RunOptions options;
   options.write_files = false;
   const auto mono = cosim::sem::run_sem(mono_config, options);
@@ -145,13 +159,16 @@ inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const s
       score.max_receiver_displacement_m =
           std::max({score.max_receiver_displacement_m, std::abs(coupled.ux[i]), std::abs(coupled.uz[i])});
     }
-    const auto exact = cosim::analytic::lamb_surface_displacement(half_space, mono_config.source->time_function,
-                                                                  coupled.x, coupled.time);
     ReceiverMisfits m;
     m.participant = receiver.participant;
     m.name = receiver.name;
-    m.vs_exact_uz = relative_l2(coupled.uz, exact.uz);
-    m.vs_exact_ux = relative_l2(coupled.ux, exact.ux);
+    if (coupled.z == 0.0 && mono_config.source->x == 0.0 && mono_config.source->z == 0.0) {
+      // Lamb's solution is that of the surface line force at x = 0, at surface receivers.
+      const auto exact = cosim::analytic::lamb_surface_displacement(half_space, mono_config.source->time_function,
+                                                                    coupled.x, coupled.time);
+      m.vs_exact_uz = relative_l2(coupled.uz, exact.uz);
+      m.vs_exact_ux = relative_l2(coupled.ux, exact.ux);
+    }
     const auto mono_it = std::find_if(mono.seismograms.begin(), mono.seismograms.end(),
                                       [&](const cosim::Seismogram& s) { return s.name == receiver.name; });
     if (mono_it != mono.seismograms.end()) {
@@ -161,15 +178,17 @@ inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const s
     score.receivers.push_back(m);
   }
 
-  std::printf("coupled Lamb (%s): coupler run %.1f s wall; max drift |C1 U1 + C2 U2| %.3e m = %.2e max|u| "
-              "(max|u| %.3e m at the scored receivers); max |energy balance| / source work %.3e\n",
-              config_name.c_str(), score.wall_seconds, score.max_drift_m,
+  std::printf("coupled Lamb (%s): coupler run %.1f s wall, dt %.6g s (the monolithic run's too); max drift "
+              "|C1 U1 + C2 U2| %.3e m = %.2e max|u| (max|u| %.3e m at the scored receivers); max |energy balance| / "
+              "source work %.3e\n",
+              config_name.c_str(), score.wall_seconds, score.time_step_s, score.max_drift_m,
               score.max_drift_m / score.max_receiver_displacement_m, score.max_receiver_displacement_m,
               score.balance_ratio);
   for (const ReceiverMisfits& m : score.receivers) {
-    std::printf("  %s (%s): vs monolithic SEM uz %.2f %%, ux %.2f %%; vs Lamb uz %.2f %%, ux %.2f %%\n",
-                m.name.c_str(), m.participant.c_str(), 100.0 * m.vs_mono_uz, 100.0 * m.vs_mono_ux,
-                100.0 * m.vs_exact_uz, 100.0 * m.vs_exact_ux);
+    std::printf("  %s (%s): vs monolithic SEM uz %.2f %%, ux %.2f %%", m.name.c_str(), m.participant.c_str(),
+                100.0 * m.vs_mono_uz, 100.0 * m.vs_mono_ux);
+    if (m.vs_exact_uz >= 0.0) std::printf("; vs Lamb uz %.2f %%, ux %.2f %%", 100.0 * m.vs_exact_uz, 100.0 * m.vs_exact_ux);
+    std::printf("\n");
   }
   return score;
 }

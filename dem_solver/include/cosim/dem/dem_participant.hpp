@@ -26,7 +26,7 @@ class DemParticipant final : public coupling::CoupledModel {
   DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap);
 
   [[nodiscard]] protocol::Role role() const override { return protocol::Role::point_owner; }
-  /// The particles and link midpoints deeper than the band (in Q), in that order.
+  /// The particles and link midpoints deeper than the band (in Q), in that order, then the source if any.
   [[nodiscard]] protocol::CoverageQuery coverage_query() const override;
   /// Which of them the SEM covers: re-weights those (1 − α1(Γ1)) and, with `multipliers = "band"`, ties the
   /// covered particles. Until it is called, none is covered (the hole is all of Q).
@@ -62,6 +62,7 @@ class DemParticipant final : public coupling::CoupledModel {
   void record_receivers();
   /// Weights the set-up packing, chooses the interface particles and builds the model.
   void finish_setup(const std::vector<std::uint8_t>& covered);
+  [[nodiscard]] std::size_t n_queried() const;
 
   DemConfig config_;
   PartitionOfUnity overlap_;
