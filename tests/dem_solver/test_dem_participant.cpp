@@ -212,3 +212,60 @@ TEST_CASE("DEM point owner: a tied Voronoi band with nu > 1/4 is refused with th
                                  Catch::Contains("Poisson's ratio <= 1/4") && Catch::Contains("multipliers = \"edges\""));
   }
 }
+
+TEST_CASE("DEM point owner: a buried patch, its deep points covered by the SEM, and no surface correction inside",
+          "[unit][dem][coupling]") {
+  // A buried patch [0, 200] x [-100, 0] (its top an interface now): the 5 m lattice of lattice_config(), whose
+  // region equals the patch.
+  const cosim::dem::DemConfig config = lattice_config();
+  cosim::PartitionOfUnity pu = cosim::PartitionOfUnity::rectangle(0.0, 200.0, -100.0, 0.0);
+  pu.overlap_width = 20.0;
+  pu.multipliers = cosim::MultiplierPlacement::band;
+  cosim::dem::DemParticipant participant(config, pu);
+  // Before any coverage answer every particle of Q (d > w) is the DEM's alone: α2 = 1, untied.
+  const cosim::protocol::CoverageQuery query = participant.coverage_query();
+  const cosim::dem::Packing& before = participant.model().packing();
+  // The query lists the deep particles first, in order, then the deep links' midpoints.
+  std::size_t n_deep = 0, misplaced = 0;
+  for (std::size_t i = 0; i < before.n_particles(); ++i) {
+    if (pu.depth_in_patch(before.x[i], before.z[i]) <= 20.0 + 1e-6) continue;
+    if (query.x_m[n_deep] != before.x[i] || query.z_m[n_deep] != before.z[i]) ++misplaced;
+    ++n_deep;
+  }
+  CHECK(misplaced == 0);
+  REQUIRE(query.n_points() > n_deep);
+  // No row of a buried patch is on the free surface: the top row keeps its half-cell mass (ρ √3/4 a² × α2).
+  const double cell = 2200.0 * 0.5 * std::sqrt(3.0) * 25.0;
+  for (std::size_t i = 0; i < before.n_particles(); ++i) {
+    if (before.z[i] == 0.0 && before.x[i] > 1.0 && before.x[i] < 199.0) {
+      CHECK(before.mass[i] == Approx(0.5 * cell * pu.minimum).epsilon(1e-12));
+    }
+  }
+  // The SEM answers that it covers the deep points within 5 m of Γ1 (an element straddling it): those take
+  // α2 = 1 − α_min and, tied over the band, carry multipliers.
+  std::vector<std::uint8_t> covered(query.n_points(), 0);
+  for (std::size_t k = 0; k < query.n_points(); ++k) {
+    covered[k] = pu.depth_in_patch(query.x_m[k], query.z_m[k]) < 25.0 ? 1 : 0;
+  }
+  const std::size_t n_tied_before = participant.interface_particles().size();
+  participant.set_coverage(covered);
+  const cosim::dem::Packing& after = participant.model().packing();
+  const std::set<std::size_t> tied(participant.interface_particles().begin(), participant.interface_particles().end());
+  std::size_t n_covered = 0, wrong_weight = 0, untied = 0;
+  for (std::size_t i = 0; i < after.n_particles(); ++i) {
+    const double depth = pu.depth_in_patch(after.x[i], after.z[i]);
+    if (depth <= 20.0 + 1e-6 || depth >= 25.0) continue;
+    ++n_covered;
+    const double full = after.area[i] * 2200.0;
+    if (std::abs(after.mass[i] / full - (1.0 - pu.minimum)) > 1e-12) ++wrong_weight;
+    if (tied.count(i) == 0) ++untied;
+  }
+  std::printf("buried patch: %zu deep particles covered by the SEM: weight 1 - alpha_min (%zu wrong), tied (%zu not); "
+              "%zu tied before, %zu after\n",
+              n_covered, wrong_weight, untied, n_tied_before, tied.size());
+  CHECK(n_covered > 0);
+  CHECK(wrong_weight == 0);
+  CHECK(untied == 0);
+  CHECK(tied.size() == n_tied_before + n_covered);
+  CHECK_THROWS_WITH(participant.set_coverage(covered), Catch::Contains("called twice"));
+}

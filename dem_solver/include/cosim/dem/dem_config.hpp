@@ -12,7 +12,8 @@
 //   seed = 2026                     # voronoi: random seed (same seed, same packing)
 //   rotational_inertia = "balanced" # voronoi: "balanced" (I = m k_θθ/k_uu, default) or "cell" (the cell's
 //                                   # polar moment; rigid cells), see packing.hpp and docs/DEM.md
-//   [packing.region]                # a rectangle ...
+//   [packing.region]                # a rectangle ... (in a coupled run optional: the DEM is the patch of
+//                                   # [coupling.overlap]; if given it must be that patch)
 //   type = "rectangle"
 //   xmin = -820.0                   # m
 //   xmax = 1820.0
