@@ -45,10 +45,14 @@ int main(int argc, char** argv) {
     auto document = cosim::ConfigDocument::parse_file(config_file);
     cosim::ConfigTable root = document->root();
     const cosim::Material material = cosim::parse_material(root.table("material"));
-    const cosim::PointForceSource source = cosim::parse_source(root.table("source"));
+    const cosim::PointSource source = cosim::parse_source(root.table("source"));
     const cosim::TimeConfig time = cosim::parse_time(root.table("time"));
     const std::vector<cosim::Receiver> receivers = cosim::parse_receivers(root.table_array("receivers", true));
 
+    if (source.is_moment_source()) {
+      throw root.error("source", "the analytic solution is for a vertical point force on the surface (mechanism = "
+                                 "\"force\"), not mechanism = \"" + cosim::to_string(source.mechanism) + "\"");
+    }
     if (std::abs(source.z) > 1e-9 || std::abs(source.direction[0]) > 1e-12) {
       throw root.error("source",
                        "the analytic solution is for a vertical force on the surface (z = 0, "

@@ -136,6 +136,11 @@ ConfigError ConfigTable::error(const std::string& key, const std::string& what) 
   return ConfigError(message.str());
 }
 
+std::string ConfigTable::key_location(const std::string& key) const {
+  const toml::node* found = key.empty() ? nullptr : table_->get(key);
+  return location(file(), found != nullptr ? found->source() : table_->source());
+}
+
 bool ConfigTable::has(const std::string& key) const { return table_->contains(key); }
 
 std::vector<std::string> ConfigTable::keys() const {
@@ -267,6 +272,28 @@ std::vector<double> ConfigTable::number_array(const std::string& key, std::size_
       throw error(key, "expected " + expected);
     }
     values.push_back(*element.value<double>());
+  }
+  return values;
+}
+
+std::vector<double> ConfigTable::number_matrix(const std::string& key, std::size_t n_rows, std::size_t n_columns,
+                                               const Range& range) {
+  const toml::node* found = node(key);
+  const std::string expected = "an array of " + std::to_string(n_rows) + " arrays of " + std::to_string(n_columns) +
+                               " numbers (row by row), each " + range.describe();
+  if (found == nullptr) throw error("", "missing required key '" + key_path(key) + "': expected " + expected);
+  const toml::array* rows = found->as_array();
+  if (rows == nullptr || rows->size() != n_rows) throw error(key, "expected " + expected);
+  std::vector<double> values;
+  for (const toml::node& row_node : *rows) {
+    const toml::array* row = row_node.as_array();
+    if (row == nullptr || row->size() != n_columns) throw error(key, "expected " + expected);
+    for (const toml::node& element : *row) {
+      if (!element.is_number() || !range.contains(*element.value<double>())) {
+        throw error(key, "expected " + expected);
+      }
+      values.push_back(*element.value<double>());
+    }
   }
   return values;
 }

@@ -1,5 +1,6 @@
 #include "cosim/common/problem_config.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <set>
@@ -15,17 +16,83 @@ Material parse_material(ConfigTable table) {
   return Material::from_young_poisson(density, young_modulus, poisson_ratio);
 }
 
-PointForceSource parse_source(ConfigTable table) {
-  PointForceSource source;
+std::string to_string(SourceMechanism mechanism) {
+  switch (mechanism) {
+    case SourceMechanism::force: return "force";
+    case SourceMechanism::explosive: return "explosive";
+    case SourceMechanism::moment_tensor: return "moment_tensor";
+  }
+  return "unknown";
+}
+
+namespace {
+
+// Relative tolerances of the source checks: a unit direction to round-off of hand-written decimals, and the
+// symmetry of a moment tensor to round-off of its largest entry.
+constexpr double kUnitDirectionTolerance = 1e-12;
+constexpr double kTensorSymmetryTolerance = 1e-12;
+
+// Keys that only one kind of mechanism reads: present with another one, they are errors (not silently unused).
+void refuse_keys_of_other_mechanisms(const ConfigTable& table, SourceMechanism mechanism) {
+  const bool moment = mechanism != SourceMechanism::force;
+  const std::string used_by = "mechanism = \"" + to_string(mechanism) + "\"";
+  for (const char* key : {"direction", "amplitude"}) {
+    if (moment && table.has(key)) {
+      throw table.error(key, std::string("not used by ") + used_by + " (a force's key); remove it, or set " +
+                                 "mechanism = \"force\" for a point force");
+    }
+  }
+  if (!moment && table.has("moment")) {
+    throw table.error("moment", "not used by " + used_by + " (a moment source's key); remove it (a force's scale is "
+                                "'amplitude'), or set mechanism = \"explosive\" or \"moment_tensor\"");
+  }
+  if (mechanism != SourceMechanism::moment_tensor && table.has("tensor")) {
+    throw table.error("tensor", "not used by " + used_by + "; remove it, or set mechanism = \"moment_tensor\"");
+  }
+}
+
+std::array<std::array<double, 2>, 2> parse_moment_tensor(ConfigTable& table) {
+  const std::vector<double> t = table.number_matrix("tensor", 2, 2, Range::any());
+  const double scale = std::max({std::abs(t[0]), std::abs(t[1]), std::abs(t[2]), std::abs(t[3])});
+  if (!(scale > 0.0)) {
+    throw table.error("tensor", "expected a non-zero tensor [[Txx, Txz], [Tzx, Tzz]] (dimensionless; the scale is "
+                                "'moment'), e.g. [[1.0, 0.0], [0.0, 1.0]] for an explosion");
+  }
+  if (std::abs(t[1] - t[2]) > kTensorSymmetryTolerance * scale) {
+    throw table.error("tensor", "expected a symmetric tensor (Txz = Tzx: a moment tensor without net torque), got "
+                                "Txz = " + format_number(t[1]) + " and Tzx = " + format_number(t[2]) +
+                                "; make the two off-diagonal entries equal");
+  }
+  const double off_diagonal = 0.5 * (t[1] + t[2]);  // equal to round-off: store exactly symmetric
+  return {{{t[0], off_diagonal}, {off_diagonal, t[3]}}};
+}
+
+}  // namespace
+
+PointSource parse_source(ConfigTable table) {
+  PointSource source;
   table.choice_or("type", "ricker", {"ricker"});
+  const std::string mechanism = table.choice_or("mechanism", "force", {"force", "explosive", "moment_tensor"});
+  source.mechanism = mechanism == "explosive"       ? SourceMechanism::explosive
+                     : mechanism == "moment_tensor" ? SourceMechanism::moment_tensor
+                                                    : SourceMechanism::force;
+  refuse_keys_of_other_mechanisms(table, source.mechanism);
+  source.location = table.key_location("x");
   source.x = table.number("x", Range::any(), "m");
   source.z = table.number("z", Range::any(), "m");
-  const std::vector<double> direction = table.number_array("direction", 2, Range::any());
-  const double norm = std::hypot(direction[0], direction[1]);
-  if (!(norm > 0.0)) throw table.error("direction", "expected a non-zero vector");
-  if (std::abs(norm - 1.0) > 1e-12) throw table.error("direction", "expected a unit vector (norm 1)");
-  source.direction = {direction[0], direction[1]};
-  source.time_function.amplitude = table.number("amplitude", Range::any(), "N/m");
+  if (source.mechanism == SourceMechanism::force) {
+    const std::vector<double> direction = table.number_array("direction", 2, Range::any());
+    const double norm = std::hypot(direction[0], direction[1]);
+    if (!(norm > 0.0)) throw table.error("direction", "expected a non-zero vector");
+    if (std::abs(norm - 1.0) > kUnitDirectionTolerance) {
+      throw table.error("direction", "expected a unit vector (norm 1)");
+    }
+    source.direction = {direction[0], direction[1]};
+    source.time_function.amplitude = table.number("amplitude", Range::any(), "N/m");
+  } else {
+    if (source.mechanism == SourceMechanism::moment_tensor) source.tensor = parse_moment_tensor(table);
+    source.time_function.amplitude = table.number("moment", Range::any(), "N*m/m");
+  }
   source.time_function.central_frequency = table.number("central_frequency", Range::positive(), "Hz");
   source.time_function.delay = table.number("delay", Range::non_negative(), "s");
   table.finish();
@@ -91,15 +158,25 @@ std::string to_toml(const Material& material) {
   return out.str();
 }
 
-std::string to_toml(const PointForceSource& source) {
+std::string to_toml(const PointSource& source) {
   std::ostringstream out;
   out << "[source]\n"
       << "type = \"ricker\"\n"
+      << "mechanism = \"" << to_string(source.mechanism) << "\"\n"
       << "x = " << format_number(source.x) << "  # m\n"
-      << "z = " << format_number(source.z) << "  # m\n"
-      << "direction = [" << format_number(source.direction[0]) << ", " << format_number(source.direction[1]) << "]\n"
-      << "amplitude = " << format_number(source.time_function.amplitude) << "  # N/m\n"
-      << "central_frequency = " << format_number(source.time_function.central_frequency) << "  # Hz\n"
+      << "z = " << format_number(source.z) << "  # m\n";
+  if (source.mechanism == SourceMechanism::force) {
+    out << "direction = [" << format_number(source.direction[0]) << ", " << format_number(source.direction[1]) << "]\n"
+        << "amplitude = " << format_number(source.time_function.amplitude) << "  # N/m\n";
+  } else {
+    if (source.mechanism == SourceMechanism::moment_tensor) {
+      const auto& t = source.tensor;
+      out << "tensor = [[" << format_number(t[0][0]) << ", " << format_number(t[0][1]) << "], ["
+          << format_number(t[1][0]) << ", " << format_number(t[1][1]) << "]]  # dimensionless, symmetric\n";
+    }
+    out << "moment = " << format_number(source.time_function.amplitude) << "  # N*m/m (M(t0) = moment/2)\n";
+  }
+  out << "central_frequency = " << format_number(source.time_function.central_frequency) << "  # Hz\n"
       << "delay = " << format_number(source.time_function.delay) << "  # s\n";
   return out.str();
 }

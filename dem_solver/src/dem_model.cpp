@@ -49,7 +49,7 @@ double largest_tridiagonal_eigenvalue(const std::vector<double>& d, const std::v
 }  // namespace
 
 DemModel::DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
-                   std::optional<PointForceSource> source, std::vector<Receiver> receivers,
+                   std::optional<PointSource> source, std::vector<Receiver> receivers,
                    const std::string& config_file)
     : packing_(std::move(packing)),
       material_(material),

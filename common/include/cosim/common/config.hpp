@@ -73,6 +73,10 @@ class ConfigTable {
   /// Either the string "auto" (returns nullopt) or a number inside `range`.
   std::optional<double> number_or_auto(const std::string& key, const Range& range, const std::string& unit = "");
   std::vector<double> number_array(const std::string& key, std::size_t expected_size, const Range& range);
+  /// An array of `n_rows` arrays of `n_columns` numbers each (a matrix, row by row: [[a, b], [c, d]]),
+  /// every entry inside `range`; returned row-major.
+  std::vector<double> number_matrix(const std::string& key, std::size_t n_rows, std::size_t n_columns,
+                                    const Range& range);
   std::vector<std::string> string_array_or(const std::string& key, const std::vector<std::string>& fallback,
                                            const std::vector<std::string>& choices);
   /// An array of non-empty strings, each free (names chosen by the user, e.g. Gmsh physical groups).
@@ -88,6 +92,9 @@ class ConfigTable {
 
   /// Builds an error for `key` (or for the table itself when `key` is empty) with file:line:column.
   [[nodiscard]] ConfigError error(const std::string& key, const std::string& what) const;
+  /// "file:line:column" of `key` (of the table itself when `key` is empty or absent), for messages issued
+  /// after parsing (e.g. a source found outside the mesh).
+  [[nodiscard]] std::string key_location(const std::string& key) const;
 
   [[nodiscard]] const std::string& path() const { return path_; }
   [[nodiscard]] const std::string& file() const;

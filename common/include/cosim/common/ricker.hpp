@@ -21,6 +21,14 @@ struct Ricker {
     return -amplitude * (arg2 - 0.5) * std::exp(-arg2);
   }
 
+  /// dF/dt, in the units of `amplitude` per second: −A π fc x (3 − 2x²) exp(−x²), x = π fc (t − t0).
+  [[nodiscard]] double derivative(double time) const {
+    const double wp = M_PI * central_frequency;
+    const double arg = wp * (time - delay);
+    const double arg2 = arg * arg;
+    return -amplitude * wp * arg * (3.0 - 2.0 * arg2) * std::exp(-arg2);
+  }
+
   /// Fourier transform convention: F̂(ω) = ∫ F(t) e^{-iωt} dt. For this Ricker,
 ///   F̂(ω) = A √π ω² / (4 (π fc)³) · exp(-ω²/(4 (π fc)²)) · exp(-iω t0).
   /// Returned here: the real, non-negative magnitude without the delay phase exp(-iω t0).

@@ -82,7 +82,7 @@ struct DemConfig {
   Material material;
   PackingConfig packing;
   BreakingThresholds breaking;
-  std::optional<PointForceSource> source;
+  std::optional<PointSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;

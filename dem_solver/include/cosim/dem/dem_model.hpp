@@ -61,7 +61,7 @@ class DemModel {
   /// Builds the operator and the source/receiver weights. Throws cosim::Error for a source or receiver
   /// outside the packing (`config_file` names the configuration in messages).
   DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
-           std::optional<PointForceSource> source, std::vector<Receiver> receivers, const std::string& config_file = "");
+           std::optional<PointSource> source, std::vector<Receiver> receivers, const std::string& config_file = "");
 
   [[nodiscard]] DemTimeStepLimits time_step_limits() const;
   /// Sets dt (s) and resets the state to rest at t = 0.
@@ -121,7 +121,7 @@ class DemModel {
   std::unique_ptr<CentralDifference> rotations_;  ///< θ, ω, α for the normal–shear law
   std::vector<double> inverse_mass_, inverse_inertia_;
   std::vector<double> force_, moment_;
-  std::optional<PointForceSource> source_;
+  std::optional<PointSource> source_;
   std::optional<TriangleWeights> source_weights_;
   std::vector<Receiver> receivers_;
   std::vector<TriangleWeights> receiver_weights_;

@@ -46,7 +46,7 @@ struct SemConfig {
   Material material;
   RectangleMeshConfig mesh;  ///< the structured mesh; with gmsh_mesh set, only its degree is meaningful
   std::optional<GmshMeshConfig> gmsh_mesh;  ///< [mesh] type = "gmsh" (standalone runs only)
-  std::optional<PointForceSource> source;
+  std::optional<PointSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;

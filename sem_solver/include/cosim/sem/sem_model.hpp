@@ -129,7 +129,7 @@ class SemModel {
   std::unique_ptr<SpectralMesh> mesh_;
   std::unique_ptr<ElasticOperator> operator_;
   std::unique_ptr<CentralDifference> integrator_;
-  std::optional<PointForceSource> source_;
+  std::optional<PointSource> source_;
   PointWeights source_weights_;
   std::vector<Receiver> receivers_;
   std::vector<PointWeights> receiver_weights_;
