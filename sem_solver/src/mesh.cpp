@@ -428,6 +428,86 @@ std::vector<std::pair<int, double>> SpectralMesh::interpolation_weights(double x
   return out;
 }
 
+std::vector<SpectralMesh::Holder> SpectralMesh::locate_all(double x, double z) const {
+  const Location first = locate(x, z);  // throws with the bounding box when the point is in no element
+  const double size = std::max(bbox_[1] - bbox_[0], bbox_[3] - bbox_[2]);
+  const double tol = 1e-10 * size;
+  // A reference coordinate this close to ±1 puts the point on that edge (inverse_map accepts 1 + 1e-10).
+  constexpr double kOnEdgeTolerance = 1e-9;
+  std::vector<Holder> holders;
+  for (int e = first.element; e < n_elements(); ++e) {
+    const auto& eb = element_bbox_[e];
+    if (x < eb[0] - tol || x > eb[1] + tol || z < eb[2] - tol || z > eb[3] + tol) continue;
+    double xi = 0.0;
+    double eta = 0.0;
+    if (!inverse_map(e, x, z, xi, eta)) continue;
+    Holder holder;
+    holder.location = {e, std::clamp(xi, -1.0, 1.0), std::clamp(eta, -1.0, 1.0)};
+    const bool on_xi_edge = std::abs(holder.location.xi) > 1.0 - kOnEdgeTolerance;
+    const bool on_eta_edge = std::abs(holder.location.eta) > 1.0 - kOnEdgeTolerance;
+    if (on_xi_edge && on_eta_edge) {
+      // A vertex: the tangents of the two edges there, pointing into the element.
+      const MapPoint p = quad_.map(e, holder.location.xi, holder.location.eta);
+      const double sxi = holder.location.xi > 0.0 ? -1.0 : 1.0;
+      const double seta = holder.location.eta > 0.0 ? -1.0 : 1.0;
+      const double ax = sxi * p.x_xi, az = sxi * p.z_xi;
+      const double bx = seta * p.x_eta, bz = seta * p.z_eta;
+      holder.subtended_angle = std::atan2(std::abs(ax * bz - az * bx), ax * bx + az * bz);
+    } else if (on_xi_edge || on_eta_edge) {
+      holder.subtended_angle = M_PI;
+    } else {
+      holder.subtended_angle = 2.0 * M_PI;
+    }
+    holders.push_back(holder);
+  }
+  return holders;
+}
+
+std::vector<SpectralMesh::BasisGradient> SpectralMesh::basis_gradients(double x, double z) const {
+  const std::vector<Holder> holders = locate_all(x, z);
+  double total_angle = 0.0;
+  for (const Holder& holder : holders) total_angle += holder.subtended_angle;
+  const int np = basis_.degree + 1;
+  double lx[kMaxDegree + 1], dlx[kMaxDegree + 1];
+  double lz[kMaxDegree + 1], dlz[kMaxDegree + 1];
+  std::vector<BasisGradient> gradients;
+  for (const Holder& holder : holders) {
+    const Location& loc = holder.location;
+    const double share = holder.subtended_angle / total_angle;
+    lagrange_values(basis_.nodes, loc.xi, lx);
+    lagrange_derivatives(basis_.nodes, loc.xi, dlx);
+    lagrange_values(basis_.nodes, loc.eta, lz);
+    lagrange_derivatives(basis_.nodes, loc.eta, dlz);
+    // Inverse Jacobian of the geometric map at the point: ∂ξ/∂x = z_η/J, ∂ξ/∂z = −x_η/J, ∂η/∂x = −z_ξ/J,
+    // ∂η/∂z = x_ξ/J.
+    const MapPoint p = quad_.map(loc.element, loc.xi, loc.eta);
+    const double jacobian = p.jacobian();
+    const double xi_x = p.z_eta / jacobian, xi_z = -p.x_eta / jacobian;
+    const double eta_x = -p.z_xi / jacobian, eta_z = p.x_xi / jacobian;
+    for (int j = 0; j < np; ++j) {
+      for (int i = 0; i < np; ++i) {
+        const double d_dxi = dlx[i] * lz[j];
+        const double d_deta = lx[i] * dlz[j];
+        gradients.push_back({global_index(loc.element, i, j), share * (d_dxi * xi_x + d_deta * eta_x),
+                             share * (d_dxi * xi_z + d_deta * eta_z)});
+      }
+    }
+  }
+  // Merge the entries of points shared by several holders.
+  std::stable_sort(gradients.begin(), gradients.end(),
+                   [](const BasisGradient& a, const BasisGradient& b) { return a.point < b.point; });
+  std::vector<BasisGradient> merged;
+  for (const BasisGradient& g : gradients) {
+    if (!merged.empty() && merged.back().point == g.point) {
+      merged.back().d_dx += g.d_dx;
+      merged.back().d_dz += g.d_dz;
+    } else {
+      merged.push_back(g);
+    }
+  }
+  return merged;
+}
+
 std::size_t SpectralMesh::memory_bytes() const {
   std::size_t bytes = 0;
   bytes += quad_.vertices.capacity() * sizeof(quad_.vertices[0]);

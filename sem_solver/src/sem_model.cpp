@@ -84,7 +84,24 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
                   format_number(z) + ") m is outside the mesh: " + error.what());
     }
   };
-  if (source_) source_weights_ = locate(source_->x, source_->z, "the source");
+  if (source_) {
+    // The source's own message names the key and the fix (a hole of the coupled problem is outside too).
+    const std::string where = source_->location.empty() ? config.source_file : source_->location;
+    const std::string outside = where + ": key 'source.x', 'source.z': the source at (x, z) = (" +
+                                format_number(source_->x) + ", " + format_number(source_->z) + ") m is outside the mesh: ";
+    const std::string fix = "; move the source inside the mesh (and out of the coupled problem's hole)";
+    try {
+      if (source_->is_moment_source()) {
+        for (const SpectralMesh::BasisGradient& g : mesh_->basis_gradients(source_->x, source_->z)) {
+          moment_forces_.push_back({g.point, source_->moment_nodal_force(g.d_dx, g.d_dz)});
+        }
+      } else {
+        source_weights_ = PointWeights{mesh_->interpolation_weights(source_->x, source_->z)};
+      }
+    } catch (const Error& error) {
+      throw Error(outside + error.what() + fix);
+    }
+  }
   for (const Receiver& receiver : receivers_) {
     receiver_weights_.push_back(locate(receiver.x, receiver.z, "receiver '" + receiver.name + "'"));
   }
@@ -113,15 +130,25 @@ void SemModel::set_time_step(double time_step) {
   source_work_ = 0.0;
   time_ = 0.0;
   step_index_ = 0;
+  moment_increment_ = 0.0;
   // Initial acceleration at rest: a(0) = M⁻¹ F(0).
   source_force_previous_ = source_ ? source_->time_function(0.0) : 0.0;
-  if (source_) {
-    std::vector<double>& a = integrator_->acceleration();
-    const std::vector<double>& inverse_mass = operator_->inverse_mass();
-    for (const auto& [point, w] : source_weights_.weights) {
-      for (int c = 0; c < 2; ++c) {
-        a[2 * point + c] += w * source_force_previous_ * source_->direction[c] * inverse_mass[point];
-      }
+  add_source_acceleration(source_force_previous_, integrator_->acceleration());
+}
+
+void SemModel::add_source_acceleration(double amplitude, std::vector<double>& a) const {
+  if (!source_) return;
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  if (source_->is_moment_source()) {
+    for (const NodalForce& nodal : moment_forces_) {
+      const auto point = static_cast<std::size_t>(nodal.point);
+      for (std::size_t c = 0; c < 2; ++c) a[2 * point + c] += amplitude * nodal.force[c] * inverse_mass[point];
+    }
+    return;
+  }
+  for (const auto& [point, w] : source_weights_.weights) {
+    for (int c = 0; c < 2; ++c) {
+      a[2 * point + c] += w * amplitude * source_->direction[c] * inverse_mass[point];
     }
   }
 }
@@ -145,13 +172,7 @@ void SemModel::set_state(const std::vector<double>& displacement, const std::vec
     const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
     absorbing_force_previous_[k] = damping[dof] * velocity[dof];
   }
-  if (source_) {
-    for (const auto& [point, w] : source_weights_.weights) {
-      for (int c = 0; c < 2; ++c) {
-        a[2 * point + c] += w * source_force_previous_ * source_->direction[c] * inverse_mass[point];
-      }
-    }
-  }
+  add_source_acceleration(source_force_previous_, a);
 }
 
 double SemModel::time_step() const {
@@ -174,6 +195,13 @@ void SemModel::predict() {
     for (int c = 0; c < 2; ++c) {
       const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
       source_increment_[c] += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+    }
+  }
+  moment_increment_ = 0.0;
+  for (const NodalForce& nodal : moment_forces_) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(nodal.point) + c;
+      moment_increment_ += nodal.force[c] * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
     }
   }
   for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
@@ -207,17 +235,16 @@ void SemModel::compute_free_acceleration() {
     acc[2 * p] = -ku[2 * p] * inv_m[p];
     acc[2 * p + 1] = -ku[2 * p + 1] * inv_m[p];
   }
-  // Point force at t⁺.
-  double amplitude = 0.0;
+  // The source at t⁺, and its work over the step, trapezoidal in the force.
   if (source_) {
-    amplitude = source_->time_function(time_next);
-    for (const auto& [point, w] : source_weights_.weights) {
+    const double amplitude = source_->time_function(time_next);
+    add_source_acceleration(amplitude, a);
+    if (source_->is_moment_source()) {
+      source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
+    } else {
       for (int c = 0; c < 2; ++c) {
-        acc[2 * point + c] += w * amplitude * source_->direction[c] * inv_m[point];
+        source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
       }
-    }
-    for (int c = 0; c < 2; ++c) {
-      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
     }
     source_force_previous_ = amplitude;
   }
@@ -458,6 +485,7 @@ void SemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put(prefix + ".absorbing_force_previous", absorbing_force_previous_);
   archive.put(prefix + ".absorbing_increment", absorbing_increment_);
   archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
+  archive.put(prefix + ".source_moment_increment", moment_increment_);
   archive.put(prefix + ".source_force_previous", source_force_previous_);
   archive.put(prefix + ".absorbed_work", absorbed_work_);
   archive.put(prefix + ".source_work", source_work_);
@@ -479,6 +507,11 @@ void SemModel::load_state(const StateArchive& archive, const std::string& prefix
   absorbing_increment_ = archive.doubles(prefix + ".absorbing_increment", absorbing_increment_.size());
   const auto& source_increment = archive.doubles(prefix + ".source_increment", 2);
   source_increment_ = {source_increment[0], source_increment[1]};
+  // Checkpoints written before moment sources existed have no moment increment (their sources are forces).
+  const std::string moment_increment = prefix + ".source_moment_increment";
+  require(archive.contains(moment_increment) || moment_forces_.empty(),
+          archive.source() + ": no '" + moment_increment + "' in the checkpoint, but the model has a moment source");
+  moment_increment_ = archive.contains(moment_increment) ? archive.number(moment_increment) : 0.0;
   source_force_previous_ = archive.number(prefix + ".source_force_previous");
   absorbed_work_ = archive.number(prefix + ".absorbed_work");
   source_work_ = archive.number(prefix + ".source_work");

@@ -176,3 +176,22 @@ TEST_CASE("the resolved configuration reads back as the same run", "[unit][confi
   CHECK(again.receivers.size() == 1);
   CHECK(again.receivers[0].x == 50.0);
 }
+
+TEST_CASE("sem_solver: an explosive source outside the mesh, a non-symmetric moment tensor", "[integration][bad_input][source]") {
+  const std::string explosive = "dt = \"auto\"\n[source]\nmechanism = \"explosive\"\nx = 500.0\nz = -50.0\n"
+                                "moment = 1.0e6\ncentral_frequency = 20.0\ndelay = 0.06\n";
+  const ExecResult outside = run_sem_solver(kBase + explosive, "explosive_outside");
+  CHECK(outside.exit_code == 1);
+  // The file, line and column of source.x, the keys, the point, the mesh's extent and the fix.
+  CHECK(contains(outside.output, "explosive_outside.toml:18:5: key 'source.x', 'source.z': the source at (x, z) = "
+                                 "(500, -50) m is outside the mesh: point (500, -50) is outside the mesh (bounding box "
+                                 "x in [0, 200], z in [-100, 0]); move the source inside the mesh"));
+  std::string tensor = explosive;
+  tensor.replace(tensor.find("\"explosive\""), 11, "\"moment_tensor\"");
+  tensor.replace(tensor.find("x = 500.0"), 9, "x = 100.0");
+  const ExecResult asymmetric = run_sem_solver(kBase + tensor + "tensor = [[1.0, 2.0], [-2.0, 1.0]]\n", "tensor_asymmetric");
+  CHECK(asymmetric.exit_code == 1);
+  CHECK(contains(asymmetric.output, "tensor_asymmetric.toml:23:10: key 'source.tensor' = (an array): expected a "
+                                    "symmetric tensor (Txz = Tzx: a moment tensor without net torque), got Txz = 2 "
+                                    "and Tzx = -2; make the two off-diagonal entries equal"));
+}

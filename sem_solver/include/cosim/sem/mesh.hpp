@@ -126,6 +126,31 @@ class SpectralMesh {
   /// point force f at (x, z) contributes F_g += w f (the exact weak form of a Dirac force).
   std::vector<std::pair<int, double>> interpolation_weights(double x, double z) const;
 
+  /// Every element holding (x, z) (one inside an element, two on an edge, up to four or more at a vertex),
+  /// in increasing element order, with `subtended_angle` the angle (rad) the element's closure subtends at
+  /// the point: 2π inside, π on an edge, the angle between its two edges at a vertex (from the tangents of
+  /// the geometric map there). Throws cosim::Error (as locate()) when the point is outside the mesh.
+  struct Holder {
+    Location location;
+    double subtended_angle = 0.0;
+  };
+  std::vector<Holder> locate_all(double x, double z) const;
+
+  /// Physical gradient of the basis function of a global point at a source point, 1/m.
+  struct BasisGradient {
+    int point = 0;
+    double d_dx = 0.0;  ///< ∂φ_g/∂x
+    double d_dz = 0.0;  ///< ∂φ_g/∂z
+  };
+  /// ∇φ_g(x, z) for every global point g whose basis function is not identically zero near (x, z), sorted by
+  /// g: the gradients a moment-tensor source needs (F_g = M·∇φ_g, sem_model.hpp). Inside an element these are
+  /// that element's; on an edge or vertex, where ∇φ_g jumps, the one-sided gradients of the elements holding the
+  /// point are averaged with weights proportional to their subtended angles (the limit of a radially
+  /// symmetric mollified Dirac: halves on a straight edge, quarters at a vertex of a structured mesh). Each
+  /// one-sided gradient reproduces a linear field's gradient exactly on straight-sided elements (and on
+  /// curved ones at degree ≥ 2), so the average does too. Throws cosim::Error outside the mesh.
+  std::vector<BasisGradient> basis_gradients(double x, double z) const;
+
   /// Bounding box {xmin, xmax, zmin, zmax} of the mesh.
   std::array<double, 4> bounding_box() const { return bbox_; }
 

@@ -10,6 +10,12 @@
 //   correct()                      v⁺ = v* + dt/2 a⁺, t ← t + dt
 // step() runs the three in order. Work terms for the energy balance are accumulated every step on the few
 // degrees of freedom they involve (source and absorbing edges), as force·(u⁺ − u) with the trapezoidal rule.
+//
+// Sources (problem_config.hpp): a point force f(t) at x_s is spread by the basis, F_g = φ_g(x_s) f(t); a
+// moment tensor M(t) = R(t) T at x_s by the basis gradients, F_g = M(t)·∇φ_g(x_s) (the weak form of the body
+// force −∇·(M δ), whose work Σ F_g·u_g = M : ∇u(x_s) is the moment against the strain at the source; on an
+// element edge or vertex ∇φ_g is the angle-weighted mean of the one-sided gradients, mesh.hpp). The moment
+// source is as sharp as one element: it stands for a point source at wavelengths of a few elements and more.
 
 #include <array>
 #include <memory>
@@ -36,7 +42,7 @@ struct SemEnergy {
   double kinetic = 0.0;      ///< ½ vᵀ M v
   double strain = 0.0;       ///< ½ uᵀ K u
   double absorbed = 0.0;     ///< work done on the absorbing edges, ∫ vᵀ C_abs v dt ≥ 0
-  double source_work = 0.0;  ///< work done by the point force, ∫ f·v dt
+  double source_work = 0.0;  ///< work done by the source, ∫ F·v dt (force or moment tensor)
   [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
   [[nodiscard]] double balance() const { return kinetic + strain + absorbed - source_work; }
 };
@@ -85,6 +91,14 @@ class SemModel {
   [[nodiscard]] std::array<double, 2> receiver_displacement(std::size_t receiver) const;
   [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
 
+  /// The nodal forces of a moment source per unit R(t) (N per N·m/m): F_g = T·∇φ_g(x_s), one entry per GLL
+  /// point g touched; empty for a point force or without a source.
+  struct NodalForce {
+    int point = 0;
+    std::array<double, 2> force{};
+  };
+  [[nodiscard]] const std::vector<NodalForce>& moment_source_forces() const { return moment_forces_; }
+
   // ---- coupling (DESIGN §2; seed eqs. 14-15) -------------------------------------------------------------
   /// Sets the interface points (the multipliers' positions, owned by the other participant) and builds C1:
   /// row 2i+c interpolates component c at point i, (C1 u)_{2i+c} = Σ_g φ_g(x_i) u_{2g+c}. Throws
@@ -126,11 +140,16 @@ class SemModel {
     std::vector<std::pair<int, double>> weights;  ///< (global point, basis weight)
   };
 
+  /// Adds the source's forces times `amplitude` (R(t): N/m for a force, N·m/m for a moment) divided by the
+  /// lumped mass to the acceleration a.
+  void add_source_acceleration(double amplitude, std::vector<double>& a) const;
+
   std::unique_ptr<SpectralMesh> mesh_;
   std::unique_ptr<ElasticOperator> operator_;
   std::unique_ptr<CentralDifference> integrator_;
   std::optional<PointSource> source_;
-  PointWeights source_weights_;
+  PointWeights source_weights_;             ///< point force: φ_g(x_s)
+  std::vector<NodalForce> moment_forces_;   ///< moment source: T·∇φ_g(x_s)
   std::vector<Receiver> receivers_;
   std::vector<PointWeights> receiver_weights_;
   std::vector<double> internal_force_;  ///< K u at the current step
@@ -139,8 +158,9 @@ class SemModel {
   std::vector<int> absorbing_dofs_;
   std::vector<double> absorbing_force_previous_;  ///< C_abs v* of the previous step, per absorbing dof
   std::vector<double> absorbing_increment_;       ///< u⁺ − u of the current step, per absorbing dof
-  std::array<double, 2> source_increment_{};      ///< interpolated u⁺ − u at the source
-  double source_force_previous_ = 0.0;            ///< F(t) of the previous step (scalar amplitude)
+  std::array<double, 2> source_increment_{};      ///< point force: interpolated u⁺ − u at the source
+  double moment_increment_ = 0.0;                 ///< moment source: Σ_g T·∇φ_g · (u⁺ − u)_g = T : ∇(u⁺ − u)
+  double source_force_previous_ = 0.0;            ///< R(t) of the previous step (scalar amplitude)
   double absorbed_work_ = 0.0;
   double source_work_ = 0.0;
 
