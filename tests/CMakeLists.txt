@@ -32,7 +32,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
                               PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
 endif()
 cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
-cosim_add_test_folder(dem_solver cosim::dem)
+# The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked.
+cosim_add_test_folder(dem_solver cosim::dem cosim::sem)
 
 # Tests that run the executables (bad input, --help) need them built.
 add_dependencies(test_sem_solver sem_solver)

@@ -83,7 +83,49 @@ DemModel::DemModel(Packing packing, const Material& material, const BreakingThre
       }
       return *weights;
     };
-    if (source_) source_weights_ = locate(source_->x, source_->z, "the source");
+    if (source_) {
+      const std::string where = source_->location.empty() ? config_file : source_->location;
+      std::ostringstream outside;
+      outside << (where.empty() ? "" : where + ": ") << "key 'source.x', 'source.z': the source at (x, z) = ("
+              << format_number(source_->x) << ", " << format_number(source_->z)
+              << ") m is outside the packing (the convex hull of its particles); move it inside the packing's region";
+      if (source_->is_moment_source()) {
+        const std::vector<TriangleLocator::Holder> holders = locator.locate_all({source_->x, source_->z});
+        if (holders.empty()) throw Error(outside.str());
+        double total_angle = 0.0;
+        for (const auto& holder : holders) total_angle += holder.subtended_angle;
+        for (const auto& holder : holders) {
+          std::array<Vec2, 3> corners;
+          for (std::size_t k = 0; k < 3; ++k) {
+            const auto p = static_cast<std::size_t>(holder.weights.particle[k]);
+            corners[k] = {packing_.x[p], packing_.z[p]};
+          }
+          const std::array<Vec2, 3> gradients = barycentric_gradients(corners);
+          const double share = holder.subtended_angle / total_angle;
+          for (std::size_t k = 0; k < 3; ++k) {
+            const std::array<double, 2> f = source_->moment_nodal_force(gradients[k].x, gradients[k].z);
+            moment_forces_.push_back({holder.weights.particle[k], {share * f[0], share * f[1]}});
+          }
+        }
+        // One entry per particle (a particle shared by several triangles sums its parts, in triangle order).
+        std::stable_sort(moment_forces_.begin(), moment_forces_.end(),
+                         [](const NodalForce& a, const NodalForce& b) { return a.particle < b.particle; });
+        std::vector<NodalForce> merged;
+        for (const NodalForce& f : moment_forces_) {
+          if (!merged.empty() && merged.back().particle == f.particle) {
+            merged.back().force[0] += f.force[0];
+            merged.back().force[1] += f.force[1];
+          } else {
+            merged.push_back(f);
+          }
+        }
+        moment_forces_ = std::move(merged);
+      } else {
+        const auto weights = locator.locate({source_->x, source_->z});
+        if (!weights) throw Error(outside.str());
+        source_weights_ = *weights;
+      }
+    }
     for (const Receiver& receiver : receivers_) {
       receiver_weights_.push_back(locate(receiver.x, receiver.z, "receiver '" + receiver.name + "'"));
     }
@@ -151,6 +193,7 @@ void DemModel::set_time_step(double time_step) {
   step_index_ = 0;
   std::fill(force_.begin(), force_.end(), 0.0);
   std::fill(moment_.begin(), moment_.end(), 0.0);
+  moment_increment_ = 0.0;
   source_force_previous_ = source_ ? source_->time_function(0.0) : 0.0;
   accelerations_from_forces(0.0);
 }
@@ -202,7 +245,13 @@ void DemModel::accelerations_from_forces(double time) {
 #pragma omp parallel for simd schedule(static) num_threads(n_threads) if (n_threads > 1)
     for (std::ptrdiff_t p = 0; p < n_particles; ++p) alpha[p] = m[p] * inv_i[p];
   }
-  if (source_) {
+  if (source_ && source_->is_moment_source()) {
+    const double amplitude = source_->time_function(time);
+    for (const NodalForce& nodal : moment_forces_) {
+      const auto p = static_cast<std::size_t>(nodal.particle);
+      for (std::size_t c = 0; c < 2; ++c) a[2 * p + c] += amplitude * nodal.force[c] * inverse_mass_[p];
+    }
+  } else if (source_) {
     const double amplitude = source_->time_function(time);
     for (std::size_t k = 0; k < 3; ++k) {
       const auto p = static_cast<std::size_t>(source_weights_->particle[k]);
@@ -215,7 +264,18 @@ void DemModel::accelerations_from_forces(double time) {
 
 void DemModel::predict() {
   require(integrator_ != nullptr, "DemModel: set_time_step() has not been called");
-  if (source_) {
+  if (source_ && source_->is_moment_source()) {
+    const double dt = integrator_->time_step();
+    const std::vector<double>& v = integrator_->velocity();
+    const std::vector<double>& a = integrator_->acceleration();
+    moment_increment_ = 0.0;
+    for (const NodalForce& nodal : moment_forces_) {
+      const auto p = static_cast<std::size_t>(nodal.particle);
+      for (std::size_t c = 0; c < 2; ++c) {
+        moment_increment_ += nodal.force[c] * (dt * v[2 * p + c] + 0.5 * dt * dt * a[2 * p + c]);
+      }
+    }
+  } else if (source_) {
     const double dt = integrator_->time_step();
     const std::vector<double>& v = integrator_->velocity();
     const std::vector<double>& a = integrator_->acceleration();
@@ -251,10 +311,14 @@ void DemModel::compute_free_acceleration() {
     }
   }
   accelerations_from_forces(time_next);
-  if (source_) {
+  if (source_) {  // the source's work over the step, trapezoidal in the force
     const double amplitude = source_->time_function(time_next);
-    for (std::size_t c = 0; c < 2; ++c) {
-      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
+    if (source_->is_moment_source()) {
+      source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
+    } else {
+      for (std::size_t c = 0; c < 2; ++c) {
+        source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
+      }
     }
     source_force_previous_ = amplitude;
   }
@@ -379,6 +443,7 @@ void DemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put_integers(prefix + ".break_events.integers", break_integers);
   archive.put(prefix + ".break_events.reals", break_reals);
   archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
+  archive.put(prefix + ".source_moment_increment", moment_increment_);
   archive.put(prefix + ".source_force_previous", source_force_previous_);
   archive.put(prefix + ".source_work", source_work_);
   archive.put(prefix + ".released", released_);
@@ -426,6 +491,11 @@ void DemModel::load_state(const StateArchive& archive, const std::string& prefix
   }
   const auto& source_increment = archive.doubles(prefix + ".source_increment", 2);
   source_increment_ = {source_increment[0], source_increment[1]};
+  // Checkpoints written before moment sources existed have no moment increment (their sources are forces).
+  const std::string moment_increment = prefix + ".source_moment_increment";
+  require(archive.contains(moment_increment) || moment_forces_.empty(),
+          archive.source() + ": no '" + moment_increment + "' in the checkpoint, but the model has a moment source");
+  moment_increment_ = archive.contains(moment_increment) ? archive.number(moment_increment) : 0.0;
   source_force_previous_ = archive.number(prefix + ".source_force_previous");
   source_work_ = archive.number(prefix + ".source_work");
   released_ = archive.number(prefix + ".released");

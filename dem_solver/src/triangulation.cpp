@@ -5,6 +5,7 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <utility>
 
@@ -78,6 +79,76 @@ TriangleLocator::TriangleLocator(const std::vector<Vec2>& points)
 TriangleLocator::~TriangleLocator() = default;
 TriangleLocator::TriangleLocator(TriangleLocator&&) noexcept = default;
 TriangleLocator& TriangleLocator::operator=(TriangleLocator&&) noexcept = default;
+
+std::array<Vec2, 3> barycentric_gradients(const std::array<Vec2, 3>& corners) {
+  const double twice_area = (corners[1].x - corners[0].x) * (corners[2].z - corners[0].z) -
+                            (corners[2].x - corners[0].x) * (corners[1].z - corners[0].z);
+  if (!(std::abs(twice_area) > 0.0)) {
+    std::ostringstream message;
+    message << "degenerate triangle (zero area) with corners (" << format_number(corners[0].x) << ", "
+            << format_number(corners[0].z) << "), (" << format_number(corners[1].x) << ", "
+            << format_number(corners[1].z) << "), (" << format_number(corners[2].x) << ", "
+            << format_number(corners[2].z) << ") m: its shape functions have no gradient";
+    throw Error(message.str());
+  }
+  std::array<Vec2, 3> gradients;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Vec2& next = corners[(k + 1) % 3];
+    const Vec2& after = corners[(k + 2) % 3];
+    gradients[k] = {(next.z - after.z) / twice_area, (after.x - next.x) / twice_area};
+  }
+  return gradients;
+}
+
+std::vector<TriangleLocator::Holder> TriangleLocator::locate_all(Vec2 p) const {
+  const Delaunay& t = impl_->triangulation;
+  std::vector<Holder> holders;
+  if (t.dimension() < 2) return holders;
+  Delaunay::Locate_type type{};
+  int index = 0;
+  const Point query(p.x, p.z);
+  const Delaunay::Face_handle face = t.locate(query, type, index);
+  if (type == Delaunay::OUTSIDE_CONVEX_HULL || type == Delaunay::OUTSIDE_AFFINE_HULL) return holders;
+  auto holder_of = [&](const Delaunay::Face_handle& f, double angle) {
+    Holder holder;
+    std::array<Vec2, 3> corner;
+    for (int k = 0; k < 3; ++k) {
+      holder.weights.particle[static_cast<std::size_t>(k)] = f->vertex(k)->info();
+      corner[static_cast<std::size_t>(k)] = {f->vertex(k)->point().x(), f->vertex(k)->point().y()};
+    }
+    const double det = (corner[1].x - corner[0].x) * (corner[2].z - corner[0].z) -
+                       (corner[2].x - corner[0].x) * (corner[1].z - corner[0].z);
+    const double w1 = ((p.x - corner[0].x) * (corner[2].z - corner[0].z) - (corner[2].x - corner[0].x) * (p.z - corner[0].z)) / det;
+    const double w2 = ((corner[1].x - corner[0].x) * (p.z - corner[0].z) - (p.x - corner[0].x) * (corner[1].z - corner[0].z)) / det;
+    holder.weights.weight = {1.0 - w1 - w2, w1, w2};
+    holder.subtended_angle = angle;
+    return holder;
+  };
+  if (type == Delaunay::FACE) {
+    holders.push_back(holder_of(face, 2.0 * M_PI));
+  } else if (type == Delaunay::EDGE) {
+    for (const Delaunay::Face_handle& f : {face, face->neighbor(index)}) {
+      if (!t.is_infinite(f)) holders.push_back(holder_of(f, M_PI));
+    }
+  } else {  // VERTEX: every finite triangle around the particle, with its interior angle there
+    const auto vertex = face->vertex(index);
+    auto circulator = t.incident_faces(vertex);
+    const auto first = circulator;
+    do {
+      if (!t.is_infinite(circulator)) {
+        const Delaunay::Face_handle f = circulator;
+        const int k = f->index(vertex);
+        const Point& centre = vertex->point();
+        const Point& a = f->vertex(Delaunay::ccw(k))->point();
+        const Point& b = f->vertex(Delaunay::cw(k))->point();
+        const double ax = a.x() - centre.x(), az = a.y() - centre.y();
+        const double bx = b.x() - centre.x(), bz = b.y() - centre.y();
+        holders.push_back(holder_of(f, std::atan2(std::abs(ax * bz - az * bx), ax * bx + az * bz)));
+      }
+    } while (++circulator != first);
+  }
+  return holders;
+}
 
 std::optional<TriangleWeights> TriangleLocator::locate(Vec2 p) const {
   const Delaunay& t = impl_->triangulation;

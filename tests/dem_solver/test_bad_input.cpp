@@ -215,3 +215,21 @@ TEST_CASE("dem_solver --help documents every option", "[integration][dem][bad_in
     }
   }
 }
+
+TEST_CASE("dem_solver: an explosive source outside the packing, a force's key with it", "[integration][dem][bad_input][source]") {
+  const std::string explosive = "dt = \"auto\"\n[source]\nmechanism = \"explosive\"\nx = 500.0\nz = -20.0\n"
+                                "moment = 1.0e6\ncentral_frequency = 20.0\ndelay = 0.06\n";
+  const ExecResult outside = run_dem_solver(kMaterial + kLattice + kTime + explosive, "explosive_outside");
+  CHECK(outside.exit_code == 1);
+  // The file, line and column of source.x, the keys, the point and the fix.
+  CHECK(contains(outside.output, "explosive_outside.toml:22:5: key 'source.x', 'source.z': the source at (x, z) = "
+                                 "(500, -20) m is outside the packing (the convex hull of its particles); move it "
+                                 "inside the packing's region"));
+  std::string with_direction = explosive;
+  with_direction.replace(with_direction.find("x = 500.0"), 9, "x = 50.0");
+  const ExecResult direction =
+      run_dem_solver(kMaterial + kLattice + kTime + with_direction + "direction = [0.0, -1.0]\n", "explosive_direction");
+  CHECK(direction.exit_code == 1);
+  CHECK(contains(direction.output, "explosive_direction.toml:27:13: key 'source.direction' = (an array): not used by "
+                                   "mechanism = \"explosive\" (a force's key); remove it, or set mechanism = \"force\""));
+}

@@ -14,6 +14,15 @@
 // Source spreading and receivers: linear (barycentric) interpolation on the Delaunay triangle of particles
 // containing the point (triangulation.hpp); the point force f is applied as weight_k·f on the triangle's three
 // particles, the transpose of the receiver interpolation (a force on a particle goes to that particle only).
+// A moment tensor M(t) = R(t) T (problem_config.hpp) is applied as the consistent forces F_k = M·∇N_k on the
+// triangle's particles, N_k its linear shape functions (constant gradients): their work Σ F_k·u_k = M : ∇u_h
+// is the moment against the strain of the linear interpolant u_h of the particle displacements (the weak
+// form of the body force −∇·(M δ)). On an edge or a particle, where ∇u_h jumps, the triangles holding the
+// point share it in proportion to the angle each subtends there (the limit of a radially symmetric mollified
+// Dirac): on a lattice particle, the six triangles around it, i.e. F = M·e_k/(3a) on its six neighbours for
+// an explosion. Limitation: the source is as sharp as the packing (one triangle or one particle's star), so it
+// stands for a point source only at wavelengths of many spacings; on an irregular packing a thin triangle
+// gives large forces (∇N_k ~ 1/height).
 
 #include <array>
 #include <memory>
@@ -36,7 +45,7 @@ struct DemEnergy {
   double kinetic = 0.0;      ///< ½ vᵀ M v + ½ ωᵀ I ω
   double strain = 0.0;       ///< ½ Σ kn δn² + ks δs² over intact links
   double released = 0.0;     ///< strain energy of the links when they broke
-  double source_work = 0.0;  ///< ∫ f·v dt of the point force (trapezoidal rule on the displacement increments)
+  double source_work = 0.0;  ///< ∫ F·v dt of the source (trapezoidal rule in the force on the displacement increments)
   [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
   [[nodiscard]] double balance() const { return kinetic + strain + released - source_work; }
 };
@@ -107,8 +116,15 @@ class DemModel {
   [[nodiscard]] const CentralDifference* rotation_integrator() const { return rotations_.get(); }
   [[nodiscard]] const std::vector<double>& inverse_mass() const { return inverse_mass_; }
   [[nodiscard]] const std::vector<double>& internal_force() const { return force_; }
-  /// The source weights (particles and barycentric weights); empty without a source.
+  /// The source weights (particles and barycentric weights); empty without a source or for a moment source.
   [[nodiscard]] const std::optional<TriangleWeights>& source_weights() const { return source_weights_; }
+  /// The forces of a moment source per unit R(t) (N per N·m/m), F_k = T·∇N_k, one entry per particle touched
+  /// (sorted by particle); empty for a point force or without a source.
+  struct NodalForce {
+    int particle = 0;
+    std::array<double, 2> force{};
+  };
+  [[nodiscard]] const std::vector<NodalForce>& moment_source_forces() const { return moment_forces_; }
   [[nodiscard]] std::size_t memory_bytes() const;
 
  private:
@@ -122,12 +138,14 @@ class DemModel {
   std::vector<double> inverse_mass_, inverse_inertia_;
   std::vector<double> force_, moment_;
   std::optional<PointSource> source_;
-  std::optional<TriangleWeights> source_weights_;
+  std::optional<TriangleWeights> source_weights_;  ///< point force
+  std::vector<NodalForce> moment_forces_;          ///< moment source
   std::vector<Receiver> receivers_;
   std::vector<TriangleWeights> receiver_weights_;
   std::vector<BreakEvent> break_events_;
 
-  std::array<double, 2> source_increment_{};
+  std::array<double, 2> source_increment_{};  ///< point force: interpolated u⁺ − u at the source
+  double moment_increment_ = 0.0;             ///< moment source: Σ_k T·∇N_k · (u⁺ − u)_k
   double source_force_previous_ = 0.0;
   double source_work_ = 0.0;
   double released_ = 0.0;

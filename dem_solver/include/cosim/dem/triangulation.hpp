@@ -23,6 +23,11 @@ struct TriangleWeights {
   std::array<double, 3> weight{};
 };
 
+/// Gradients (1/m) of the three linear (barycentric) shape functions N_k of the triangle with these corners,
+/// constant over the triangle: ∇N_k = (z_{k+1} − z_{k+2}, x_{k+2} − x_{k+1}) / (2·signed area), indices mod 3.
+/// Σ_k ∇N_k = 0 and Σ_k x_k ⊗ ∇N_k = I. Throws cosim::Error for a degenerate (zero-area) triangle.
+std::array<Vec2, 3> barycentric_gradients(const std::array<Vec2, 3>& corners);
+
 class TriangleLocator {
  public:
   explicit TriangleLocator(const std::vector<Vec2>& points);
@@ -35,6 +40,15 @@ class TriangleLocator {
   /// The triangle containing p (on an edge or vertex: a finite triangle touching it); nullopt when p is
   /// outside the convex hull of the particles.
   [[nodiscard]] std::optional<TriangleWeights> locate(Vec2 p) const;
+
+  /// A triangle holding a point, and the angle (rad) it subtends there.
+  struct Holder {
+    TriangleWeights weights;
+    double subtended_angle = 0.0;  ///< 2π inside the triangle, π on an edge, its interior angle at a vertex
+  };
+  /// Every finite triangle whose closure holds p (exact predicates): one inside a triangle, two on an interior
+  /// edge (one on the hull), all those around a particle when p is on it; empty outside the convex hull.
+  [[nodiscard]] std::vector<Holder> locate_all(Vec2 p) const;
 
  private:
   struct Impl;
