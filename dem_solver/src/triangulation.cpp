@@ -100,6 +100,11 @@ std::array<Vec2, 3> barycentric_gradients(const std::array<Vec2, 3>& corners) {
   return gradients;
 }
 
+namespace {
+// Barycentric weights this close to 0 or 1 are round-off (the same rule as locate()'s).
+constexpr double kSnapWeight = 1e-12;
+}  // namespace
+
 std::vector<TriangleLocator::Holder> TriangleLocator::locate_all(Vec2 p) const {
   const Delaunay& t = impl_->triangulation;
   std::vector<Holder> holders;
@@ -107,6 +112,7 @@ std::vector<TriangleLocator::Holder> TriangleLocator::locate_all(Vec2 p) const {
   Delaunay::Locate_type type{};
   int index = 0;
   const Point query(p.x, p.z);
+  // On the hull CGAL may return an infinite face for an edge or a vertex: the branches below skip those.
   const Delaunay::Face_handle face = t.locate(query, type, index);
   if (type == Delaunay::OUTSIDE_CONVEX_HULL || type == Delaunay::OUTSIDE_AFFINE_HULL) return holders;
   auto holder_of = [&](const Delaunay::Face_handle& f, double angle) {
@@ -125,8 +131,24 @@ std::vector<TriangleLocator::Holder> TriangleLocator::locate_all(Vec2 p) const {
     return holder;
   };
   if (type == Delaunay::FACE) {
-    holders.push_back(holder_of(face, 2.0 * M_PI));
-  } else if (type == Delaunay::EDGE) {
+    // A point within round-off of an edge or a particle (a barycentric weight within kSnapWeight of 0 or 1, as
+    // locate() snaps them) is treated as on it, so that a position typed to 17 digits finds the particle.
+    const Holder inside = holder_of(face, 2.0 * M_PI);
+    const auto& w = inside.weights.weight;
+    const auto largest = static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
+    const auto smallest = static_cast<int>(std::min_element(w.begin(), w.end()) - w.begin());
+    if (w[static_cast<std::size_t>(largest)] >= 1.0 - kSnapWeight) {
+      type = Delaunay::VERTEX;
+      index = largest;
+    } else if (w[static_cast<std::size_t>(smallest)] <= kSnapWeight) {
+      type = Delaunay::EDGE;
+      index = smallest;  // the edge opposite that vertex
+    } else {
+      holders.push_back(inside);
+      return holders;
+    }
+  }
+  if (type == Delaunay::EDGE) {
     for (const Delaunay::Face_handle& f : {face, face->neighbor(index)}) {
       if (!t.is_infinite(f)) holders.push_back(holder_of(f, M_PI));
     }
@@ -184,7 +206,7 @@ std::optional<TriangleWeights> TriangleLocator::locate(Vec2 p) const {
   result.weight = {1.0 - w1 - w2, w1, w2};
   // Snap round-off: a point on an edge or a vertex gets exact zeros.
   for (double& w : result.weight) {
-    if (std::abs(w) < 1e-12) w = 0.0;
+    if (std::abs(w) < kSnapWeight) w = 0.0;
   }
   const double sum = result.weight[0] + result.weight[1] + result.weight[2];
   for (double& w : result.weight) w /= sum;

@@ -9,11 +9,14 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "cosim/common/checkpoint.hpp"
 #include "cosim/common/problem_config.hpp"
+#include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/dem_run.hpp"
 #include "cosim/dem/packing.hpp"
 #include "cosim/dem/triangulation.hpp"
 
@@ -167,7 +170,11 @@ TEST_CASE("DEM explosion on a lattice particle: M0·e_k / (3a) on its six neighb
   const auto holders = locator.locate_all({xs, zs});
   REQUIRE(holders.size() == 6);
   for (const auto& holder : holders) CHECK(holder.subtended_angle == Approx(M_PI / 3.0).epsilon(1e-12));
+  // Within round-off of the particle (1e-13 m, a barycentric weight 2e-14 from 1): the same six triangles, so a
+  // position typed to 17 digits finds the particle's star (configs/explosive_dem.toml).
+  CHECK(locator.locate_all({xs + 1e-13, zs - 1e-13}).size() == 6);
   CHECK(locator.locate_all({0.5 * a, 0.0}).size() == 2);
+  CHECK(locator.locate_all({0.5 * a, 1e-13}).size() == 2);
   CHECK(locator.locate_all({1.3, 0.9}).size() == 1);
   CHECK(locator.locate_all({100.0, 0.0}).empty());
 }
@@ -206,4 +213,22 @@ TEST_CASE("DEM explosive source: a run continued from a checkpoint is bit for bi
   CHECK(n_different == 0);
   CHECK(second.energy().source_work == reference.energy().source_work);
   CHECK(reference.energy().source_work > 0.0);
+}
+
+TEST_CASE("configs/explosive_dem.toml: the explosion sits on a particle (its six-triangle star)", "[integration][dem][source]") {
+  const auto config = cosim::dem::load_dem_config(std::string(COSIM_SOURCE_DIR) + "/configs/explosive_dem.toml");
+  const cosim::dem::Packing packing = cosim::dem::build_packing(config);
+  const cosim::dem::DemModel model(packing, config.material, config.breaking, config.source, config.receivers);
+  std::size_t n_neighbours = 0;
+  for (const auto& nodal : model.moment_source_forces()) {
+    const auto p = static_cast<std::size_t>(nodal.particle);
+    const double r = std::hypot(packing.x[p] - config.source->x, packing.z[p] - config.source->z);
+    if (std::hypot(nodal.force[0], nodal.force[1]) > 1e-9 / packing.spacing) {
+      CHECK(r == Approx(packing.spacing).epsilon(1e-12));
+      ++n_neighbours;
+    }
+  }
+  std::printf("explosive_dem.toml: %zu particles loaded, %zu of them the source particle's neighbours\n",
+              model.moment_source_forces().size(), n_neighbours);
+  CHECK(n_neighbours == 6);
 }

@@ -232,3 +232,19 @@ TEST_CASE("SEM explosive source: a run continued from a checkpoint is bit for bi
   CHECK(e_restarted.kinetic == e_reference.kinetic);
   CHECK(e_reference.source_work > 0.0);
 }
+
+TEST_CASE("configs/explosive_sem.toml: an explosive source, echoed by the resolved configuration", "[unit][sem][source][config]") {
+  const auto config = cosim::sem::load_sem_config(std::string(COSIM_SOURCE_DIR) + "/configs/explosive_sem.toml");
+  REQUIRE(config.source);
+  CHECK(config.source->mechanism == cosim::SourceMechanism::explosive);
+  const std::string resolved = cosim::sem::to_toml(config, 3.2e-4);
+  CHECK(resolved.find("mechanism = \"explosive\"") != std::string::npos);
+  CHECK(resolved.find("moment = 1e+06  # N*m/m") != std::string::npos);
+  const auto again = cosim::sem::parse_sem_config(*cosim::ConfigDocument::parse_string(resolved, "resolved.toml"));
+  CHECK(again.source->mechanism == cosim::SourceMechanism::explosive);
+  CHECK(again.source->z == config.source->z);
+  CHECK(again.source->time_function.amplitude == config.source->time_function.amplitude);
+  const cosim::sem::SemModel model(config);
+  // x = 500 m is a vertical element edge (20 m elements): the two elements' 5 × 5 GLL points, 5 of them shared.
+  CHECK(model.moment_source_forces().size() == 45);
+}

@@ -47,7 +47,9 @@ class TriangleLocator {
     double subtended_angle = 0.0;  ///< 2π inside the triangle, π on an edge, its interior angle at a vertex
   };
   /// Every finite triangle whose closure holds p (exact predicates): one inside a triangle, two on an interior
-  /// edge (one on the hull), all those around a particle when p is on it; empty outside the convex hull.
+  /// edge (one on the hull), all those around a particle when p is on it; empty outside the convex hull. A point
+  /// within 1e-12 in barycentric weight of an edge or a particle (round-off, locate()'s snapping rule) counts as
+  /// on it.
   [[nodiscard]] std::vector<Holder> locate_all(Vec2 p) const;
 
  private:
