@@ -55,13 +55,14 @@ std::string shared_tables(double xs, double zs, const std::string& source_kind, 
 const std::string kExplosive = "mechanism = \"explosive\"\nmoment = 1.0e6\n";
 const std::string kForce = "direction = [0.6, -0.8]\namplitude = 2.0e5\n";
 
-std::string dem_text(double xs, double zs, const std::string& source_kind, double dt, double spacing = 5.0) {
+std::string dem_text(double xs, double zs, const std::string& source_kind, double dt, double spacing = 5.0,
+                     double half_width = 750.0) {
   std::ostringstream packing;
   packing.precision(17);
-  packing << "[packing]\ntype = \"triangular_lattice\"\nspacing = " << spacing << "\n";
-  return packing.str() + "origin = [0.0, 0.0]\nsurface_mass_correction = 0.0\n"
-         "[packing.region]\ntype = \"rectangle\"\nxmin = -750.0\nxmax = 750.0\nzmin = -750.0\nzmax = 750.0\n" +
-         shared_tables(xs, zs, source_kind, dt);
+  packing << "[packing]\ntype = \"triangular_lattice\"\nspacing = " << spacing << "\norigin = [0.0, 0.0]\n"
+          << "surface_mass_correction = 0.0\n[packing.region]\ntype = \"rectangle\"\nxmin = " << -half_width
+          << "\nxmax = " << half_width << "\nzmin = " << -half_width << "\nzmax = " << half_width << "\n";
+  return packing.str() + shared_tables(xs, zs, source_kind, dt);
 }
 
 std::string sem_text(double xs, double zs, const std::string& source_kind, double dt) {
@@ -183,12 +184,15 @@ TEST_CASE("DEM energy balance: the explosive source closes it as the point force
   double balance[2] = {0.0, 0.0}, work[2] = {0.0, 0.0};
   const std::string kinds[2] = {kForce, kExplosive};
   for (int k = 0; k < 2; ++k) {
-    const auto config = cosim::dem::parse_dem_config(*cosim::ConfigDocument::parse_string(dem_text(1.3, 0.9, kinds[k], dt), "dem.toml"));
+    // A closed box of ±400 m: the waves reflect inside it, which the balance must (and does) follow; the
+    // receivers at 300 m are still inside.
+    const auto config = cosim::dem::parse_dem_config(
+        *cosim::ConfigDocument::parse_string(dem_text(1.3, 0.9, kinds[k], dt, 5.0, 400.0), "dem.toml"));
     cosim::dem::RunOptions options;
     options.write_files = false;
     balance[k] = max_balance(cosim::dem::run_dem(config, options).energy, &work[k]);
   }
-  std::printf("DEM box, dt = %.4g s: max |E_k + E_s - W_src| / max W_src: point force %.3e (W_src %.4e J/m), "
+  std::printf("DEM box of 800 m, dt = %.4g s: max |E_k + E_s - W_src| / max W_src: point force %.3e (W_src %.4e J/m), "
               "explosion %.3e (W_src %.4e J/m)\n", dt, balance[0], work[0], balance[1], work[1]);
   // The same O(dt²) error of the trapezoidal work sum and of the plain energy of central differences.
   CHECK(balance[1] < std::max(2e-3, 3.0 * balance[0]));

@@ -135,7 +135,7 @@ TEST_CASE("SEM moment source: work T:G in a linear field, no net force, no momen
   }
 }
 
-TEST_CASE("SEM basis gradients: the gradient of the interpolation; angle-weighted on edges and vertices",
+TEST_CASE("SEM basis gradients: the gradient of the interpolation, angle-weighted on edges and vertices",
           "[unit][sem][source]") {
   const SpectralMesh mesh(distorted_mesh(), 5);
   // Inside an element: a centred difference of the interpolation weights (step 1e-5 m: error ~1e-10 relative).
