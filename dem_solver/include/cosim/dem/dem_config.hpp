@@ -89,7 +89,7 @@ struct DemConfig {
   std::string material_origin;  ///< "file:line:column [material]" (or [dem.material]), for messages
   PackingConfig packing;
   BreakingThresholds breaking;
-  std::optional<PointForceSource> source;
+  std::optional<PointSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;

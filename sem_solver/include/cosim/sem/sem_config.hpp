@@ -47,7 +47,7 @@ struct SemConfig {
   std::string material_origin;     ///< "file:line:column [material]" (or [sem.material]), for messages
   RectangleMeshConfig mesh;  ///< the structured mesh; with gmsh_mesh set, only its degree is meaningful
   std::optional<GmshMeshConfig> gmsh_mesh;  ///< [mesh] type = "gmsh"
-  std::optional<PointForceSource> source;
+  std::optional<PointSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;
