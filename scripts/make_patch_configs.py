@@ -15,13 +15,25 @@ Cases (names of the files):
   buried_voronoi  the same with the Voronoi packing
   tilted          a buried parallelogram band dipping 30 degrees
   source          a surface patch holding the source (the DEM's [source], a vertical point force)
+  explosive       a buried patch holding an explosive (isotropic moment) source in its DEM-only region, on a
+                  lattice particle (the monolithic SEM has the same source)
   fault           a band dipping 60 degrees that reaches the free surface with one side only
 """
 import argparse
 import math
 import os
 
-CASES = ["buried", "buried_voronoi", "tilted", "source", "fault"]
+CASES = ["buried", "buried_voronoi", "tilted", "source", "explosive", "fault"]
+
+
+def lattice_particle_near(origin, spacing, x, z):
+    """The triangular-lattice site nearest (x, z) of the lattice through `origin` (rows below it, odd rows shifted
+    by half a spacing: dem_solver/src/packing.cpp)."""
+    row_height = 0.5 * math.sqrt(3.0) * spacing
+    r = round((origin[1] - z) / row_height)
+    shift = 0.5 if r % 2 == 1 else 0.0
+    c = round((x - origin[0]) / spacing - shift)
+    return origin[0] + (c + shift) * spacing, origin[1] - r * row_height
 
 
 def parallelogram(cx, cz, dip_deg, thickness, length):
@@ -37,7 +49,7 @@ def parallelogram(cx, cz, dip_deg, thickness, length):
     return points if area > 0 else points[::-1]
 
 
-def geometry(case, size):
+def geometry(case, size, spacing):
     """(overlap lines, free sides, lattice origin, sem receivers, dem receivers, dem source or None)."""
     s = 1.0 if size == "ci" else 1.5  # the reference size scales the patches up
     if case in ("buried", "buried_voronoi"):
@@ -48,6 +60,15 @@ def geometry(case, size):
                 [("x250", 250, 0), ("x450", 450, 0), ("x1000", 1000, 0), ("b1000_250", 1000, -250),
                  ("b200_400", 200, -400)],
                 [("centre", centre[0], centre[1])], None)
+    if case == "explosive":
+        x0, x1, z0, z1 = 300.0, 300.0 + 300.0 * s, -100.0 - 300.0 * s, -100.0
+        overlap = ["xmin = %g" % x0, "xmax = %g" % x1, "zmin = %g" % z0, "zmax = %g" % z1]
+        source = lattice_particle_near((x0, z1), spacing, 0.5 * (x0 + x1), 0.5 * (z0 + z1))
+        # No receiver on the vertical through the source, where ux vanishes (a relative misfit of nothing).
+        return (overlap, [], (x0, z1),
+                [("x250", 250, 0), ("x600", 600, 0), ("x1000", 1000, 0), ("b1000_250", 1000, -250),
+                 ("b200_400", 200, -400)],
+                [("inside", 0.5 * (x0 + x1) - 50.0 * s, 0.5 * (z0 + z1) + 50.0 * s)], source)
     if case == "tilted":
         vertices = parallelogram(450.0, -280.0, 30.0, 180.0 * s, 360.0 * s)
         return (vertices, [], vertices[3],
@@ -79,6 +100,7 @@ DESCRIPTION = {
     "buried_voronoi": "a buried rectangular DEM patch, Voronoi packing: all four sides inside the SEM",
     "tilted": "a buried DEM band dipping 30 degrees (a convex polygon, lattice)",
     "source": "a surface DEM patch holding the source (the DEM's point force; lattice)",
+    "explosive": "a buried DEM patch holding an explosive source in its DEM-only region (lattice)",
     "fault": "a DEM band dipping 60 degrees that reaches the free surface with one side (lattice)",
 }
 
@@ -88,7 +110,7 @@ def receivers(prefix, items):
 
 
 def write(case, size, spacing, directory):
-    overlap, free, origin, sem_receivers, dem_receivers, dem_source = geometry(case, size)
+    overlap, free, origin, sem_receivers, dem_receivers, dem_source = geometry(case, size, spacing)
     box = ("xmin = -800.0\nxmax = 1600.0\nzmin = -1000.0\nzmax = 0.0" if size == "ci" else
            "xmin = -2000.0\nxmax = 2000.0\nzmin = -2000.0\nzmax = 0.0")
     duration = 0.85 if size == "ci" else 1.5
@@ -101,8 +123,12 @@ def write(case, size, spacing, directory):
     else:
         lines = overlap
         vertices = ""
-    source = ('type = "ricker"\nx = %g\nz = %g\ndirection = [0.0, -1.0]\namplitude = 2.0e5\ncentral_frequency = 14.5\n'
-              'delay = 0.1\n')
+    if case == "explosive":  # M(t) = R(t) I; 1e6 N·m/m radiates displacements like the Lamb force's
+        source = ('type = "ricker"\nmechanism = "explosive"\nx = %.17g\nz = %.17g   # a lattice particle\n'
+                  'moment = 1.0e6\ncentral_frequency = 14.5\ndelay = 0.1\n')
+    else:
+        source = ('type = "ricker"\nx = %g\nz = %g\ndirection = [0.0, -1.0]\namplitude = 2.0e5\n'
+                  'central_frequency = 14.5\ndelay = 0.1\n')
     if case == "buried_voronoi":
         packing = ('type = "voronoi"\nspacing = %g\nseeding = "perturbed_lattice"\nperturbation = 0.10\nseed = 2026\n\n'
                    '[dem.packing.calibration]\nmode = "auto"\ntolerance = 0.03\nsample_size = 100.0\n' % spacing)

@@ -88,6 +88,18 @@ TEST_CASE("patch cases: a surface patch holding the source (the DEM's point forc
              "dem");
 }
 
+TEST_CASE("patch cases: an explosive source inside a buried patch", "[integration][coupler][patches]") {
+  // The DEM's explosive (isotropic moment) source on a lattice particle at the centre of its DEM-only region; the
+  // monolithic SEM has the same source. Measured (2.5 m): outside 0.23-0.46 %, inside
+  // 0.29 / 0.26 %; balance 3.9e-6.
+  check_case("patches/explosive.toml",
+             {{"sem", "x250"}, {"sem", "x600"}, {"sem", "x1000"}, {"sem", "b1000_250"}, {"sem", "b200_400"},
+              {"dem", "inside"}},
+             {{"x250", 0.01, 0.01}, {"x600", 0.01, 0.01}, {"x1000", 0.01, 0.01}, {"b1000_250", 0.01, 0.01},
+              {"b200_400", 0.01, 0.01}, {"inside", 0.03, 0.03}},
+             "dem");
+}
+
 TEST_CASE("patch cases: a band dipping 60 degrees that reaches the free surface", "[integration][coupler][patches]") {
   // b1000_250, behind the fault at 250 m depth: the waves reaching it cross ~300 m of DEM. Measured at 2.5 m
   // 0.84 / 1.04 % (at 5 m 3.00 / 2.71 %, at 1.25 m 0.47 / 0.57 %: the lattice's dispersion, see the top of this
