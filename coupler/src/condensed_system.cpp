@@ -23,7 +23,7 @@ class CholmodFactor {
   // `not_positive_definite(row)` gives the error text when the factorisation stops at `row`.
   CholmodFactor(const SparseMatrix& matrix, int n_columns,
                 const std::function<std::string(std::size_t)>& not_positive_definite)
-      : n_(matrix.rows()), n_columns_(n_columns) {
+      : n_(matrix.rows()) {
     cholmod_l_start(&common_);
     common_.print = 0;     // no messages on stdout: failures become cosim::Error below
     common_.final_ll = 1;  // LLᵀ also in the simplicial path, so that an indefinite matrix fails (LDLᵀ would not)
@@ -77,7 +77,6 @@ class CholmodFactor {
  private:
   cholmod_common common_{};
   std::int64_t n_ = 0;
-  int n_columns_ = 1;
   cholmod_sparse* matrix_ = nullptr;  // lower triangle (stype = -1)
   cholmod_factor* factor_ = nullptr;
   cholmod_dense* rhs_ = nullptr;

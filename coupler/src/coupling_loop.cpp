@@ -19,7 +19,8 @@ namespace cosim::coupler {
 namespace {
 
 OperatorContribution to_contribution(const std::string& participant, const protocol::InterfaceOperator& message) {
-  OperatorContribution contribution{participant, {}};  // both triangles: CondensedSystem checks the symmetry
+  OperatorContribution contribution;  // both triangles: CondensedSystem checks the symmetry
+  contribution.participant = participant;
   contribution.triplets.reserve(message.n_entries());
   for (std::size_t k = 0; k < message.n_entries(); ++k) {
     contribution.triplets.push_back({message.rows[k], message.cols[k], message.values[k]});

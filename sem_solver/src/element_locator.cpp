@@ -27,10 +27,12 @@ std::array<double, 4> element_bounding_box(const QuadMesh& mesh, int element) {
   // middle node m between end nodes a, b is 2m − (a + b)/2. Lagrange grid L[a][b] (a along ξ, b along η) →
   // Bézier net B = T L Tᵀ with T = [[1,0,0],[-½,2,-½],[0,0,1]].
   const auto& mid = mesh.curved_nodes[static_cast<std::size_t>(element)];
-  const std::array<double, 2> corner[4] = {mesh.vertices[v[0]], mesh.vertices[v[1]], mesh.vertices[v[2]],
-                                           mesh.vertices[v[3]]};
-  const std::array<double, 2> grid[3][3] = {
-      {corner[0], mid[3], corner[3]}, {mid[0], mid[4], mid[2]}, {corner[1], mid[1], corner[2]}};
+  using Point = std::array<double, 2>;
+  const std::array<Point, 4> corner = {mesh.vertices[v[0]], mesh.vertices[v[1]], mesh.vertices[v[2]],
+                                       mesh.vertices[v[3]]};
+  const std::array<std::array<Point, 3>, 3> grid = {{{corner[0], mid[3], corner[3]},
+                                                     {mid[0], mid[4], mid[2]},
+                                                     {corner[1], mid[1], corner[2]}}};
   const double t[3][3] = {{1, 0, 0}, {-0.5, 2, -0.5}, {0, 0, 1}};
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) {
