@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "cosim/common/curve_keys.hpp"
+#include "cosim/common/problem_config.hpp"
 #include "cosim/common/protocol.hpp"
 #include "cosim/common/session.hpp"
 
@@ -79,20 +80,11 @@ PartitionOfUnity parse_overlap(ConfigTable table) {
   const std::string type = table.choice_or("type", "rectangle", {"rectangle", "polygon"});
   PartitionOfUnity pu;
   if (type == "rectangle") {
-    const double xmin = table.number("xmin", Range::any(), "m");
-    const double xmax = table.number("xmax", Range::any(), "m");
-    const double zmin = table.number("zmin", Range::any(), "m");
-    const double zmax = table.number("zmax", Range::any(), "m");
-    if (!(xmax > xmin)) throw table.error("xmax", "expected xmax > xmin = " + format_number(xmin));
-    if (!(zmax > zmin)) throw table.error("zmax", "expected zmax > zmin = " + format_number(zmin));
+    const auto [xmin, xmax, zmin, zmax] = parse_box(table);
     pu = PartitionOfUnity::rectangle(
         xmin, xmax, zmin, zmax, table.string_array_or("free_surface", {}, {"bottom", "right", "top", "left"}));
   } else {
-    std::vector<std::array<double, 2>> vertices;
-    for (ConfigTable& vertex : table.table_array("vertices", true)) {
-      vertices.push_back({vertex.number("x", Range::any(), "m"), vertex.number("z", Range::any(), "m")});
-      vertex.finish();
-    }
+    const std::vector<std::array<double, 2>> vertices = parse_vertices(table);
     const auto sides = table.integer_array_or("free_surface", {}, 0, static_cast<std::int64_t>(vertices.size()) - 1);
     pu = PartitionOfUnity::polygon(vertices, std::vector<int>(sides.begin(), sides.end()));
   }

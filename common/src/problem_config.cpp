@@ -69,6 +69,25 @@ std::array<std::array<double, 2>, 2> parse_moment_tensor(ConfigTable& table) {
 
 }  // namespace
 
+std::array<double, 4> parse_box(ConfigTable& table) {
+  const double xmin = table.number("xmin", Range::any(), "m");
+  const double xmax = table.number("xmax", Range::any(), "m");
+  const double zmin = table.number("zmin", Range::any(), "m");
+  const double zmax = table.number("zmax", Range::any(), "m");
+  if (!(xmax > xmin)) throw table.error("xmax", "expected xmax > xmin = " + format_number(xmin));
+  if (!(zmax > zmin)) throw table.error("zmax", "expected zmax > zmin = " + format_number(zmin));
+  return {xmin, xmax, zmin, zmax};
+}
+
+std::vector<std::array<double, 2>> parse_vertices(ConfigTable& table, const std::string& key) {
+  std::vector<std::array<double, 2>> vertices;
+  for (ConfigTable& vertex : table.table_array(key, true)) {
+    vertices.push_back({vertex.number("x", Range::any(), "m"), vertex.number("z", Range::any(), "m")});
+    vertex.finish();
+  }
+  return vertices;
+}
+
 PointSource parse_source(ConfigTable table) {
   PointSource source;
   table.choice_or("type", "ricker", {"ricker"});

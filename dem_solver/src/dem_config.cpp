@@ -11,18 +11,10 @@ std::vector<Vec2> parse_region(ConfigTable table) {
   const std::string type = table.choice("type", {"rectangle", "polygon"});
   std::vector<Vec2> vertices;
   if (type == "rectangle") {
-    const double xmin = table.number("xmin", Range::any(), "m");
-    const double xmax = table.number("xmax", Range::any(), "m");
-    const double zmin = table.number("zmin", Range::any(), "m");
-    const double zmax = table.number("zmax", Range::any(), "m");
-    if (!(xmax > xmin)) throw table.error("xmax", "expected xmax > xmin = " + format_number(xmin));
-    if (!(zmax > zmin)) throw table.error("zmax", "expected zmax > zmin = " + format_number(zmin));
+    const auto [xmin, xmax, zmin, zmax] = parse_box(table);
     vertices = {{xmin, zmin}, {xmax, zmin}, {xmax, zmax}, {xmin, zmax}};
   } else {
-    for (ConfigTable& vertex : table.table_array("vertices", true)) {
-      vertices.push_back({vertex.number("x", Range::any(), "m"), vertex.number("z", Range::any(), "m")});
-      vertex.finish();
-    }
+    for (const auto& [x, z] : parse_vertices(table)) vertices.push_back({x, z});
     try {
       const ConvexRegion check(vertices);
       vertices = check.vertices();

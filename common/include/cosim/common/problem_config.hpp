@@ -101,6 +101,10 @@ struct OutputConfig {
 };
 
 Material parse_material(ConfigTable table);
+/// The keys xmin, xmax, zmin, zmax (m) of a rectangle in `table`, as {xmin, xmax, zmin, zmax}; refuses an empty one.
+std::array<double, 4> parse_box(ConfigTable& table);
+/// The array of tables `key` ([[key]] with x and z, m) of a polygon in `table`, in file order.
+std::vector<std::array<double, 2>> parse_vertices(ConfigTable& table, const std::string& key = "vertices");
 SnapshotConfig parse_snapshots(std::optional<ConfigTable> table);
 PointSource parse_source(ConfigTable table);
 std::vector<Receiver> parse_receivers(std::vector<ConfigTable> tables);
