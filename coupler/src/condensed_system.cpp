@@ -25,6 +25,32 @@ class CholmodFactor {
                 const std::function<std::string(std::size_t)>& not_positive_definite)
       : n_(matrix.rows()) {
     cholmod_l_start(&common_);
+    try {
+      build(matrix, n_columns, not_positive_definite);
+    } catch (...) {
+      release();  // the destructor does not run for a constructor that throws
+      throw;
+    }
+  }
+  ~CholmodFactor() { release(); }
+  CholmodFactor(const CholmodFactor&) = delete;
+  CholmodFactor& operator=(const CholmodFactor&) = delete;
+
+  // The right-hand sides, column-major n × n_columns: fill, then solve().
+  double* rhs() { return static_cast<double*>(rhs_->x); }
+  const double* solve() {
+    const int ok = cholmod_l_solve2(CHOLMOD_A, factor_, rhs_, nullptr, &solution_, nullptr, &work_y_, &work_e_, &common_);
+    require(ok != 0 && solution_ != nullptr,
+            "condensed system: CHOLMOD solve failed (status " + std::to_string(common_.status) + ")");
+    return static_cast<const double*>(solution_->x);
+  }
+  [[nodiscard]] std::int64_t n_rows() const { return n_; }
+  [[nodiscard]] double rcond() const { return rcond_; }
+  [[nodiscard]] bool supernodal() const { return factor_->is_super != 0; }
+
+ private:
+  void build(const SparseMatrix& matrix, int n_columns,
+             const std::function<std::string(std::size_t)>& not_positive_definite) {
     common_.print = 0;     // no messages on stdout: failures become cosim::Error below
     common_.final_ll = 1;  // LLᵀ also in the simplicial path, so that an indefinite matrix fails (LDLᵀ would not)
     const SparseMatrix lower = SparseMatrix(matrix.triangularView<Eigen::Lower>());
@@ -49,8 +75,9 @@ class CholmodFactor {
             "condensed system: CHOLMOD factorisation failed (status " + std::to_string(common_.status) + ")");
     rcond_ = cholmod_l_rcond(factor_, &common_);
     rhs_ = cholmod_l_zeros(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_columns), CHOLMOD_REAL, &common_);
+    require(rhs_ != nullptr, "condensed system: CHOLMOD could not allocate the right-hand sides");
   }
-  ~CholmodFactor() {
+  void release() {
     cholmod_l_free_dense(&work_e_, &common_);
     cholmod_l_free_dense(&work_y_, &common_);
     cholmod_l_free_dense(&solution_, &common_);
@@ -59,22 +86,7 @@ class CholmodFactor {
     cholmod_l_free_sparse(&matrix_, &common_);
     cholmod_l_finish(&common_);
   }
-  CholmodFactor(const CholmodFactor&) = delete;
-  CholmodFactor& operator=(const CholmodFactor&) = delete;
 
-  // The right-hand sides, column-major n × n_columns: fill, then solve().
-  double* rhs() { return static_cast<double*>(rhs_->x); }
-  const double* solve() {
-    const int ok = cholmod_l_solve2(CHOLMOD_A, factor_, rhs_, nullptr, &solution_, nullptr, &work_y_, &work_e_, &common_);
-    require(ok != 0 && solution_ != nullptr,
-            "condensed system: CHOLMOD solve failed (status " + std::to_string(common_.status) + ")");
-    return static_cast<const double*>(solution_->x);
-  }
-  [[nodiscard]] std::int64_t n_rows() const { return n_; }
-  [[nodiscard]] double rcond() const { return rcond_; }
-  [[nodiscard]] bool supernodal() const { return factor_->is_super != 0; }
-
- private:
   cholmod_common common_{};
   std::int64_t n_ = 0;
   cholmod_sparse* matrix_ = nullptr;  // lower triangle (stype = -1)
