@@ -111,134 +111,163 @@ protocol::InterfaceOperator to_message(InterfaceOperatorParts h, double stable_d
   return message;
 }
 
-ParticipantResult run(transport::Endpoint& endpoint, CoupledModel& model, const ParticipantOptions& options) {
-  const Logger logger(options.name);
+}  // namespace
+
+void CoupledModel::step() {
+  predict();
+  compute_free_acceleration();
+  correct();
+}
+
+ParticipantSession::ParticipantSession(transport::Endpoint& endpoint, CoupledModel& model, ParticipantOptions options)
+    : endpoint_(endpoint), model_(model), options_(std::move(options)) {}
+
+void ParticipantSession::start() {
+  const Logger logger(options_.name);
   const std::string coupler = "coupler";
   protocol::Hello hello;
-  hello.participant = options.name;
-  hello.role = model.role();
-  hello.config_hash = options.config_hash;
+  hello.participant = options_.name;
+  hello.role = model_.role();
+  hello.config_hash = options_.config_hash;
   hello.process_id = protocol::current_process_id();
-  protocol::join_coupling(endpoint, hello, options.setup_timeout, coupler);
-  logger.info("joined the coupling as " + protocol::to_string(model.role()));
+  protocol::join_coupling(endpoint_, hello, options_.setup_timeout, coupler);
+  logger.info("joined the coupling as " + protocol::to_string(model_.role()));
 
-  std::size_t n_rows = 0;
-  if (model.role() == protocol::Role::point_owner) {
-    const protocol::CoverageQuery query = model.coverage_query();
-    protocol::send_message(endpoint, coupler, query);
+  if (model_.role() == protocol::Role::point_owner) {
+    const protocol::CoverageQuery query = model_.coverage_query();
+    protocol::send_message(endpoint_, coupler, query);
     const auto coverage =
-        protocol::receive_message<protocol::Coverage>(endpoint, coupler, options.setup_timeout, "during setup");
+        protocol::receive_message<protocol::Coverage>(endpoint_, coupler, options_.setup_timeout, "during setup");
     require(coverage.covered.size() == query.n_points(),
             "the coverage answer holds " + std::to_string(coverage.covered.size()) + " values for " +
                 std::to_string(query.n_points()) + " queried points");
-    model.set_coverage(coverage.covered);
-    const protocol::InterfacePoints points = model.interface_points();
-    n_rows = points.n_rows();
-    protocol::send_message(endpoint, coupler, points);
+    model_.set_coverage(coverage.covered);
+    const protocol::InterfacePoints points = model_.interface_points();
+    n_rows_ = points.n_rows();
+    protocol::send_message(endpoint_, coupler, points);
   } else {
     const auto query =
-        protocol::receive_message<protocol::CoverageQuery>(endpoint, coupler, options.setup_timeout, "during setup");
-    protocol::send_message(endpoint, coupler, protocol::Coverage{model.coverage(query)});
+        protocol::receive_message<protocol::CoverageQuery>(endpoint_, coupler, options_.setup_timeout, "during setup");
+    protocol::send_message(endpoint_, coupler, protocol::Coverage{model_.coverage(query)});
     const auto points =
-        protocol::receive_message<protocol::InterfacePoints>(endpoint, coupler, options.setup_timeout, "during setup");
-    model.set_interface_points(points);
-    n_rows = points.n_rows();
+        protocol::receive_message<protocol::InterfacePoints>(endpoint_, coupler, options_.setup_timeout, "during setup");
+    model_.set_interface_points(points);
+    n_rows_ = points.n_rows();
   }
-  logger.info(std::to_string(n_rows / 2) + " interface points");
-  InterfaceOperatorParts h = model.interface_operator();
-  require(static_cast<std::size_t>(h.n_rows()) == n_rows, "interface operator has " + std::to_string(h.n_rows()) +
-                                                              " rows for " + std::to_string(n_rows) + " interface rows");
-  protocol::send_message(endpoint, coupler, to_message(std::move(h), model.stable_time_step(), model.interface_material()));
+  logger.info(std::to_string(n_rows_ / 2) + " interface points");
+  InterfaceOperatorParts h = model_.interface_operator();
+  require(static_cast<std::size_t>(h.n_rows()) == n_rows_, "interface operator has " + std::to_string(h.n_rows()) +
+                                                               " rows for " + std::to_string(n_rows_) + " interface rows");
+  protocol::send_message(endpoint_, coupler,
+                         to_message(std::move(h), model_.stable_time_step(), model_.interface_material()));
 
-  const auto settings =
-      protocol::receive_message<protocol::RunSettings>(endpoint, coupler, options.setup_timeout, "during setup");
-  model.set_time_step(settings.time_step_s);
-  const std::int64_t start_level = settings.start_level;
-  std::vector<std::int64_t> written_levels;  // checkpoints of this run still on disk
-  if (start_level > 0) {
-    require(!options.checkpoint_directory.empty(),
-            "participant '" + options.name + "': the coupler resumes a run but this participant has no checkpoint "
+  settings_ = protocol::receive_message<protocol::RunSettings>(endpoint_, coupler, options_.setup_timeout, "during setup");
+  model_.set_time_step(settings_.time_step_s);
+  if (settings_.start_level > 0) {
+    require(!options_.checkpoint_directory.empty(),
+            "participant '" + options_.name + "': the coupler resumes a run but this participant has no checkpoint "
             "directory");
-    const StateArchive archive = StateArchive::read(checkpoint_file(options.checkpoint_directory, start_level));
-    check_identity(archive, options, start_level, settings.time_step_s);
-    model.load_state(archive);
-    written_levels.push_back(start_level);
-    logger.info("resumed from " + archive.source() + " (time level " + std::to_string(start_level) + ")");
+    const StateArchive archive = StateArchive::read(checkpoint_file(options_.checkpoint_directory, settings_.start_level));
+    check_identity(archive, options_, settings_.start_level, settings_.time_step_s);
+    model_.load_state(archive);
+    written_levels_.push_back(settings_.start_level);
+    logger.info("resumed from " + archive.source() + " (time level " + std::to_string(settings_.start_level) + ")");
+  } else {
+    // Level 0 constrains the initial acceleration, so that both models start with the same interface
+    // kinematics; level k ≥ 1 is the step from (k−1) dt to k dt.
+    exchange(0);
   }
-
-  auto send_energy = [&](std::int64_t level, double time) {
-    protocol::EnergyReport report;
-    report.step = level;
-    report.time_s = time;
-    report.energies_J_per_m = model.energies();
-    report.interface_displacement_m.resize(n_rows);
-    model.interface_displacement(report.interface_displacement_m.data());
-    protocol::send_message(endpoint, coupler, report);
-  };
-  // One exchange per time level k = 0..n_steps (t = k dt). Level 0 constrains the initial acceleration, so
-  // that both models start with the same interface kinematics; level k ≥ 1 is the step from (k−1) dt to k dt.
-  // The coupler may precede a level's Multipliers with a Checkpoint request for that level.
-  std::optional<protocol::Checkpoint> checkpoint;
-  auto exchange = [&](std::int64_t level, double time) {
-    protocol::FreeAcceleration free_acceleration;
-    free_acceleration.step = level;
-    free_acceleration.time_s = time;
-    free_acceleration.values.resize(n_rows);
-    model.interface_acceleration(free_acceleration.values.data());
-    protocol::send_message(endpoint, coupler, free_acceleration);
-    Bytes bytes = endpoint.receive_from(coupler, options.step_timeout);
-    checkpoint.reset();
-    if (protocol::peek_header(bytes, coupler).type_tag == static_cast<std::uint64_t>(protocol::MessageType::checkpoint)) {
-      checkpoint = protocol::decode_as<protocol::Checkpoint>(bytes, coupler);
-      if (checkpoint->step != level) {
-        throw protocol::ProtocolError("Checkpoint for level " + std::to_string(checkpoint->step) + " from '" + coupler +
-                                      "' arrived at level " + std::to_string(level));
-      }
-      bytes = endpoint.receive_from(coupler, options.step_timeout);
-    }
-    const auto multipliers = protocol::decode_step<protocol::Multipliers>(bytes, coupler, level, n_rows);
-    model.apply_interface_multipliers(multipliers.values.data());
-  };
-  const bool reports = settings.energy_every > 0;
-  if (start_level == 0) {
-    exchange(0, 0.0);
-    if (reports) send_energy(0, 0.0);
-  }
-  ParticipantResult result{settings.n_steps, start_level, settings.time_step_s, false};
-  for (std::int64_t level = start_level + 1; level <= settings.n_steps; ++level) {
-    const double time = static_cast<double>(level) * settings.time_step_s;
-    model.predict();
-    model.compute_free_acceleration();
-    exchange(level, time);
-    model.correct();
-    result.last_level = level;
-    if (reports && (level % settings.energy_every == 0 || level == settings.n_steps)) {
-      model.check_state();
-      send_energy(level, time);
-    }
-    if (checkpoint) {
-      write_checkpoint(model, options, level, settings.time_step_s, written_levels);
-      protocol::send_message(endpoint, coupler, protocol::CheckpointWritten{level});
-      if (checkpoint->stop) {
-        result.stopped = true;
-        break;
-      }
-    }
-  }
-  protocol::send_message(endpoint, coupler, protocol::Goodbye{});
-  endpoint.expect_disconnect(coupler);
-  endpoint.close();
-  logger.info(result.stopped ? "stopped after time level " + std::to_string(result.last_level) + " (checkpoint written)"
-                             : "finished " + std::to_string(settings.n_steps) + " coupled steps");
-  return result;
 }
 
-}  // namespace
+void ParticipantSession::send_energy(std::int64_t level) {
+  protocol::EnergyReport report;
+  report.step = level;
+  report.time_s = static_cast<double>(level) * settings_.time_step_s;
+  report.energies_J_per_m = model_.energies();
+  report.interface_displacement_m.resize(n_rows_);
+  model_.interface_displacement(report.interface_displacement_m.data());
+  protocol::send_message(endpoint_, "coupler", report);
+}
+
+void ParticipantSession::exchange(std::int64_t level) {
+  const std::string coupler = "coupler";
+  protocol::FreeAcceleration free_acceleration;
+  free_acceleration.step = level;
+  free_acceleration.time_s = static_cast<double>(level) * settings_.time_step_s;
+  free_acceleration.values.resize(n_rows_);
+  model_.interface_acceleration(free_acceleration.values.data());
+  protocol::send_message(endpoint_, coupler, free_acceleration);
+  // The coupler may precede a level's Multipliers with a Checkpoint request for that level.
+  Bytes bytes = endpoint_.receive_from(coupler, options_.step_timeout);
+  checkpoint_.reset();
+  if (protocol::peek_header(bytes, coupler).type_tag == static_cast<std::uint64_t>(protocol::MessageType::checkpoint)) {
+    checkpoint_ = protocol::decode_as<protocol::Checkpoint>(bytes, coupler);
+    if (checkpoint_->step != level) {
+      throw protocol::ProtocolError("Checkpoint for level " + std::to_string(checkpoint_->step) + " from '" + coupler +
+                                    "' arrived at level " + std::to_string(level));
+    }
+    bytes = endpoint_.receive_from(coupler, options_.step_timeout);
+  }
+  const auto multipliers = protocol::decode_step<protocol::Multipliers>(bytes, coupler, level, n_rows_);
+  model_.apply_interface_multipliers(multipliers.values.data());
+}
+
+bool ParticipantSession::finish_level(std::int64_t level) {
+  const bool reports = settings_.energy_every > 0;
+  if (reports && (level == 0 || level % settings_.energy_every == 0 || level == settings_.n_steps)) {
+    if (level > 0) model_.check_state();
+    send_energy(level);
+  }
+  if (!checkpoint_ || level == 0) return false;
+  write_checkpoint(model_, options_, level, settings_.time_step_s, written_levels_);
+  protocol::send_message(endpoint_, "coupler", protocol::CheckpointWritten{level});
+  return checkpoint_->stop;
+}
+
+void ParticipantSession::close(const ParticipantResult& result) {
+  protocol::send_message(endpoint_, "coupler", protocol::Goodbye{});
+  endpoint_.expect_disconnect("coupler");
+  endpoint_.close();
+  Logger(options_.name)
+      .info(result.stopped ? "stopped after time level " + std::to_string(result.last_level) + " (checkpoint written)"
+                           : "finished " + std::to_string(settings_.n_steps) + " coupled steps");
+}
+
+ParticipantResult run_time_loop(CoupledModel& model, ParticipantSession* session, std::int64_t n_steps,
+                                std::int64_t start, double time_step) {
+  ParticipantResult result{n_steps, start, time_step, false};
+  if (start == 0) {
+    model.record(0, n_steps);
+    if (session != nullptr) session->finish_level(0);
+  }
+  for (std::int64_t level = start + 1; level <= n_steps; ++level) {
+    if (session == nullptr) {
+      model.step();
+    } else {
+      model.predict();
+      model.compute_free_acceleration();
+      session->exchange(level);
+      model.correct();
+    }
+    model.record(level, n_steps);
+    result.last_level = level;
+    if (session != nullptr && session->finish_level(level)) {
+      result.stopped = true;
+      break;
+    }
+  }
+  return result;
+}
 
 ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
                                           const ParticipantOptions& options) {
   try {
-    return run(endpoint, model, options);
+    ParticipantSession session(endpoint, model, options);
+    session.start();
+    const ParticipantResult result =
+        run_time_loop(model, &session, session.n_steps(), session.start_level(), session.time_step());
+    session.close(result);
+    return result;
   } catch (const protocol::PeerAborted&) {
     throw;  // the coupler stopped the run: nothing to tell it
   } catch (const std::exception& error) {

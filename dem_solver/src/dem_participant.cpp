@@ -46,14 +46,28 @@ std::vector<Vec2> patch_region(const DemConfig& config, const PartitionOfUnity& 
               "from [coupling.overlap]) or make the two agree");
 }
 
+// One empty seismogram per receiver, in the receivers' order.
+std::vector<Seismogram> empty_seismograms(const std::vector<Receiver>& receivers) {
+  std::vector<Seismogram> seismograms;
+  seismograms.reserve(receivers.size());
+  for (const Receiver& receiver : receivers) seismograms.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
+  return seismograms;
+}
+
 }  // namespace
+
+DemParticipant::DemParticipant(const DemConfig& config) : config_(config) {
+  model_ = std::make_unique<DemModel>(build_packing(config_, &packing_report_), config_.material, config_.breaking,
+                                      config_.source, config_.receivers, config_.source_file);
+  seismograms_ = empty_seismograms(model_->receivers());
+}
 
 DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap)
     : config_(config), overlap_(overlap) {
   overlap.validate();
   config_.packing.region = patch_region(config, overlap);
   config_.packing.free_surface_edges = overlap.free_surface;
-  Packing packing = build_packing(config_);
+  Packing packing = build_packing(config_, &packing_report_);
   // Tied over the band, the DEM there follows the SEM's smooth field (Cauchy–Born): its links take the law whose
   // affine response is the continuum's (affine_link_parameters), before the energy weights. The lattice's central
   // springs already are that law.
@@ -126,7 +140,7 @@ protocol::CoverageQuery DemParticipant::coverage_query() const {
 }
 
 void DemParticipant::set_coverage(const std::vector<std::uint8_t>& covered) {
-  require(unweighted_ != nullptr, "DemParticipant::set_coverage: called twice");
+  require(unweighted_ != nullptr, "DemParticipant::set_coverage: called twice, or on a standalone DEM");
   require(covered.size() == n_queried(), "DemParticipant::set_coverage: " + std::to_string(covered.size()) +
                                             " answers for " + std::to_string(n_queried()) + " queried points");
   if (config_.source && covered.back() != 0) {
@@ -138,15 +152,15 @@ void DemParticipant::set_coverage(const std::vector<std::uint8_t>& covered) {
   const auto n_covered = static_cast<std::size_t>(std::count(covered.begin(), covered.begin() + static_cast<long>(deep_particles_.size()), std::uint8_t{1}));
   if (n_covered > 0) {
     Logger("dem").info(std::to_string(n_covered) + " particles deeper than the band lie in SEM elements that straddle "
-                       "Γ1: weighted " + format_number(overlap_.inner_discrete_weight()) +
-                       (overlap_.multipliers == MultiplierPlacement::band ? ", and tied" : ""));
+                       "Γ1: weighted " + format_number(overlap_->inner_discrete_weight()) +
+                       (overlap_->multipliers == MultiplierPlacement::band ? ", and tied" : ""));
   }
   unweighted_.reset();  // the set-up copy is no longer needed
 }
 
 void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
   Packing packing = *unweighted_;
-  const PartitionOfUnity& overlap = overlap_;
+  const PartitionOfUnity& overlap = *overlap_;
   // α2 on every particle and link: 1 in the DEM-only region, the ramp's complement in the band, and 1 − α1 where
   // the SEM covers a point of Q. A particle on Γ2 may compute a depth of −1e-13: it takes the band's edge value,
   // never 0.
@@ -220,10 +234,7 @@ void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
   }
   model_ = std::make_unique<DemModel>(std::move(packing), config_.material, config_.breaking, config_.source,
                                       config_.receivers, config_.source_file);
-  seismograms_.clear();
-  for (const Receiver& receiver : model_->receivers()) {
-    seismograms_.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
-  }
+  seismograms_ = empty_seismograms(model_->receivers());
 }
 
 protocol::InterfacePoints DemParticipant::interface_points() const {
@@ -268,8 +279,9 @@ void DemParticipant::set_time_step(double time_step) {
     s.ux.clear();
     s.uz.clear();
   }
-  record_receivers();
-  initial_snapshot_due_ = snapshots_ != nullptr;  // a fresh start is at rest at t = 0 (docs/PROTOCOL.md)
+  energy_series_.clear();
+  energy_level_ = -1;
+  progress_.reset();
 }
 
 void DemParticipant::predict() {
@@ -307,19 +319,26 @@ void DemParticipant::apply_interface_multipliers(const double* multipliers) {
   }
 }
 
-void DemParticipant::correct() {
-  model_->correct();
-  if (model_->step_index() % config_.output.seismogram_every == 0) record_receivers();
-  if (snapshots_ == nullptr) return;
-  const auto& states = model_->link_operator().state();
-  if (initial_snapshot_due_) {
-    const std::vector<double> rest(model_->integrator().displacement().size(), 0.0);
-    snapshots_->write(0, 0.0, rest, rest, std::vector<std::uint8_t>(states.size(), 0));
-    initial_snapshot_due_ = false;
+void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
+  const bool last = level == n_steps;
+  if (level % config_.output.seismogram_every == 0) record_receivers();
+  if (level == 0 || level % config_.output.energy_every == 0 || last) {
+    const DemEnergy& e = current_energy();
+    energy_series_.append({model_->time(), e.kinetic, e.strain, e.released, e.source_work, multiplier_work_,
+                           e.balance() - multiplier_work_, static_cast<double>(model_->n_broken())});
+    if (level == 0) max_work_ = std::max(max_work_, e.total_mechanical());
+    check_state();
   }
-  if (model_->step_index() % snapshot_every_ == 0) {
+  if (snapshots_ != nullptr && (level % snapshot_every_ == 0 || last)) {
     snapshots_->write(model_->step_index(), model_->time(), model_->integrator().displacement(),
-                      model_->integrator().velocity(), states);
+                      model_->integrator().velocity(), model_->link_operator().state());
+  }
+  if (!progress_on_) return;
+  if (!progress_) progress_ = std::make_unique<ProgressReporter>(logger_, n_steps, config_.output.progress_interval);
+  if (last) {
+    progress_->finish(level, model_->time());
+  } else if (level > 0) {
+    progress_->update(level, model_->time());
   }
 }
 
@@ -340,9 +359,17 @@ void DemParticipant::interface_displacement(double* out) const {
   }
 }
 
+const DemEnergy& DemParticipant::current_energy() const {
+  if (energy_level_ != model_->step_index()) {
+    energy_ = model_->energy();
+    energy_level_ = model_->step_index();
+    max_work_ = std::max({max_work_, std::abs(energy_.source_work), std::abs(multiplier_work_)});
+  }
+  return energy_;
+}
+
 std::map<std::string, double> DemParticipant::energies() const {
-  const DemEnergy e = model_->energy();
-  max_work_ = std::max({max_work_, std::abs(e.source_work), std::abs(multiplier_work_)});
+  const DemEnergy& e = current_energy();
   return {{"kinetic", e.kinetic},
           {"strain", e.strain},
           {"released", e.released},
@@ -351,10 +378,10 @@ std::map<std::string, double> DemParticipant::energies() const {
 }
 
 void DemParticipant::check_state() const {
-  // Everything in the DEM came in through its source or the interface forces: bound by 10x their work so far.
-  // The 1e-30 J/m floor keeps round-off-level noise before any signal arrives from stopping the run.
-  const DemEnergy e = model_->energy();
-  max_work_ = std::max({max_work_, std::abs(e.source_work), std::abs(multiplier_work_)});
+  // Everything in the DEM came from its initial state, its source or the interface forces: bound its energy by
+  // 10x the largest of these so far. The 1e-30 J/m floor keeps round-off-level noise before any signal arrives
+  // from stopping the run.
+  current_energy();
   model_->check_state(10.0 * max_work_ + 1e-30);
 }
 
@@ -364,6 +391,7 @@ void DemParticipant::save_state(StateArchive& archive) const {
   archive.put("coupling.multipliers_previous", multipliers_previous_);
   archive.put("coupling.multiplier_work", multiplier_work_);
   archive.put_seismograms("receivers", seismograms_);
+  archive.put_table("energy", energy_series_);
   archive.put("max_work", max_work_);
 }
 
@@ -373,40 +401,11 @@ void DemParticipant::load_state(const StateArchive& archive) {
   multipliers_previous_ = archive.doubles("coupling.multipliers_previous", multipliers_previous_.size());
   multiplier_work_ = archive.number("coupling.multiplier_work");
   archive.get_seismograms("receivers", seismograms_);
+  energy_series_ = archive.get_table("energy");
   max_work_ = archive.number("max_work");
+  energy_level_ = -1;
   if (snapshots_ != nullptr) {
     snapshots_->resume_after(model_->step_index());  // the snapshots written after the checkpoint are dropped
-    initial_snapshot_due_ = false;
-  }
-}
-
-void run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
-                         const RunOptions& options) {
-  const Logger logger(name);
-  const auto document = ConfigDocument::parse_file(config_file);
-  const CouplingConfig coupling = parse_coupling(document->root().table("coupling"), *document);
-  const DemConfig config = parse_dem_section(*document, name);
-  DemParticipant participant(config, coupling.overlap);
-  const Attributes attributes{{"program", "dem_solver (coupled participant '" + name + "')"},
-                              {"configuration", config.text},
-                              {"configuration_file", config.source_file}};
-  std::unique_ptr<SnapshotWriter> snapshots;
-  if (options.write_files && config.snapshots.every > 0) {
-    snapshots = std::make_unique<SnapshotWriter>(options.output_directory, participant.model().packing(), attributes);
-    participant.set_snapshots(snapshots.get(), config.snapshots.every);
-  }
-  logger.info(std::to_string(participant.model().packing().x.size()) + " particles, " +
-              std::to_string(participant.interface_particles().size()) + " carry multipliers");
-  const auto result =
-      coupling::connect_and_run(coupling, config_file, name, url, participant, options.output_directory);
-  if (options.write_files) {
-    Attributes with_dt = attributes;
-    with_dt["time_step_s"] = format_number(result.time_step);
-    write_seismograms(options.output_directory, participant.seismograms(), with_dt);
-    write_broken_links(options.output_directory, participant.model().break_events(), with_dt);
-    logger.info("wrote " + options.output_directory + "/seismograms.h5, receivers/*.csv, broken_links.h5/.csv" +
-                (snapshots ? ", snapshots.h5 + snapshots.xdmf (" + std::to_string(snapshots->n_snapshots()) + ")"
-                           : ""));
   }
 }
 

@@ -10,7 +10,10 @@
 #endif
 
 #include "cosim/common/config.hpp"
+#include "cosim/common/coupling_config.hpp"
 #include "cosim/common/log.hpp"
+#include "cosim/common/transport.hpp"
+#include "cosim/dem/dem_participant.hpp"
 #include "cosim/dem/snapshot.hpp"
 
 namespace cosim::dem {
@@ -96,18 +99,30 @@ double choose_time_step(const TimeConfig& time, const DemTimeStepLimits& limits,
   return dt;
 }
 
-RunResult run_dem(const DemConfig& config, const RunOptions& options) {
-  const Logger logger("dem");
+namespace {
+
+struct CoupledRun {
+  const CouplingConfig* coupling = nullptr;
+  std::string config_file, name, url;
+};
+
+// The one DEM driver, standalone (`coupled` null) or as participant `coupled->name` of a coupled run: threads,
+// denormals flushed, the packing and the model, the time step (its own or the coupler's), the time loop
+// (run_time_loop), the result files.
+RunResult run(const DemConfig& config, const RunOptions& options, const CoupledRun* coupled) {
+  const std::string name = coupled ? coupled->name : std::string("dem");
+  const Logger logger(name);
 #ifdef COSIM_HAVE_OPENMP
   if (options.threads > 0) omp_set_num_threads(options.threads);
 #endif
   flush_denormals_to_zero();
   const auto wall_start = std::chrono::steady_clock::now();
-  PackingReport report;
-  Packing packing = build_packing(config, &report);
-  logger.info(report.summary);
-  DemModel model(std::move(packing), config.material, config.breaking, config.source, config.receivers,
-                 config.source_file);
+  std::unique_ptr<DemParticipant> participant = coupled ? std::make_unique<DemParticipant>(config, coupled->coupling->overlap)
+                                                        : std::make_unique<DemParticipant>(config);
+  participant->set_log_name(name);
+  participant->report_progress(true);
+  logger.info(participant->packing_report().summary);
+  const DemModel& model = participant->model();
   RunResult result;
   result.n_particles = model.packing().n_particles();
   result.n_links = model.packing().n_links();
@@ -122,94 +137,78 @@ RunResult run_dem(const DemConfig& config, const RunOptions& options) {
                                             ")"
                                       : ", unbreakable")
         << "; " << model.thread_count() << " thread(s) in the link loop";
+    if (coupled) out << "; " << participant->interface_particles().size() << " particles carry multipliers";
     logger.info(out.str());
   }
   result.limits = model.time_step_limits();
-  result.time_step = choose_time_step(config.time, result.limits, config.source_file);
-  const double dt = result.time_step;
-  result.n_steps = static_cast<long>(std::ceil(config.time.duration / dt - 1e-9));
-  {
+  if (!coupled) {
+    result.time_step = choose_time_step(config.time, result.limits, config.source_file);
+    result.n_steps = static_cast<long>(std::ceil(config.time.duration / result.time_step - 1e-9));
     std::ostringstream out;
-    out << "time step: dt = " << format_number(dt) << " s (Courant number "
-        << format_number(dt / result.limits.cfl_reference) << " on the spacing; stable limit from the links "
+    out << "time step: dt = " << format_number(result.time_step) << " s (Courant number "
+        << format_number(result.time_step / result.limits.cfl_reference) << " on the spacing; stable limit from the links "
         << "2/sqrt(lambda_max) = " << format_number(result.limits.stability) << " s, guaranteed (Gershgorin) "
         << format_number(result.limits.guaranteed) << " s); " << result.n_steps << " steps to t = "
-        << format_number(static_cast<double>(result.n_steps) * dt) << " s";
+        << format_number(static_cast<double>(result.n_steps) * result.time_step) << " s";
     logger.info(out.str());
+    if (options.check_only) return result;
   }
-  if (options.check_only) return result;
 
-  model.set_time_step(dt);
-  const Attributes attributes{{"program", "dem_solver"},
-                              {"configuration", config.text},
-                              {"configuration_file", config.source_file},
-                              {"time_step_s", format_number(dt)}};
+  const std::string program = coupled ? "dem_solver (coupled participant '" + name + "')" : std::string("dem_solver");
+  Attributes attributes{{"program", program}, {"configuration", config.text}, {"configuration_file", config.source_file}};
   std::unique_ptr<SnapshotWriter> snapshots;
   if (options.write_files && config.snapshots.every > 0) {
     snapshots = std::make_unique<SnapshotWriter>(options.output_directory, model.packing(), attributes);
+    participant->set_snapshots(snapshots.get(), config.snapshots.every);
   }
-  auto write_snapshot = [&]() {
-    if (snapshots) {
-      snapshots->write(model.step_index(), model.time(), model.integrator().displacement(),
-                       model.integrator().velocity(), model.link_operator().state());
-    }
-  };
-  const std::size_t n_receivers = model.receivers().size();
-  for (const Receiver& receiver : model.receivers()) {
-    result.seismograms.push_back(Seismogram{receiver.name, receiver.x, receiver.z, {}, {}, {}});
-  }
-  auto record_receivers = [&]() {
-    for (std::size_t r = 0; r < n_receivers; ++r) {
-      const auto u = model.receiver_displacement(r);
-      result.seismograms[r].time.push_back(model.time());
-      result.seismograms[r].ux.push_back(u[0]);
-      result.seismograms[r].uz.push_back(u[1]);
-    }
-  };
-  const double initial_energy = model.energy().total_mechanical();
-  double max_source_work = 0.0;
-  auto record_energy = [&]() {
-    const DemEnergy e = model.energy();
-    result.energy.append({model.time(), e.kinetic, e.strain, e.released, e.source_work, e.balance(),
-                          static_cast<double>(model.n_broken())});
-    max_source_work = std::max(max_source_work, std::abs(e.source_work));
-    model.check_state(10.0 * std::max(initial_energy, max_source_work) + 1e-300);
-  };
-
-  record_receivers();
-  record_energy();
-  write_snapshot();
-  ProgressReporter progress(logger, result.n_steps, config.output.progress_interval);
   const auto loop_start = std::chrono::steady_clock::now();
-  for (long n = 1; n <= result.n_steps; ++n) {
-    model.step();
-    if (n % config.output.seismogram_every == 0) record_receivers();
-    if (n % config.output.energy_every == 0 || n == result.n_steps) record_energy();
-    if (snapshots && (n % config.snapshots.every == 0 || n == result.n_steps)) write_snapshot();
-    progress.update(n, model.time());
+  if (coupled) {
+    const auto loop = coupling::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
+                                                *participant, options.output_directory);
+    result.time_step = loop.time_step;
+    result.n_steps = static_cast<long>(loop.last_level);
+  } else {
+    participant->set_time_step(result.time_step);
+    coupling::run_time_loop(*participant, nullptr, result.n_steps, 0, result.time_step);
   }
-  progress.finish(result.n_steps, model.time());
   const auto end = std::chrono::steady_clock::now();
   result.step_seconds = std::chrono::duration<double>(end - loop_start).count();
   result.wall_seconds = std::chrono::duration<double>(end - wall_start).count();
-  result.break_events = model.break_events();
+  result.seismograms = participant->seismograms();
+  result.energy = participant->energy_series();
+  result.break_events = participant->model().break_events();
   {
     std::ostringstream out;
     out << result.n_steps << " steps in " << format_number(result.step_seconds) << " s ("
         << format_number(1e9 * result.step_seconds / static_cast<double>(std::max<long>(1, result.n_steps)) /
                          static_cast<double>(std::max<std::size_t>(1, result.n_links)))
-        << " ns per link per step); " << model.n_broken() << " broken link(s)";
+        << " ns per link per step); " << participant->model().n_broken() << " broken link(s)";
     logger.info(out.str());
   }
 
   if (options.write_files) {
+    attributes["time_step_s"] = format_number(result.time_step);
     write_seismograms(options.output_directory, result.seismograms, attributes);
     write_time_series(options.output_directory, "energy", result.energy, attributes);
     write_broken_links(options.output_directory, result.break_events, attributes);
     logger.info("wrote " + options.output_directory + "/seismograms.h5, receivers/*.csv, energy.h5/.csv, " +
-                "broken_links.h5/.csv" + (snapshots ? ", snapshots.h5 + snapshots.xdmf" : ""));
+                "broken_links.h5/.csv" +
+                (snapshots ? ", snapshots.h5 + snapshots.xdmf (" + std::to_string(snapshots->n_snapshots()) + ")" : ""));
   }
   return result;
+}
+
+}  // namespace
+
+RunResult run_dem(const DemConfig& config, const RunOptions& options) { return run(config, options, nullptr); }
+
+RunResult run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
+                              const RunOptions& options) {
+  const auto document = ConfigDocument::parse_file(config_file);
+  const CouplingConfig coupling = parse_coupling(document->root().table("coupling"), *document);
+  const DemConfig config = parse_dem_section(*document, name);
+  const CoupledRun coupled{&coupling, config_file, name, url};
+  return run(config, options, &coupled);
 }
 
 }  // namespace cosim::dem

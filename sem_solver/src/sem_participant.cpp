@@ -66,23 +66,33 @@ void SemParticipant::set_time_step(double time_step) {
     s.ux.clear();
     s.uz.clear();
   }
-  max_source_work_ = 0.0;
-  record_receivers();
-  initial_snapshot_due_ = snapshots_ != nullptr;  // a fresh start is at rest at t = 0 (docs/PROTOCOL.md)
+  energy_series_.clear();
+  energy_level_ = -1;
+  max_work_ = 0.0;
+  progress_.reset();
 }
 
-void SemParticipant::correct() {
-  model_.correct();
-  if (model_.step_index() % config_.output.seismogram_every == 0) record_receivers();
-  if (snapshots_ == nullptr) return;
-  if (initial_snapshot_due_) {
-    const std::vector<double> rest(model_.integrator().displacement().size(), 0.0);
-    snapshots_->write(0, 0.0, rest, rest);
-    initial_snapshot_due_ = false;
+void SemParticipant::record(std::int64_t level, std::int64_t n_steps) {
+  const bool last = level == n_steps;
+  if (level % config_.output.seismogram_every == 0) record_receivers();
+  if (level == 0 || level % config_.output.energy_every == 0 || last) {
+    const SemEnergy& e = current_energy();
+    const double multiplier_work = model_.multiplier_work();
+    energy_series_.append({model_.time(), e.kinetic, e.strain, e.absorbed, e.source_work, multiplier_work,
+                           e.balance() - multiplier_work});
+    if (level == 0) max_work_ = std::max(max_work_, e.total_mechanical());
+    check_state();
   }
-  if (model_.step_index() % snapshot_every_ == 0) {
+  if (snapshots_ != nullptr && (level % snapshot_every_ == 0 || last)) {
     snapshots_->write(model_.step_index(), model_.time(), model_.integrator().displacement(),
                       model_.integrator().velocity());
+  }
+  if (!progress_on_) return;
+  if (!progress_) progress_ = std::make_unique<ProgressReporter>(logger_, n_steps, config_.output.progress_interval);
+  if (last) {
+    progress_->finish(level, model_.time());
+  } else if (level > 0) {
+    progress_->update(level, model_.time());
   }
 }
 
@@ -95,9 +105,21 @@ void SemParticipant::record_receivers() {
   }
 }
 
+const SemEnergy& SemParticipant::current_energy() const {
+  if (energy_level_ != model_.step_index()) {
+    energy_ = model_.energy();
+    energy_level_ = model_.step_index();
+    update_work_bound(energy_);
+  }
+  return energy_;
+}
+
+void SemParticipant::update_work_bound(const SemEnergy& e) const {
+  max_work_ = std::max({max_work_, std::abs(e.source_work), std::abs(model_.multiplier_work())});
+}
+
 std::map<std::string, double> SemParticipant::energies() const {
-  const SemEnergy e = model_.energy();
-  max_source_work_ = std::max({max_source_work_, std::abs(e.source_work), std::abs(model_.multiplier_work())});
+  const SemEnergy& e = current_energy();
   return {{"kinetic", e.kinetic},
           {"strain", e.strain},
           {"absorbed", e.absorbed},
@@ -106,27 +128,28 @@ std::map<std::string, double> SemParticipant::energies() const {
 }
 
 void SemParticipant::check_state() const {
-  // The interface forces can put energy into the SEM (what the DEM's source sends across): bound by 10x the
-  // work done on the SEM by the source and the multipliers so far. The 1e-30 J/m floor keeps round-off-level
-  // noise before any signal arrives from stopping the run.
-  const SemEnergy e = model_.energy();
-  max_source_work_ = std::max({max_source_work_, std::abs(e.source_work), std::abs(model_.multiplier_work())});
-  model_.check_state(10.0 * max_source_work_ + 1e-30);
+  // Everything in the SEM came from its initial state, its source or the interface forces (what the DEM's
+  // source sends across): bound its energy by 10x the largest of these so far. The 1e-30 J/m floor keeps
+  // round-off-level noise before any signal arrives from stopping the run.
+  update_work_bound(current_energy());
+  model_.check_state(10.0 * max_work_ + 1e-30);
 }
 
 void SemParticipant::save_state(StateArchive& archive) const {
   model_.save_state(archive, "sem");
   archive.put_seismograms("receivers", seismograms_);
-  archive.put("max_source_work", max_source_work_);
+  archive.put_table("energy", energy_series_);
+  archive.put("max_work", max_work_);
 }
 
 void SemParticipant::load_state(const StateArchive& archive) {
   model_.load_state(archive, "sem");
   archive.get_seismograms("receivers", seismograms_);
-  max_source_work_ = archive.number("max_source_work");
+  energy_series_ = archive.get_table("energy");
+  max_work_ = archive.number("max_work");
+  energy_level_ = -1;
   if (snapshots_ != nullptr) {
     snapshots_->resume_after(model_.step_index());  // the snapshots written after the checkpoint are dropped
-    initial_snapshot_due_ = false;
   }
 }
 

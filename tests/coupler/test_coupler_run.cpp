@@ -235,7 +235,29 @@ TEST_CASE("coupler run: a malformed message stops the run and names its sender",
 
 namespace {
 
-// Every receiver of the run in DIR/out/<participant>/seismograms.h5, and the coupler's energy record.
+// The columns of an energy record (DIR/energy.csv, or a participant's DIR/<name>/energy.csv) into `record`,
+// each named `prefix` + its header.
+void read_energy_csv(const std::string& file, const std::string& prefix,
+                     std::map<std::string, std::vector<double>>& record) {
+  std::ifstream csv(file);
+  REQUIRE(csv.good());
+  std::string header, line;
+  std::getline(csv, header);
+  std::vector<std::string> names;
+  std::stringstream header_fields(header);
+  for (std::string name; std::getline(header_fields, name, ',');) names.push_back(prefix + name);
+  while (std::getline(csv, line)) {
+    std::stringstream fields(line);
+    std::size_t column = 0;
+    // strtod, not stod: a wave front's first samples can be subnormal (~1e-321), which stod refuses.
+    for (std::string value; std::getline(fields, value, ','); ++column) {
+      record[names.at(column)].push_back(std::strtod(value.c_str(), nullptr));
+    }
+  }
+}
+
+// Every receiver of the run in DIR/out/<participant>/seismograms.h5, the coupler's energy record and each
+// participant's own (DIR/out/<participant>/energy.csv: the same time loop writes it standalone and coupled).
 std::map<std::string, std::vector<double>> run_record(const RunOutcome& run) {
   std::map<std::string, std::vector<double>> record;
   for (const auto& [participant, receivers] :
@@ -245,21 +267,9 @@ std::map<std::string, std::vector<double>> run_record(const RunOutcome& run) {
       record[participant + "." + receiver + ".ux"] = seismogram.ux;
       record[participant + "." + receiver + ".uz"] = seismogram.uz;
     }
+    read_energy_csv(run.directory + "/out/" + participant + "/energy.csv", "energy." + participant + ".", record);
   }
-  std::ifstream csv(run.directory + "/out/energy.csv");
-  std::string header, line;
-  std::getline(csv, header);
-  std::vector<std::string> names;
-  std::stringstream header_fields(header);
-  for (std::string name; std::getline(header_fields, name, ',');) names.push_back("energy." + name);
-  while (std::getline(csv, line)) {
-    std::stringstream fields(line);
-    std::size_t column = 0;
-    // strtod, not stod: a wave front's first samples can be subnormal (~1e-321), which stod refuses.
-    for (std::string value; std::getline(fields, value, ','); ++column) {
-      record[names.at(column)].push_back(std::strtod(value.c_str(), nullptr));
-    }
-  }
+  read_energy_csv(run.directory + "/out/energy.csv", "energy.", record);
   return record;
 }
 
@@ -312,6 +322,33 @@ TEST_CASE("coupler run --single-process: the same numbers as the multi-process r
   CHECK(c.max_difference <= 1e-12 * c.max_displacement);  // the issue's bound; the aim, met today, is bit for bit:
   CHECK(c.differing_values == 0);
   CHECK(leftover_processes(multi) == 0);
+
+  // Each participant's own energy record: the interface forces −C_iᵀΛ do equal and opposite work (their sum is
+  // Λ·(C1 ΔU1 + C2 ΔU2) summed over the steps, i.e. the drift: round-off), and each balance, which subtracts
+  // its multiplier work, closes to the central-difference error O(dt²) (the SEM's standalone bound: 2e-3 of the
+  // source work).
+  const auto record = run_record(multi);
+  const auto& sem_work = record.at("energy.sem.multiplier_work");
+  const auto& dem_work = record.at("energy.dem.multiplier_work");
+  REQUIRE(sem_work.size() == dem_work.size());
+  double max_work = 0.0, max_sum = 0.0, max_source = 0.0;
+  for (std::size_t k = 0; k < sem_work.size(); ++k) {
+    max_work = std::max({max_work, std::abs(sem_work[k]), std::abs(dem_work[k])});
+    max_sum = std::max(max_sum, std::abs(sem_work[k] + dem_work[k]));
+  }
+  for (const char* model : {"sem", "dem"}) {
+    for (const double w : record.at("energy." + std::string(model) + ".source_work")) max_source = std::max(max_source, std::abs(w));
+  }
+  std::printf("participants' energy records: max |W_sem| %.4e J/m, max |W_sem + W_dem| %.3e J/m; source work %.4e J/m\n",
+              max_work, max_sum, max_source);
+  CHECK(max_work > 1e-3 * max_source);  // the interface does carry energy in this run
+  CHECK(max_sum <= 1e-9 * max_work);
+  for (const char* model : {"sem", "dem"}) {
+    double max_balance = 0.0;
+    for (const double b : record.at("energy." + std::string(model) + ".balance")) max_balance = std::max(max_balance, std::abs(b));
+    std::printf("  %s: max |balance| / max source work = %.3e\n", model, max_balance / max_source);
+    CHECK(max_balance <= 2e-3 * max_source);
+  }
 }
 
 TEST_CASE("coupler run --single-process: a failing participant stops the run and is named", "[integration][coupler]") {

@@ -1,22 +1,26 @@
 #pragma once
-// The participant's side of a coupled run, written once for every solver (DESIGN §2, docs/PROTOCOL.md).
+// The time loop of every solver and the participant's side of a coupled run, written once (docs/PROTOCOL.md).
 //
-// A solver takes part by implementing `CoupledModel` (physics only: no transport) and handing it to
-// `run_coupled_participant`, which speaks the protocol over a transport Endpoint:
+// A solver implements `CoupledModel` (physics and what it records; no transport). `run_time_loop` advances it
+// through its time levels, alone or, given a `ParticipantSession`, coupled: a standalone run and a coupled run
+// of a solver are the same loop, the coupled one only adds the exchange (and the coupler's energy reports and
+// checkpoints). The session speaks the protocol over a transport Endpoint:
 //   Hello ↔ Hello; point owner: send CoverageQuery, receive Coverage, send InterfacePoints; point receiver:
 //   receive the CoverageQuery, answer Coverage, receive the InterfacePoints and build C_i;
 //   send InterfaceOperator (H_i, stable dt, the material at the points); receive RunSettings (the coupler's dt
 //   and step count);
 //   time level 0: send g_i of the initial acceleration, receive Λ, correct it (same initial kinematics);
 //   each step to level k: predict; free acceleration; send g_i = C_i ã_i; receive Λ; ã ← ã − M_i⁻¹ C_iᵀ Λ;
-//   correct; at level 0 and every `energy_every` levels (and the last): send EnergyReport (energies, C_i U_i);
-//   if a Checkpoint came before the level's Λ: write checkpoint_<level>.h5, send CheckpointWritten (and with
-//   `stop`, end here); finally Goodbye. On a restart (RunSettings::start_level = k > 0) the state comes from
-//   checkpoint_<k>.h5 and the loop resumes at level k + 1. Any error: Abort to the coupler, then rethrow.
+//   correct; record; at level 0 and every `energy_every` levels (and the last): send EnergyReport (energies,
+//   C_i U_i); if a Checkpoint came before the level's Λ: write checkpoint_<level>.h5, send CheckpointWritten
+//   (and with `stop`, end here); finally Goodbye. On a restart (RunSettings::start_level = k > 0) the state
+//   comes from checkpoint_<k>.h5 and the loop resumes at level k + 1. Any error: Abort to the coupler, then
+//   rethrow.
 
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -75,8 +79,14 @@ class CoupledModel {
   virtual void interface_acceleration(double* out) const = 0;
   /// ã ← ã − M_i⁻¹ C_iᵀ Λ (Λ in N/m).
   virtual void apply_interface_multipliers(const double* multipliers) = 0;
-  /// Finishes the step (v⁺, t ← t + dt) and records whatever the model records (receivers...).
+  /// Finishes the step (v⁺, t ← t + dt).
   virtual void correct() = 0;
+  /// One whole step of the model alone (a standalone run): predict, free acceleration, correct, which a model
+  /// may fuse into one pass. The default calls the three.
+  virtual void step();
+  /// After time level `level` (0: the initial state of a fresh start; not called again on a restart): whatever
+  /// the solver records (receivers, energies, snapshots, progress), the same in a standalone and a coupled run.
+  virtual void record(std::int64_t /*level*/, std::int64_t /*n_steps*/) {}
 
   /// C_i U_i (m), n_rows entries.
   virtual void interface_displacement(double* out) const = 0;
@@ -109,8 +119,46 @@ struct ParticipantResult {
   bool stopped = false;          ///< stopped early by the coupler (Checkpoint with stop), resumable
 };
 
-/// Runs `model` through a coupled run over `endpoint` (connected to the coupler). On any error sends Abort
-/// to the coupler (best effort) and rethrows.
+/// The participant's side of the protocol, driven by run_time_loop. Not thread-safe; one per coupled run.
+class ParticipantSession {
+ public:
+  ParticipantSession(transport::Endpoint& endpoint, CoupledModel& model, ParticipantOptions options);
+
+  /// Handshake and set-up (coverage, interface points, H_i, RunSettings); sets the model's dt (the coupler's);
+  /// on a restart loads the checkpoint, else exchanges time level 0 and sends its energy report.
+  void start();
+  [[nodiscard]] std::int64_t n_steps() const { return settings_.n_steps; }
+  [[nodiscard]] std::int64_t start_level() const { return settings_.start_level; }
+  [[nodiscard]] double time_step() const { return settings_.time_step_s; }
+  /// Sends the free interface acceleration g_i = C_i ã_i of time level `level`, receives Λ (and a Checkpoint
+  /// request before it, if any) and applies it to the model.
+  void exchange(std::int64_t level);
+  /// After the level's correction and record: the energy report (and check_state) at the coupler's levels;
+  /// the checkpoint if one was requested. Returns true if the coupler asked the run to stop here.
+  bool finish_level(std::int64_t level);
+  /// Goodbye; the coupler then closes the connection.
+  void close(const ParticipantResult& result);
+
+ private:
+  void send_energy(std::int64_t level);
+
+  transport::Endpoint& endpoint_;
+  CoupledModel& model_;
+  ParticipantOptions options_;
+  protocol::RunSettings settings_;
+  std::size_t n_rows_ = 0;
+  std::optional<protocol::Checkpoint> checkpoint_;  ///< requested for the current level
+  std::vector<std::int64_t> written_levels_;         ///< this run's checkpoints still on disk
+};
+
+/// The time loop of every solver: levels start + 1 .. n_steps. Standalone (`session` null), each level is
+/// model.step(); coupled, predict, free acceleration, the session's exchange, correct. Then model.record(level)
+/// and, coupled, the session's finish_level. A fresh start (start == 0) records level 0 first.
+ParticipantResult run_time_loop(CoupledModel& model, ParticipantSession* session, std::int64_t n_steps,
+                                std::int64_t start, double time_step);
+
+/// Runs `model` through a coupled run over `endpoint` (connected to the coupler): a ParticipantSession and
+/// run_time_loop. On any error sends Abort to the coupler (best effort) and rethrows.
 ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
                                           const ParticipantOptions& options);
 

@@ -29,6 +29,10 @@ struct TimeSeriesTable {
 
   explicit TimeSeriesTable(std::vector<std::string> column_names);
   void append(const std::vector<double>& row);
+  /// Removes every row (the columns stay).
+  void clear() {
+    for (auto& series : values) series.clear();
+  }
   [[nodiscard]] std::size_t n_rows() const { return values.empty() ? 0 : values.front().size(); }
   [[nodiscard]] const std::vector<double>& column(const std::string& name) const;
 };

@@ -1,5 +1,7 @@
 #pragma once
-// The DEM as a participant of a coupled run (DESIGN §2-3): the point owner. Its region is the patch of
+// The DEM as the time loop drives it (coupled_participant.hpp: run_time_loop), standalone (the first
+// constructor) or as a participant of a coupled run, with what a run records (receivers, energies, snapshots,
+// progress), the same in both kinds of run. In a coupled run (DESIGN §2-3) it is the point owner. Its region is the patch of
 // [coupling.overlap] (a [dem.packing.region], if given, must be that patch). Its particles near Γ = Γ1 ∪ Γ2, or
 // all those where both models are present (`multipliers = "band"`), carry the multipliers; C2 = −selection, so
 // H2 = C2 M2⁻¹ C2ᵀ is diagonal (1/m per dof, with the α2-weighted masses). Particle masses are weighted by
@@ -10,19 +12,26 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "cosim/common/coupled_participant.hpp"
+#include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/common/partition_of_unity.hpp"
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/dem_run.hpp"
 #include "cosim/dem/snapshot.hpp"
 
 namespace cosim::dem {
 
 class DemParticipant final : public coupling::CoupledModel {
  public:
+  /// Standalone: the packing of [packing], unweighted, no interface.
+  explicit DemParticipant(const DemConfig& config);
+  /// A participant of a coupled run whose patch is `overlap`.
   DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap);
 
   [[nodiscard]] protocol::Role role() const override { return protocol::Role::point_owner; }
@@ -41,7 +50,12 @@ class DemParticipant final : public coupling::CoupledModel {
   void compute_free_acceleration() override { model_->compute_free_acceleration(); }
   void interface_acceleration(double* out) const override;
   void apply_interface_multipliers(const double* multipliers) override;
-  void correct() override;
+  void correct() override { model_->correct(); }
+  /// A standalone step (DemModel::step).
+  void step() override { model_->step(); }
+  /// Receivers every output.seismogram_every levels; energies (and check_state) every output.energy_every and at
+  /// the last level; snapshots every snapshots.every and at the last level; progress lines.
+  void record(std::int64_t level, std::int64_t n_steps) override;
   void interface_displacement(double* out) const override;
   [[nodiscard]] std::map<std::string, double> energies() const override;
   void check_state() const override;
@@ -53,19 +67,30 @@ class DemParticipant final : public coupling::CoupledModel {
     snapshots_ = writer;
     snapshot_every_ = every;
   }
+  /// Progress lines every output.progress_interval s of wall time (off by default: tests).
+  void report_progress(bool on) { progress_on_ = on; }
+  /// The name its log lines carry ("dem" by default; a participant's name in a coupled run).
+  void set_log_name(const std::string& name) { logger_ = Logger(name); }
+  /// What build_packing reported (type, particles, links, spacing; the Voronoi calibration).
+  [[nodiscard]] const PackingReport& packing_report() const { return packing_report_; }
 
   [[nodiscard]] const DemModel& model() const { return *model_; }
   [[nodiscard]] const std::vector<std::size_t>& interface_particles() const { return interface_particles_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
+  /// t, kinetic, strain, released, source_work, multiplier_work, balance (J/m), n_broken at the recorded levels.
+  [[nodiscard]] const TimeSeriesTable& energy_series() const { return energy_series_; }
 
  private:
   void record_receivers();
+  /// The model's energies at the current level, computed once per level.
+  const DemEnergy& current_energy() const;
   /// Weights the set-up packing, chooses the interface particles and builds the model.
   void finish_setup(const std::vector<std::uint8_t>& covered);
   [[nodiscard]] std::size_t n_queried() const;
 
   DemConfig config_;
-  PartitionOfUnity overlap_;
+  std::optional<PartitionOfUnity> overlap_;  ///< none standalone
+  PackingReport packing_report_;
   std::unique_ptr<Packing> unweighted_;   ///< the packing before the energy weights, until set_coverage()
   std::vector<double> particle_depth_;    ///< depth in the patch of each particle, m
   std::vector<double> link_depth_;        ///< of each link's midpoint, m
@@ -76,10 +101,16 @@ class DemParticipant final : public coupling::CoupledModel {
   std::vector<double> multipliers_previous_;
   double multiplier_work_ = 0.0;
   std::vector<Seismogram> seismograms_;
-  mutable double max_work_ = 0.0;
+  TimeSeriesTable energy_series_{
+      {"t", "kinetic", "strain", "released", "source_work", "multiplier_work", "balance", "n_broken"}};
+  mutable DemEnergy energy_;                 ///< of level energy_level_
+  mutable std::int64_t energy_level_ = -1;
+  mutable double max_work_ = 0.0;            ///< max of the initial energy and |work| of the source and multipliers
   SnapshotWriter* snapshots_ = nullptr;
   int snapshot_every_ = 0;
-  bool initial_snapshot_due_ = false;
+  bool progress_on_ = false;
+  Logger logger_{"dem"};
+  std::unique_ptr<ProgressReporter> progress_;
 };
 
 }  // namespace cosim::dem

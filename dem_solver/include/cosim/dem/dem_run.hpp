@@ -1,7 +1,9 @@
 #pragma once
-// The standalone DEM driver: builds (and for Voronoi, calibrates) the packing, chooses and checks the time
-// step, steps the model, records receivers, energies and broken links, reports progress and writes the result
-// files (common/include/cosim/common/output.hpp; snapshots: snapshot.hpp).
+// The DEM driver, one for both kinds of run: builds (and for Voronoi, calibrates) the packing; a standalone run
+// chooses and checks its time step, a coupled participant takes the coupler's; both step through the one time
+// loop (coupled_participant.hpp: run_time_loop) with the same threads, denormal flushing, records
+// (DemParticipant::record: receivers, energies, snapshots, progress) and result files
+// (common/include/cosim/common/output.hpp; snapshots: snapshot.hpp).
 
 #include <optional>
 #include <string>
@@ -36,7 +38,9 @@ struct RunResult {
   long n_steps = 0;
   std::size_t n_particles = 0, n_links = 0;
   std::vector<Seismogram> seismograms;
-  TimeSeriesTable energy{{"t", "kinetic", "strain", "released", "source_work", "balance", "n_broken"}};
+  /// t, kinetic, strain, released, source_work, multiplier_work (0 standalone), balance (J/m), n_broken
+  TimeSeriesTable energy{
+      {"t", "kinetic", "strain", "released", "source_work", "multiplier_work", "balance", "n_broken"}};
   std::vector<BreakEvent> break_events;
   double wall_seconds = 0.0;
   double step_seconds = 0.0;  ///< wall time of the time loop alone
@@ -49,9 +53,10 @@ double choose_time_step(const TimeConfig& time, const DemTimeStepLimits& limits,
 RunResult run_dem(const DemConfig& config, const RunOptions& options);
 
 /// Runs the DEM as participant `name` of the coupled configuration `config_file` (its section [name] and
-/// [coupling]), connected to the coupler at `url` ("" means [coupling].url). Writes the seismograms to
-/// options.output_directory. Throws on any error (after telling the coupler).
-void run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
-                         const RunOptions& options);
+/// [coupling]), connected to the coupler at `url` ("" means [coupling].url): the same driver as run_dem with the
+/// coupler's dt. Writes the seismograms, energies, broken links and snapshots to options.output_directory.
+/// Throws on any error (after telling the coupler).
+RunResult run_dem_participant(const std::string& config_file, const std::string& name, const std::string& url,
+                              const RunOptions& options);
 
 }  // namespace cosim::dem

@@ -1,14 +1,18 @@
 #pragma once
-// The SEM as a participant of a coupled run: SemModel behind the CoupledModel interface, in either role
+// The SEM as the time loop drives it (coupled_participant.hpp: run_time_loop), standalone or as a participant
+// of a coupled run: SemModel behind the CoupledModel interface, with what a run records (receivers, energies,
+// snapshots, progress), the same in both kinds of run. Without an overlap (SemCouplingOptions{}) it is the
+// whole mesh, as a standalone run or a point receiver of point masses models it. In a coupled run, either role
 // (SemCouplingOptions::role):
 //   point receiver (default): the SEM around the patch, with a hole; it interpolates at the owner's points (C1);
 //   point owner: the SEM is the patch (patch_coupling.hpp), in place of the DEM; its GLL points on Γ1 ∪ Γ2
 //   carry the multipliers, C2 = −selection, H2 = diag(1/m) with the α2-weighted lumped masses.
-// Records the receivers as a standalone run does.
 
+#include <memory>
 #include <vector>
 
 #include "cosim/common/coupled_participant.hpp"
+#include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "cosim/sem/snapshot.hpp"
@@ -40,7 +44,12 @@ class SemParticipant final : public coupling::CoupledModel {
   void apply_interface_multipliers(const double* multipliers) override {
     model_.apply_interface_multipliers(multipliers);
   }
-  void correct() override;
+  void correct() override { model_.correct(); }
+  /// A standalone step (SemModel::step).
+  void step() override { model_.step(); }
+  /// Receivers every output.seismogram_every levels; energies (and check_state) every output.energy_every and at
+  /// the last level; snapshots every snapshots.every and at the last level; progress lines.
+  void record(std::int64_t level, std::int64_t n_steps) override;
   void interface_displacement(double* out) const override { model_.interface_displacement(out); }
   [[nodiscard]] std::map<std::string, double> energies() const override;
   void check_state() const override;
@@ -52,24 +61,38 @@ class SemParticipant final : public coupling::CoupledModel {
     snapshots_ = writer;
     snapshot_every_ = every;
   }
+  /// Progress lines every output.progress_interval s of wall time (off by default: tests).
+  void report_progress(bool on) { progress_on_ = on; }
+  /// The name its log lines carry ("sem" by default; a participant's name in a coupled run).
+  void set_log_name(const std::string& name) { logger_ = Logger(name); }
 
   [[nodiscard]] const SemModel& model() const { return model_; }
   /// Point owner: the GLL points (global indices) that carry the multipliers; empty for a point receiver.
   [[nodiscard]] const std::vector<int>& interface_nodes() const { return interface_nodes_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
+  /// t, kinetic, strain, absorbed, source_work, multiplier_work, balance (J/m) at the recorded levels.
+  [[nodiscard]] const TimeSeriesTable& energy_series() const { return energy_series_; }
 
  private:
   void record_receivers();
+  /// The model's energies at the current level, computed once per level.
+  const SemEnergy& current_energy() const;
+  void update_work_bound(const SemEnergy& e) const;
 
   SemConfig config_;
   protocol::Role role_;
   SemModel model_;
   std::vector<int> interface_nodes_;
   std::vector<Seismogram> seismograms_;
-  mutable double max_source_work_ = 0.0;
+  TimeSeriesTable energy_series_{{"t", "kinetic", "strain", "absorbed", "source_work", "multiplier_work", "balance"}};
+  mutable SemEnergy energy_;                 ///< of level energy_level_
+  mutable std::int64_t energy_level_ = -1;
+  mutable double max_work_ = 0.0;            ///< max of the initial energy and |work| of the source and multipliers
   SnapshotWriter* snapshots_ = nullptr;
   int snapshot_every_ = 0;
-  bool initial_snapshot_due_ = false;
+  bool progress_on_ = false;
+  Logger logger_{"sem"};
+  std::unique_ptr<ProgressReporter> progress_;
 };
 
 }  // namespace cosim::sem

@@ -1,6 +1,8 @@
 #pragma once
-// The standalone SEM driver: chooses and checks the time step, steps the model, records receivers and
-// energies, reports progress and writes the result files (common/include/cosim/common/output.hpp).
+// The SEM driver, one for both kinds of run: a standalone run chooses and checks its time step, a coupled
+// participant takes the coupler's; both step through the one time loop (coupled_participant.hpp:
+// run_time_loop) with the same threads, records (SemParticipant::record: receivers, energies, snapshots,
+// progress) and result files (common/include/cosim/common/output.hpp).
 
 #include <string>
 #include <vector>
@@ -23,7 +25,8 @@ struct RunResult {
   TimeStepLimits limits;
   long n_steps = 0;
   std::vector<Seismogram> seismograms;
-  TimeSeriesTable energy{{"t", "kinetic", "strain", "absorbed", "source_work", "balance"}};
+  /// t, kinetic, strain, absorbed, source_work, multiplier_work (0 standalone), balance (J/m)
+  TimeSeriesTable energy{{"t", "kinetic", "strain", "absorbed", "source_work", "multiplier_work", "balance"}};
   double wall_seconds = 0.0;
 };
 
@@ -35,9 +38,10 @@ double choose_time_step(const TimeConfig& time, const TimeStepLimits& limits, co
 RunResult run_sem(const SemConfig& config, const RunOptions& options);
 
 /// Runs the SEM as participant `name` of the coupled configuration `config_file` (its section [name] and
-/// [coupling]), connected to the coupler at `url` ("" means [coupling].url). Writes the seismograms to
-/// options.output_directory. Throws on any error (after telling the coupler).
-void run_sem_participant(const std::string& config_file, const std::string& name, const std::string& url,
-                         const RunOptions& options);
+/// [coupling]), connected to the coupler at `url` ("" means [coupling].url): the same driver as run_sem with the
+/// coupler's dt. Writes the seismograms, energies and snapshots to options.output_directory. Throws on any error
+/// (after telling the coupler).
+RunResult run_sem_participant(const std::string& config_file, const std::string& name, const std::string& url,
+                              const RunOptions& options);
 
 }  // namespace cosim::sem
