@@ -124,7 +124,7 @@ int main(int argc, char** argv) try {
     const cosim::Material rock = cosim::Material::from_young_poisson(2000.0, 5.0e9, 0.25);  // vs = 1000 m/s
     std::printf("degree %d, threads 1 and %d, median of %d repetitions\n", degree, threads, reps);
     std::printf("%8s %9s %10s %8s | %12s %12s | %12s %12s | %8s %8s | %10s\n", "h [m]", "elements", "points",
-                "colours", "Ku 1t", "Ku Nt", "step 1t", "step Nt", "Ku x", "step x", "B/point");
+                "ranges", "Ku 1t", "Ku Nt", "step 1t", "step Nt", "Ku x", "step x", "B/point");
     std::printf("%8s %9s %10s %8s | %12s %12s | %12s %12s | %8s %8s | %10s\n", "", "", "", "", "[ns/pt]", "[ns/pt]",
                 "[ns/pt]", "[ns/pt]", "", "", "");
     for (const double h : sizes) {
@@ -148,7 +148,7 @@ int main(int argc, char** argv) try {
       const double bytes_op = static_cast<double>(op.memory_bytes()) / npt;
       const double bytes_all = (static_cast<double>(mesh.memory_bytes() + op.memory_bytes()) + state) / npt;
       std::printf("%8.1f %9d %10d %8d | %12.2f %12.2f | %12.2f %12.2f | %8.2f %8.2f | %4.0f (%3.0f)\n", h,
-                  mesh.n_elements(), npt, op.n_colours(), t1.apply_ns, tn.apply_ns, t1.step_ns, tn.step_ns,
+                  mesh.n_elements(), npt, op.n_thread_ranges(threads), t1.apply_ns, tn.apply_ns, t1.step_ns, tn.step_ns,
                   t1.apply_ns / tn.apply_ns, t1.step_ns / tn.step_ns, bytes_all, bytes_op);
     }
     std::printf("B/point: all (mesh + operator + 5 state vectors); in parentheses the operator alone.\n");

@@ -19,34 +19,67 @@
 
 namespace cosim::sem {
 
+using SweepFn = kernels::LogEntry* (*)(const kernels::SweepLayout&, const kernels::SweepState&, int, int);
+
+/// The sweep kernels of one degree.
+struct kernels::SweepKernels {
+  SweepFn stiffness;
+  SweepFn acceleration;
+  SweepFn step;
+};
+
+/// One contiguous range of blocks per thread (elastic_operator.hpp): range t introduces the points
+/// [lower[t], lower[t + 1]) and shares with range t − 1 the points boundary[t] (sorted, with the kDeferred
+/// flag), all introduced by range t − 1; its contributions to them go to logs[t] during the sweep.
+struct ElasticOperator::Partition {
+  int n_threads = 1;
+  std::vector<int> block_begin;                      // n_threads + 1
+  std::vector<std::uint32_t> lower;                  // n_threads
+  std::vector<int> log_blocks_end;                   // n_threads: blocks of range t before this one log
+  std::vector<std::vector<std::uint32_t>> boundary;  // n_threads (boundary[0] empty)
+  mutable std::vector<std::vector<kernels::LogEntry>> logs;
+};
+
 namespace {
 
+using kernels::kBlockElements;
+using kernels::kDeferred;
 using kernels::kGeneralPerPoint;
 using kernels::kLanes;
+using kernels::kLastTouch;
+using kernels::kPointMask;
 using kernels::kRectHeader;
 using kernels::kRectPerPoint;
+using kernels::SweepMode;
 
-template <int N>
-void dispatch_entry(const ElasticOperator::Batch* batches, int n_batches, const double* coef, const int* lane_ibool,
-                    const double* derivative, const double* u, double* ku) {
-  kernels::stiffness_block<N>(batches, n_batches, coef, lane_ibool, derivative, u, ku);
+int max_threads() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
 }
 
-using KernelFn = void (*)(const ElasticOperator::Batch*, int, const double*, const int*, const double*,
-                          const double*, double*);
+template <int N>
+const kernels::SweepKernels* kernels_of_degree() {
+  static const kernels::SweepKernels table{&kernels::sweep_blocks<N, SweepMode::stiffness>,
+                                              &kernels::sweep_blocks<N, SweepMode::acceleration>,
+                                              &kernels::sweep_blocks<N, SweepMode::step>};
+  return &table;
+}
 
-KernelFn select_kernel(int degree) {
+const kernels::SweepKernels* select_kernels(int degree) {
   switch (degree) {
-    case 1: return &dispatch_entry<1>;
-    case 2: return &dispatch_entry<2>;
-    case 3: return &dispatch_entry<3>;
-    case 4: return &dispatch_entry<4>;
-    case 5: return &dispatch_entry<5>;
-    case 6: return &dispatch_entry<6>;
-    case 7: return &dispatch_entry<7>;
-    case 8: return &dispatch_entry<8>;
-    case 9: return &dispatch_entry<9>;
-    case 10: return &dispatch_entry<10>;
+    case 1: return kernels_of_degree<1>();
+    case 2: return kernels_of_degree<2>();
+    case 3: return kernels_of_degree<3>();
+    case 4: return kernels_of_degree<4>();
+    case 5: return kernels_of_degree<5>();
+    case 6: return kernels_of_degree<6>();
+    case 7: return kernels_of_degree<7>();
+    case 8: return kernels_of_degree<8>();
+    case 9: return kernels_of_degree<9>();
+    case 10: return kernels_of_degree<10>();
     default: break;
   }
   throw Error("ElasticOperator: no stiffness kernel for degree " + std::to_string(degree));
@@ -59,6 +92,13 @@ void check_material(const Material& m, int element) {
               std::to_string(m.density) + ", lambda " + std::to_string(m.lambda) + ", mu " + std::to_string(m.mu) +
               "); build it with Material::from_young_poisson");
 }
+
+/// What the operator needs at one element point.
+struct PointData {
+  GeometricFactors geometry;
+  double rho = 0.0, lambda = 0.0, mu = 0.0, vp = 0.0;
+  double alpha = 1.0;  ///< the element's own side's weight at the point
+};
 
 }  // namespace
 
@@ -87,19 +127,24 @@ ElasticOperator::ElasticOperator(const SpectralMesh& mesh, const Material& mater
   build(mesh, [&](int, int) { return material; }, options);
 }
 
+ElasticOperator::~ElasticOperator() = default;
+
 void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& material, const OperatorOptions& options) {
   degree_ = mesh.degree();
   n_points_ = mesh.n_points();
   n_elements_ = mesh.n_elements();
   derivative_ = mesh.basis().derivative;
-  kernel_ = select_kernel(degree_);
+  kernels_ = select_kernels(degree_);
+  if (options.min_elements_per_thread > 0) min_elements_per_thread_ = options.min_elements_per_thread;
+  require(static_cast<std::uint32_t>(n_points_) <= kPointMask,
+          "ElasticOperator: " + std::to_string(n_points_) + " GLL points; at most 2^30 - 1 are supported");
   const int n = degree_;
   const int np = n + 1;
   const int npe = np * np;
   const auto& ibool = mesh.ibool();
   const auto& w = mesh.basis().weights;
 
-  // ---- α per global point, and per element point (the integrands' weights) ----
+  // ---- α per global point (the integrands use each element's own side, element_data below) ----
   // A partition of unity with a constant band value jumps at the band's edges (1 → α outside it, α → 0 or 1
   // past its inner edge), and GLL points lie on those edges. Each element integrates its own side's α, the
   // limit of α at the point from inside the element: an element outside the band keeps α = 1 on its edge
@@ -110,190 +155,110 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
   // element's side, so a continuous α (a ramp inside the band, a smooth test weight) gets the same weight at
   // the point as before. Interior points take α at the point: a jump through the inside of an element (the
   // patch SEM's Γ1 on the midline of its 8 m elements) is not resolved by this.
-  const std::size_t nq = static_cast<std::size_t>(n_elements_) * npe;
-  std::vector<double> alpha_at(nq, 1.0);
+  auto checked = [](double a, double x, double z) {
+    if (!(a > 0.0 && a <= 1.0)) {
+      throw Error("ElasticOperator: the weight alpha(" + std::to_string(x) + ", " + std::to_string(z) + ") = " +
+                  std::to_string(a) + " is outside (0, 1]");
+    }
+    return a;
+  };
   alpha_.assign(n_points_, 1.0);
   if (options.weight) {
-    auto checked = [](double a, double x, double z) {
-      if (!(a > 0.0 && a <= 1.0)) {
-        throw Error("ElasticOperator: the weight alpha(" + std::to_string(x) + ", " + std::to_string(z) + ") = " +
-                    std::to_string(a) + " is outside (0, 1]");
-      }
-      return a;
-    };
     for (int g = 0; g < n_points_; ++g) alpha_[g] = checked(options.weight(mesh.x()[g], mesh.z()[g]), mesh.x()[g], mesh.z()[g]);
+  }
+  // Everything the operator needs at the points of element e (geometry recomputed by the mesh, materials, α).
+  std::vector<GeometricFactors> geometry(static_cast<std::size_t>(npe));
+  auto element_data = [&](int e, PointData* out) {
+    mesh.geometric_factors(e, geometry.data());
+    for (int q = 0; q < npe; ++q) {
+      const Material m = material(e, q);
+      check_material(m, e);
+      PointData& d = out[q];
+      d.geometry = geometry[static_cast<std::size_t>(q)];
+      d.rho = m.density;
+      d.lambda = m.lambda;
+      d.mu = m.mu;
+      d.vp = std::sqrt((m.lambda + 2.0 * m.mu) / m.density);
+      d.alpha = 1.0;
+    }
+    if (!options.weight) return;
     // ε: the two points are 1e-4 and 2e-4 of the distance to the element's centre inside the element (with α
     // linear on each element's side any ε < ½ gives the exact limit; 1e-4 h/2 stays far above the round-off and the
     // 1e-9 × patch-size tolerance of sem::patch_weight, and far below the distance of a GLL point to a jump inside
     // an element).
     constexpr double kInwards = 1e-4;
-    for (int e = 0; e < n_elements_; ++e) {
-      double xc = 0.0, zc = 0.0;
-      for (int q = 0; q < npe; ++q) {
-        xc += mesh.x()[ibool[static_cast<std::size_t>(e) * npe + q]];
-        zc += mesh.z()[ibool[static_cast<std::size_t>(e) * npe + q]];
-      }
-      xc /= npe;
-      zc /= npe;
-      for (int j = 0; j < np; ++j) {
-        for (int i = 0; i < np; ++i) {
-          const std::size_t eq = static_cast<std::size_t>(e) * npe + static_cast<std::size_t>(j * np + i);
-          const int g = ibool[eq];
-          if (i > 0 && i < n && j > 0 && j < n) {
-            alpha_at[eq] = alpha_[g];
-            continue;
-          }
-          const double dx = xc - mesh.x()[g], dz = zc - mesh.z()[g];
-          const double x1 = mesh.x()[g] + kInwards * dx, z1 = mesh.z()[g] + kInwards * dz;
-          const double x2 = mesh.x()[g] + 2.0 * kInwards * dx, z2 = mesh.z()[g] + 2.0 * kInwards * dz;
-          const double a1 = checked(options.weight(x1, z1), x1, z1);
-          const double a2 = checked(options.weight(x2, z2), x2, z2);
-          alpha_at[eq] = checked(2.0 * a1 - a2, mesh.x()[g], mesh.z()[g]);
-        }
-      }
-    }
-  }
-
-  // ---- materials at element points (ρ, λ, μ, vp), lumped mass, CFL ----
-  std::vector<double> rho(nq), lam(nq), mu(nq), vp(nq);
-  mass_.assign(n_points_, 0.0);
-  min_spacing_over_vp_ = std::numeric_limits<double>::max();
-  for (int e = 0; e < n_elements_; ++e) {
-    double vp_max = 0.0;
+    double xc = 0.0, zc = 0.0;
     for (int q = 0; q < npe; ++q) {
-      const std::size_t eq = static_cast<std::size_t>(e) * npe + q;
-      const Material m = material(e, q);
-      check_material(m, e);
-      rho[eq] = m.density;
-      lam[eq] = m.lambda;
-      mu[eq] = m.mu;
-      vp[eq] = std::sqrt((m.lambda + 2.0 * m.mu) / m.density);
-      vp_max = std::max(vp_max, vp[eq]);
-      const int g = ibool[eq];
-      mass_[g] += alpha_at[eq] * m.density * mesh.jacobian_weight()[eq];
+      xc += mesh.x()[ibool[static_cast<std::size_t>(e) * npe + q]];
+      zc += mesh.z()[ibool[static_cast<std::size_t>(e) * npe + q]];
     }
-    double hmin = std::numeric_limits<double>::max();
+    xc /= npe;
+    zc /= npe;
     for (int j = 0; j < np; ++j) {
       for (int i = 0; i < np; ++i) {
-        const int g = mesh.global_index(e, i, j);
-        if (i + 1 < np) {
-          const int h = mesh.global_index(e, i + 1, j);
-          hmin = std::min(hmin, std::hypot(mesh.x()[h] - mesh.x()[g], mesh.z()[h] - mesh.z()[g]));
+        const std::size_t eq = static_cast<std::size_t>(e) * npe + static_cast<std::size_t>(j * np + i);
+        const int g = ibool[eq];
+        PointData& d = out[j * np + i];
+        if (i > 0 && i < n && j > 0 && j < n) {
+          d.alpha = alpha_[g];
+          continue;
         }
-        if (j + 1 < np) {
-          const int h = mesh.global_index(e, i, j + 1);
-          hmin = std::min(hmin, std::hypot(mesh.x()[h] - mesh.x()[g], mesh.z()[h] - mesh.z()[g]));
-        }
+        const double dx = xc - mesh.x()[g], dz = zc - mesh.z()[g];
+        const double x1 = mesh.x()[g] + kInwards * dx, z1 = mesh.z()[g] + kInwards * dz;
+        const double x2 = mesh.x()[g] + 2.0 * kInwards * dx, z2 = mesh.z()[g] + 2.0 * kInwards * dz;
+        const double a1 = checked(options.weight(x1, z1), x1, z1);
+        const double a2 = checked(options.weight(x2, z2), x2, z2);
+        d.alpha = checked(2.0 * a1 - a2, mesh.x()[g], mesh.z()[g]);
       }
     }
-    min_spacing_over_vp_ = std::min(min_spacing_over_vp_, hmin / vp_max);
-  }
-  inverse_mass_.resize(n_points_);
-  for (int g = 0; g < n_points_; ++g) {
-    if (!(mass_[g] > 0.0)) throw Error("ElasticOperator: non-positive lumped mass at point " + std::to_string(g));
-    inverse_mass_[g] = 1.0 / mass_[g];
-  }
+  };
 
-  // ---- blocks of consecutive elements, greedily coloured so that same-colour blocks share no point ----
-  int block = options.block_size > 0 ? options.block_size : std::min(512, std::max(8, n_elements_ / 32));
-  const int n_blk = (n_elements_ + block - 1) / block;
-  std::vector<int> colour(n_blk, -1);
-  {
-    // point → blocks touching it (CSR), with a stamp to count each block once per point.
-    std::vector<int> stamp(n_points_, -1), count(n_points_ + 1, 0);
-    for (int b = 0; b < n_blk; ++b) {
-      for (int e = b * block; e < std::min(n_elements_, (b + 1) * block); ++e) {
-        for (int q = 0; q < npe; ++q) {
-          const int g = ibool[static_cast<std::size_t>(e) * npe + q];
-          if (stamp[g] != b) {
-            stamp[g] = b;
-            ++count[g + 1];
-          }
-        }
-      }
-    }
-    std::partial_sum(count.begin(), count.end(), count.begin());
-    std::vector<int> point_blocks(count[n_points_]);
-    std::vector<int> fill(count.begin(), count.end() - 1);
-    std::fill(stamp.begin(), stamp.end(), -1);
-    for (int b = 0; b < n_blk; ++b) {
-      for (int e = b * block; e < std::min(n_elements_, (b + 1) * block); ++e) {
-        for (int q = 0; q < npe; ++q) {
-          const int g = ibool[static_cast<std::size_t>(e) * npe + q];
-          if (stamp[g] != b) {
-            stamp[g] = b;
-            point_blocks[fill[g]++] = b;
-          }
-        }
-      }
-    }
-    std::vector<int> used(n_blk + 1, -1);  // used[c] == b: colour c taken by a neighbour of block b
-    for (int b = 0; b < n_blk; ++b) {
-      for (int e = b * block; e < std::min(n_elements_, (b + 1) * block); ++e) {
-        for (int q = 0; q < npe; ++q) {
-          const int g = ibool[static_cast<std::size_t>(e) * npe + q];
-          for (int k = count[g]; k < count[g + 1]; ++k) {
-            const int other = point_blocks[k];
-            if (other != b && colour[other] >= 0) used[colour[other]] = b;
-          }
-        }
-      }
-      int c = 0;
-      while (used[c] == b) ++c;
-      colour[b] = c;
-    }
-  }
-  const int n_col = n_blk > 0 ? *std::max_element(colour.begin(), colour.end()) + 1 : 0;
-  std::vector<int> order(n_blk);
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return colour[a] < colour[b]; });
-  colour_blocks_.assign(n_col + 1, 0);
-  for (int b = 0; b < n_blk; ++b) ++colour_blocks_[colour[b] + 1];
-  std::partial_sum(colour_blocks_.begin(), colour_blocks_.end(), colour_blocks_.begin());
-
-  // ---- batches (4 elements of one kind, one per lane) and their coefficients ----
+  // ---- one pass over the blocks of consecutive elements: lumped mass, CFL, batches and coefficients ----
+  const int n_blk = (n_elements_ + kBlockElements - 1) / kBlockElements;
+  mass_.assign(n_points_, 0.0);
+  min_spacing_over_vp_ = std::numeric_limits<double>::max();
   batches_.clear();
   coef_.clear();
-  lane_ibool_.clear();
+  lane_index_.clear();
   block_batches_.assign(1, 0);
-  const auto& xix = mesh.dxi_dx();
-  const auto& xiz = mesh.dxi_dz();
-  const auto& etax = mesh.deta_dx();
-  const auto& etaz = mesh.deta_dz();
-  const auto& jw = mesh.jacobian_weight();
+  block_points_.assign(static_cast<std::size_t>(n_blk) + 1, 0);
+  std::vector<PointData> block_data(static_cast<std::size_t>(kBlockElements) * npe);
   std::unordered_map<std::size_t, std::vector<std::size_t>> dedup;
-  auto add_batch = [&](const int* elems, int lanes, bool general) {
+  int next_point = 0;  // the first point not yet touched by the sweep (first-encounter numbering)
+  // Batch of `lanes` elements (block-local indices `local`) of one kind.
+  auto add_batch = [&](int block_first, const int* local, int lanes, bool general) {
     Batch bt;
     bt.n_lanes = lanes;
     bt.general = general ? 1 : 0;
     bt.coef_offset = coef_.size();
-    bt.ibool_offset = lane_ibool_.size();
+    bt.ibool_offset = lane_index_.size();
     for (int q = 0; q < npe; ++q) {
       for (int l = 0; l < kLanes; ++l) {
-        const int e = elems[l < lanes ? l : 0];
-        lane_ibool_.push_back(ibool[static_cast<std::size_t>(e) * npe + q]);
+        const int e = block_first + local[l < lanes ? l : 0];
+        lane_index_.push_back(static_cast<std::uint32_t>(ibool[static_cast<std::size_t>(e) * npe + q]));
       }
     }
-    // value(l, k): coefficient k of lane l at point q (padded lanes get 0, so they produce no force).
-    auto push = [&](auto&& value) {
-      for (int l = 0; l < kLanes; ++l) coef_.push_back(l < lanes ? value(elems[l]) : 0.0);
+    // value(d): a coefficient of one lane from its point data (padded lanes get 0, so they produce no force).
+    auto push = [&](int q, auto&& value) {
+      for (int l = 0; l < kLanes; ++l) {
+        coef_.push_back(l < lanes ? value(block_data[static_cast<std::size_t>(local[l]) * npe + q]) : 0.0);
+      }
     };
     if (!general) {
-      push([&](int e) { return xix[static_cast<std::size_t>(e) * npe]; });
-      push([&](int e) { return etaz[static_cast<std::size_t>(e) * npe]; });
+      push(0, [](const PointData& d) { return d.geometry.xi_x; });
+      push(0, [](const PointData& d) { return d.geometry.eta_z; });
     }
     for (int q = 0; q < npe; ++q) {
-      auto at = [&](int e) { return static_cast<std::size_t>(e) * npe + q; };
-      auto scale = [&](int e) { return alpha_at[at(e)] * jw[at(e)]; };
+      auto scale = [](const PointData& d) { return d.alpha * d.geometry.jacobian_weight; };
       if (general) {
-        push([&](int e) { return xix[at(e)]; });
-        push([&](int e) { return xiz[at(e)]; });
-        push([&](int e) { return etax[at(e)]; });
-        push([&](int e) { return etaz[at(e)]; });
+        push(q, [](const PointData& d) { return d.geometry.xi_x; });
+        push(q, [](const PointData& d) { return d.geometry.xi_z; });
+        push(q, [](const PointData& d) { return d.geometry.eta_x; });
+        push(q, [](const PointData& d) { return d.geometry.eta_z; });
       }
-      push([&](int e) { return scale(e) * (lam[at(e)] + 2.0 * mu[at(e)]); });
-      push([&](int e) { return scale(e) * lam[at(e)]; });
-      push([&](int e) { return scale(e) * mu[at(e)]; });
+      push(q, [&](const PointData& d) { return scale(d) * (d.lambda + 2.0 * d.mu); });
+      push(q, [&](const PointData& d) { return scale(d) * d.lambda; });
+      push(q, [&](const PointData& d) { return scale(d) * d.mu; });
     }
     // Coefficient blocks equal to a stored one within 1e-12 relative per entry (equal rectangles of one material
     // whose sizes differ only by the round-off of the vertex coordinates, e.g. the whole Lamb box) are stored once:
@@ -327,31 +292,76 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
     batches_.push_back(bt);
   };
   std::vector<int> rect, general;
-  for (int k = 0; k < n_blk; ++k) {
-    const int b = order[k];
+  for (int b = 0; b < n_blk; ++b) {
+    const int first = b * kBlockElements;
+    const int last = std::min(n_elements_, first + kBlockElements);
+    block_points_[static_cast<std::size_t>(b)] = static_cast<std::uint32_t>(next_point);
     rect.clear();
     general.clear();
-    for (int e = b * block; e < std::min(n_elements_, (b + 1) * block); ++e) {
-      (mesh.is_axis_aligned(e) ? rect : general).push_back(e);
+    for (int e = first; e < last; ++e) {
+      PointData* data = block_data.data() + static_cast<std::size_t>(e - first) * npe;
+      element_data(e, data);
+      double vp_max = 0.0;
+      int n_new = 0, last_new = next_point - 1;
+      for (int q = 0; q < npe; ++q) {
+        const std::size_t eq = static_cast<std::size_t>(e) * npe + q;
+        vp_max = std::max(vp_max, data[q].vp);
+        const int g = ibool[eq];
+        mass_[g] += data[q].alpha * data[q].rho * data[q].geometry.jacobian_weight;
+        if (g >= next_point) {
+          ++n_new;
+          last_new = std::max(last_new, g);
+        }
+      }
+      // First-encounter numbering: the points an element introduces are the next ones (in any order).
+      require(last_new + 1 - next_point == n_new, "ElasticOperator: the mesh's points are not numbered in "
+                                                  "first-encounter order of its elements (SpectralMesh does)");
+      next_point += n_new;
+      double hmin = std::numeric_limits<double>::max();
+      for (int j = 0; j < np; ++j) {
+        for (int i = 0; i < np; ++i) {
+          const int g = mesh.global_index(e, i, j);
+          if (i + 1 < np) {
+            const int h = mesh.global_index(e, i + 1, j);
+            hmin = std::min(hmin, std::hypot(mesh.x()[h] - mesh.x()[g], mesh.z()[h] - mesh.z()[g]));
+          }
+          if (j + 1 < np) {
+            const int h = mesh.global_index(e, i, j + 1);
+            hmin = std::min(hmin, std::hypot(mesh.x()[h] - mesh.x()[g], mesh.z()[h] - mesh.z()[g]));
+          }
+        }
+      }
+      min_spacing_over_vp_ = std::min(min_spacing_over_vp_, hmin / vp_max);
+      (mesh.is_axis_aligned(e) ? rect : general).push_back(e - first);
     }
-    for (std::size_t s = 0; s < rect.size(); s += kLanes) {
-      add_batch(rect.data() + s, static_cast<int>(std::min<std::size_t>(kLanes, rect.size() - s)), false);
+    for (std::size_t k = 0; k < rect.size(); k += kLanes) {
+      add_batch(first, rect.data() + k, static_cast<int>(std::min<std::size_t>(kLanes, rect.size() - k)), false);
     }
-    for (std::size_t s = 0; s < general.size(); s += kLanes) {
-      add_batch(general.data() + s, static_cast<int>(std::min<std::size_t>(kLanes, general.size() - s)), true);
+    for (std::size_t k = 0; k < general.size(); k += kLanes) {
+      add_batch(first, general.data() + k, static_cast<int>(std::min<std::size_t>(kLanes, general.size() - k)), true);
     }
     block_batches_.push_back(static_cast<int>(batches_.size()));
   }
+  block_points_[static_cast<std::size_t>(n_blk)] = static_cast<std::uint32_t>(next_point);
+  require(next_point == n_points_, "ElasticOperator: the mesh has points that belong to no element");
   static_assert(kRectHeader == 2 && kRectPerPoint == 3 && kGeneralPerPoint == 7, "layout used above");
   coef_.shrink_to_fit();
-  lane_ibool_.shrink_to_fit();
+  lane_index_.shrink_to_fit();
   batches_.shrink_to_fit();
+  inverse_mass_.resize(n_points_);
+  for (int g = 0; g < n_points_; ++g) {
+    if (!(mass_[g] > 0.0)) throw Error("ElasticOperator: non-positive lumped mass at point " + std::to_string(g));
+    inverse_mass_[g] = 1.0 / mass_[g];
+  }
+  set_deferred_points({});  // flags the last touch of every point
 
   // ---- Stacey damping on the requested edges ----
   damping_.assign(static_cast<std::size_t>(2) * n_points_, 0.0);
+  std::vector<PointData> edge_data(static_cast<std::size_t>(npe));
   for (const auto& edge : mesh.quad_mesh().boundary_edges) {
     if (std::find(options.absorbing.begin(), options.absorbing.end(), edge.tag) == options.absorbing.end()) continue;
     const int e = edge.element;
+    element_data(e, edge_data.data());
     for (int k = 0; k < np; ++k) {
       int i = 0;
       int j = 0;
@@ -361,52 +371,200 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
         case 2: i = n - k; j = n; break;
         default: i = 0; j = n - k; break;
       }
-      const std::size_t eq = static_cast<std::size_t>(e) * npe + j * np + i;
-      // Jacobian entries from the stored inverse: x_ξ = J η_z, z_ξ = −J η_x, x_η = −J ξ_z, z_η = J ξ_x.
-      const double jac = mesh.jacobian()[eq];
+      const PointData& d = edge_data[static_cast<std::size_t>(j * np + i)];
+      const GeometricFactors& f = d.geometry;
+      // Jacobian entries from the inverse: x_ξ = J η_z, z_ξ = −J η_x, x_η = −J ξ_z, z_η = J ξ_x.
+      const double jac = f.jacobian;
       double tx = 0.0;
       double tz = 0.0;  // tangent along the counter-clockwise traversal, per unit reference coordinate
       switch (edge.local_edge) {
-        case 0: tx = jac * etaz[eq]; tz = -jac * etax[eq]; break;
-        case 1: tx = -jac * xiz[eq]; tz = jac * xix[eq]; break;
-        case 2: tx = -jac * etaz[eq]; tz = jac * etax[eq]; break;
-        default: tx = jac * xiz[eq]; tz = -jac * xix[eq]; break;
+        case 0: tx = jac * f.eta_z; tz = -jac * f.eta_x; break;
+        case 1: tx = -jac * f.xi_z; tz = jac * f.xi_x; break;
+        case 2: tx = -jac * f.eta_z; tz = jac * f.eta_x; break;
+        default: tx = jac * f.xi_z; tz = -jac * f.xi_x; break;
       }
       const double ds = std::hypot(tx, tz);
       const double nx = tz / ds;  // outward normal: tangent rotated clockwise
       const double nz = -tx / ds;
-      const int g = ibool[eq];
-      const double vs = std::sqrt(mu[eq] / rho[eq]);
-      const double f = alpha_at[eq] * rho[eq] * w[k] * ds;
-      damping_[2 * static_cast<std::size_t>(g)] += f * (vp[eq] * nx * nx + vs * nz * nz);
-      damping_[2 * static_cast<std::size_t>(g) + 1] += f * (vp[eq] * nz * nz + vs * nx * nx);
+      const int g = mesh.global_index(e, i, j);
+      const double vs = std::sqrt(d.mu / d.rho);
+      const double fw = d.alpha * d.rho * w[k] * ds;
+      damping_[2 * static_cast<std::size_t>(g)] += fw * (d.vp * nx * nx + vs * nz * nz);
+      damping_[2 * static_cast<std::size_t>(g) + 1] += fw * (d.vp * nz * nz + vs * nx * nx);
     }
   }
 }
 
-void ElasticOperator::apply_stiffness(const double* u, double* ku) const {
-  const std::ptrdiff_t n_dof = 2 * static_cast<std::ptrdiff_t>(n_points_);
-  const int n_col = n_colours();
-  const Batch* batches = batches_.data();
-  const double* coef = coef_.data();
-  const int* lane_ibool = lane_ibool_.data();
-  const double* derivative = derivative_.data();
-  const int* block_batches = block_batches_.data();
-  const int* colour_blocks = colour_blocks_.data();
-  const BlockKernel kernel = kernel_;
-#pragma omp parallel default(none) shared(u, ku, batches, coef, lane_ibool, derivative, block_batches, colour_blocks, \
-                                          kernel, n_dof, n_col)
-  {
-#pragma omp for schedule(static)
-    for (std::ptrdiff_t d = 0; d < n_dof; ++d) ku[d] = 0.0;
-    for (int c = 0; c < n_col; ++c) {
-#pragma omp for schedule(static)
-      for (int k = colour_blocks[c]; k < colour_blocks[c + 1]; ++k) {
-        kernel(batches + block_batches[k], block_batches[k + 1] - block_batches[k], coef, lane_ibool, derivative, u,
-               ku);
+void ElasticOperator::set_deferred_points(const std::vector<int>& points) {
+  std::vector<char> deferred(static_cast<std::size_t>(n_points_), 0);
+  for (const int g : points) {
+    require(g >= 0 && g < n_points_, "ElasticOperator::set_deferred_points: point " + std::to_string(g) +
+                                         " is not a GLL point of the mesh");
+    deferred[static_cast<std::size_t>(g)] = 1;
+  }
+  // The last scatter event of each point in sweep order (blocks, their batches, points p, lanes).
+  std::vector<std::size_t> last(static_cast<std::size_t>(n_points_), 0);
+  const int npe = (degree_ + 1) * (degree_ + 1);
+  for (const Batch& batch : batches_) {
+    for (int p = 0; p < npe; ++p) {
+      for (int l = 0; l < batch.n_lanes; ++l) {
+        const std::size_t k = batch.ibool_offset + static_cast<std::size_t>(kLanes * p + l);
+        lane_index_[k] &= kPointMask;
+        last[lane_index_[k]] = k;
       }
     }
+    for (int p = 0; p < npe; ++p) {  // padded lanes: never the last touch
+      for (int l = batch.n_lanes; l < kLanes; ++l) lane_index_[batch.ibool_offset + static_cast<std::size_t>(kLanes * p + l)] &= kPointMask;
+    }
   }
+  for (std::size_t g = 0; g < last.size(); ++g) {
+    lane_index_[last[g]] |= kLastTouch | (deferred[g] ? kDeferred : 0u);
+  }
+  const std::lock_guard<std::mutex> lock(partition_mutex_);
+  partitions_.clear();  // their boundary lists carry the flags
+}
+
+const ElasticOperator::Partition& ElasticOperator::partition(int n_threads) const {
+  const std::lock_guard<std::mutex> lock(partition_mutex_);
+  n_threads = std::max(1, n_threads);
+  if (partitions_.size() <= static_cast<std::size_t>(n_threads)) partitions_.resize(static_cast<std::size_t>(n_threads) + 1);
+  std::unique_ptr<Partition>& slot = partitions_[static_cast<std::size_t>(n_threads)];
+  if (slot) return *slot;
+  const int n_blk = n_blocks();
+  const int npe = (degree_ + 1) * (degree_ + 1);
+  std::vector<char> deferred(static_cast<std::size_t>(n_points_), 0);
+  for (const std::uint32_t entry : lane_index_) {
+    if ((entry & kLastTouch) && (entry & kDeferred)) deferred[entry & kPointMask] = 1;
+  }
+  auto part = std::make_unique<Partition>();
+  int t_max = std::max(1, std::min(n_threads, n_elements_ / std::max(1, min_elements_per_thread_)));
+  for (int n_ranges = t_max; n_ranges >= 1; --n_ranges) {
+    Partition& p = *part;
+    p.n_threads = n_ranges;
+    p.block_begin.assign(static_cast<std::size_t>(n_ranges) + 1, 0);
+    for (int t = 0; t <= n_ranges; ++t) {
+      p.block_begin[static_cast<std::size_t>(t)] =
+          static_cast<int>(static_cast<long long>(n_blk) * t / n_ranges);
+    }
+    p.lower.assign(static_cast<std::size_t>(n_ranges), 0);
+    p.log_blocks_end.assign(static_cast<std::size_t>(n_ranges), 0);
+    p.boundary.assign(static_cast<std::size_t>(n_ranges), {});
+    p.logs.assign(static_cast<std::size_t>(n_ranges), {});
+    bool valid = true;
+    for (int t = 0; t < n_ranges && valid; ++t) {
+      const auto ut = static_cast<std::size_t>(t);
+      p.lower[ut] = block_points_[static_cast<std::size_t>(p.block_begin[ut])];
+      if (t == 0) continue;
+      if (p.block_begin[ut] == p.block_begin[ut + 1]) valid = false;
+      const std::uint32_t previous = p.lower[ut - 1];
+      std::size_t n_logged = 0;
+      std::vector<std::uint32_t>& shared = p.boundary[ut];
+      for (int b = p.block_begin[ut]; b < p.block_begin[ut + 1] && valid; ++b) {
+        for (int bt = block_batches_[static_cast<std::size_t>(b)]; bt < block_batches_[static_cast<std::size_t>(b) + 1]; ++bt) {
+          const Batch& batch = batches_[static_cast<std::size_t>(bt)];
+          for (int q = 0; q < npe * kLanes; ++q) {
+            if (q % kLanes >= batch.n_lanes) continue;
+            const std::uint32_t g = lane_index_[batch.ibool_offset + static_cast<std::size_t>(q)] & kPointMask;
+            if (g >= p.lower[ut]) continue;
+            // Only the previous range's points may be shared (so that the ranges' boundary sets are disjoint).
+            if (g < previous) valid = false;
+            ++n_logged;
+            shared.push_back(g);
+            p.log_blocks_end[ut] = b + 1;
+          }
+        }
+      }
+      std::sort(shared.begin(), shared.end());
+      shared.erase(std::unique(shared.begin(), shared.end()), shared.end());
+      for (std::uint32_t& g : shared) g |= deferred[g] ? kDeferred : 0u;
+      p.logs[ut].resize(n_logged);
+    }
+    if (valid) break;
+    part = std::make_unique<Partition>();
+  }
+  slot = std::move(part);
+  return *slot;
+}
+
+int ElasticOperator::n_thread_ranges(int n_threads) const { return partition(n_threads).n_threads; }
+
+void ElasticOperator::sweep(Mode mode, double* u, double* v, double* out, double dt, bool predict,
+                            double* block_energy) const {
+  const Partition& part = partition(max_threads());
+  kernels::SweepLayout layout;
+  layout.batches = batches_.data();
+  layout.block_batches = block_batches_.data();
+  layout.block_points = block_points_.data();
+  layout.coef = coef_.data();
+  layout.lane_index = lane_index_.data();
+  layout.derivative = derivative_.data();
+  const SweepMode sweep_mode = mode == Mode::stiffness ? SweepMode::stiffness
+                               : mode == Mode::acceleration ? SweepMode::acceleration
+                                                            : SweepMode::step;
+  const SweepFn kernel = mode == Mode::stiffness      ? kernels_->stiffness
+                         : mode == Mode::acceleration ? kernels_->acceleration
+                                                      : kernels_->step;
+  const int n_ranges = part.n_threads;
+  auto state_of = [&](int t) {
+    const auto ut = static_cast<std::size_t>(t);
+    kernels::SweepState s;
+    s.u = u;
+    s.v = v;
+    s.out = out;
+    s.inverse_mass = inverse_mass_.data();
+    s.dt = dt;
+    s.predict = predict;
+    s.block_energy = block_energy;
+    s.lower_point = part.lower[ut];
+    s.log_blocks_end = part.log_blocks_end[ut];
+    s.n_blocks = n_blocks();
+    if (t + 1 < n_ranges) {
+      s.skip = part.boundary[ut + 1].data();
+      s.n_skip = part.boundary[ut + 1].size();
+    }
+    s.log = part.logs[ut].data();
+    return s;
+  };
+  if (n_ranges == 1) {
+    kernel(layout, state_of(0), 0, n_blocks());
+    return;
+  }
+  std::vector<kernels::LogEntry*> log_end(static_cast<std::size_t>(n_ranges), nullptr);
+  kernels::LogEntry** ends = log_end.data();
+#pragma omp parallel num_threads(n_ranges) default(none) shared(part, layout, kernel, state_of, ends, n_ranges, sweep_mode)
+  {
+#ifdef _OPENMP
+    const int id = omp_get_thread_num();
+    const int team = omp_get_num_threads();
+#else
+    const int id = 0, team = 1;
+#endif
+    // Pre-pass: the points shared with the previous range are touched first (predicted or zeroed).
+    for (int t = id; t < n_ranges; t += team) {
+      if (t == 0) continue;
+      const kernels::SweepState s = state_of(t);
+      for (const std::uint32_t entry : part.boundary[static_cast<std::size_t>(t)]) {
+        const std::uint32_t g = entry & kPointMask;
+        kernels::first_touch_range(s, sweep_mode, g, g + 1);
+      }
+    }
+#pragma omp barrier
+    for (int t = id; t < n_ranges; t += team) {
+      ends[t] = kernel(layout, state_of(t), part.block_begin[static_cast<std::size_t>(t)],
+                       part.block_begin[static_cast<std::size_t>(t) + 1]);
+    }
+#pragma omp barrier
+    for (int t = id; t < n_ranges; t += team) {
+      if (t == 0) continue;
+      const auto ut = static_cast<std::size_t>(t);
+      kernels::finish_range(state_of(t), sweep_mode, part.logs[ut].data(), ends[t], part.boundary[ut].data(),
+                            part.boundary[ut].size());
+    }
+  }
+}
+
+void ElasticOperator::apply_stiffness(const double* u, double* ku, double* block_energy) const {
+  sweep(Mode::stiffness, const_cast<double*>(u), nullptr, ku, 0.0, false, block_energy);
 }
 
 void ElasticOperator::apply_stiffness(const std::vector<double>& u, std::vector<double>& ku) const {
@@ -414,6 +572,12 @@ void ElasticOperator::apply_stiffness(const std::vector<double>& u, std::vector<
           "apply_stiffness: u has " + std::to_string(u.size()) + " entries, expected " + std::to_string(n_dofs()));
   ku.resize(u.size());
   apply_stiffness(u.data(), ku.data());
+}
+
+void ElasticOperator::sweep_time_step(double* u, double* v, double* a, const StepOptions& options,
+                                      double* block_energy) const {
+  require(options.time_step > 0.0, "ElasticOperator::sweep_time_step: the time step must be > 0");
+  sweep(options.correct ? Mode::step : Mode::acceleration, u, v, a, options.time_step, options.predict, block_energy);
 }
 
 double ElasticOperator::absorbed_power(const double* v) const {
@@ -463,10 +627,19 @@ double ElasticOperator::max_eigenvalue_estimate(int iterations, unsigned seed) c
 }
 
 std::size_t ElasticOperator::memory_bytes() const {
-  return batches_.capacity() * sizeof(Batch) + (block_batches_.capacity() + colour_blocks_.capacity()) * sizeof(int) +
-         (coef_.capacity() + derivative_.capacity()) * sizeof(double) + lane_ibool_.capacity() * sizeof(int) +
-         (mass_.capacity() + inverse_mass_.capacity() + alpha_.capacity() + damping_.capacity() + work_.capacity()) *
-             sizeof(double);
+  std::size_t bytes = batches_.capacity() * sizeof(Batch) + block_batches_.capacity() * sizeof(int) +
+                      (block_points_.capacity() + lane_index_.capacity()) * sizeof(std::uint32_t) +
+                      (coef_.capacity() + derivative_.capacity()) * sizeof(double) +
+                      (mass_.capacity() + inverse_mass_.capacity() + alpha_.capacity() + damping_.capacity() +
+                       work_.capacity()) *
+                          sizeof(double);
+  const std::lock_guard<std::mutex> lock(partition_mutex_);
+  for (const auto& p : partitions_) {
+    if (!p) continue;
+    for (const auto& b : p->boundary) bytes += b.capacity() * sizeof(std::uint32_t);
+    for (const auto& l : p->logs) bytes += l.capacity() * sizeof(kernels::LogEntry);
+  }
+  return bytes;
 }
 
 }  // namespace cosim::sem

@@ -256,15 +256,8 @@ void SpectralMesh::compute_geometry() {
   const int np = basis_.degree + 1;
   const int npe = np * np;
   const int ne = quad_.n_elements();
-  const std::size_t total = static_cast<std::size_t>(ne) * npe;
   x_.assign(n_points_, 0.0);
   z_.assign(n_points_, 0.0);
-  xix_.assign(total, 0.0);
-  xiz_.assign(total, 0.0);
-  etax_.assign(total, 0.0);
-  etaz_.assign(total, 0.0);
-  jac_.assign(total, 0.0);
-  jw_.assign(total, 0.0);
   axis_aligned_.assign(ne, 0);
   element_bbox_.assign(ne, {0, 0, 0, 0});
   bbox_ = {std::numeric_limits<double>::max(), -std::numeric_limits<double>::max(),
@@ -348,15 +341,33 @@ void SpectralMesh::compute_geometry() {
         const int g = ibool_[q];
         x_[g] = p.x;
         z_[g] = p.z;
-        jac_[q] = jac;
-        jw_[q] = jac * basis_.weights[i] * basis_.weights[j];
-        xix_[q] = p.z_eta / jac;
-        xiz_[q] = -p.x_eta / jac;
-        etax_[q] = -p.z_xi / jac;
-        etaz_[q] = p.x_xi / jac;
       }
     }
   }
+}
+
+GeometricFactors SpectralMesh::factors_at(int element, int i, int j) const {
+  const MapPoint p = quad_.map(element, basis_.nodes[i], basis_.nodes[j]);
+  GeometricFactors f;
+  f.jacobian = p.jacobian();
+  f.jacobian_weight = f.jacobian * basis_.weights[i] * basis_.weights[j];
+  f.xi_x = p.z_eta / f.jacobian;
+  f.xi_z = -p.x_eta / f.jacobian;
+  f.eta_x = -p.z_xi / f.jacobian;
+  f.eta_z = p.x_xi / f.jacobian;
+  return f;
+}
+
+void SpectralMesh::geometric_factors(int element, GeometricFactors* out) const {
+  const int np = basis_.degree + 1;
+  for (int j = 0; j < np; ++j) {
+    for (int i = 0; i < np; ++i) out[j * np + i] = factors_at(element, i, j);
+  }
+}
+
+double SpectralMesh::jacobian_weight(int element, int local_point) const {
+  const int np = basis_.degree + 1;
+  return factors_at(element, local_point % np, local_point / np).jacobian_weight;
 }
 
 std::array<double, 2> SpectralMesh::map_to_physical(int element, double xi, double eta) const {
@@ -435,9 +446,6 @@ std::size_t SpectralMesh::memory_bytes() const {
   bytes += quad_.boundary_edges.capacity() * sizeof(BoundaryEdge);
   bytes += ibool_.capacity() * sizeof(int);
   bytes += (x_.capacity() + z_.capacity()) * sizeof(double);
-  bytes += (xix_.capacity() + xiz_.capacity() + etax_.capacity() + etaz_.capacity() + jac_.capacity() +
-            jw_.capacity()) *
-           sizeof(double);
   bytes += axis_aligned_.capacity() + element_bbox_.capacity() * sizeof(element_bbox_[0]);
   return bytes;
 }

@@ -196,7 +196,9 @@ TEST_CASE("Gmsh reader: hand-written ASCII file, and the same mesh in ASCII and 
     CHECK((edge.tag == BoundaryTag::free_surface) == (std::abs(mid[1]) < 1e-15));
   }
   double area = 0.0;
-  for (double w : spectral.jacobian_weight()) area += w;
+  for (int e = 0; e < spectral.n_elements(); ++e) {
+    for (int q = 0; q < spectral.points_per_element(); ++q) area += spectral.jacobian_weight(e, q);
+  }
   std::printf("  area by GLL quadrature %.17g (exact 2)\n", area);
   CHECK(area == Approx(2.0).epsilon(1e-14));
 }
@@ -221,7 +223,9 @@ TEST_CASE("Gmsh reader: a curved 9-node quadrangle puts its GLL points on the cu
       off_curve = std::max(off_curve, std::abs(spectral.z()[static_cast<std::size_t>(g)] - h * (1.0 - x * x)));
     }
     double area = 0.0;
-    for (double w : spectral.jacobian_weight()) area += w;
+    for (int e = 0; e < spectral.n_elements(); ++e) {
+    for (int q = 0; q < spectral.points_per_element(); ++q) area += spectral.jacobian_weight(e, q);
+  }
     const double exact = 2.0 + 4.0 * h / 3.0;
     // J of a biquadratic map has degree ≤ 3 in each variable: GLL of degree ≥ 2 integrates it exactly.
     std::printf("curved quad, degree %d: max |z - h(1-x^2)| on the top edge %.3e, area %.17g (exact %.17g, error %.2e)\n",

@@ -484,23 +484,29 @@ TEST_CASE("Threaded and single-threaded stiffness agree bitwise", "[unit]") {
   }
   const SpectralMesh sm(q, 4);
   OperatorOptions opt;
-  opt.block_size = 16;
+  opt.min_elements_per_thread = 64;  // so that 2..4 threads cut the 1600 elements into ranges
   const ElasticOperator op(sm, kRock, opt);
   const auto u = random_vector(op.n_dofs(), 77);
-  std::vector<double> k1(op.n_dofs()), k2(op.n_dofs());
   const int saved = omp_get_max_threads();
   omp_set_num_threads(1);
-  op.apply_stiffness(u.data(), k1.data());
-  omp_set_num_threads(std::max(2, saved));
-  op.apply_stiffness(u.data(), k2.data());
+  std::vector<double> k1(op.n_dofs()), e1(op.n_blocks());
+  op.apply_stiffness(u.data(), k1.data(), e1.data());
+  for (const int threads : {2, 3, 4}) {
+    omp_set_num_threads(threads);
+    std::vector<double> k2(op.n_dofs()), e2(op.n_blocks());
+    op.apply_stiffness(u.data(), k2.data(), e2.data());
+    double diff = 0.0, diff_energy = 0.0;
+    for (int d = 0; d < op.n_dofs(); ++d) diff = std::max(diff, std::abs(k1[d] - k2[d]));
+    for (int b = 0; b < op.n_blocks(); ++b) diff_energy = std::max(diff_energy, std::abs(e1[b] - e2[b]));
+    std::printf("threads: %d blocks, %d ranges on %d threads, max |K1 u - K%d u| = %.3e (max |Ku| %.3e), block "
+                "energies %.3e\n",
+                op.n_blocks(), op.n_thread_ranges(threads), threads, threads, diff, norm(k1), diff_energy);
+    // The summation order does not depend on the thread count (ranges of blocks, logged shared points).
+    CHECK(diff == 0.0);
+    CHECK(diff_energy == 0.0);
+    CHECK(op.n_thread_ranges(threads) == threads);
+  }
   omp_set_num_threads(saved);
-  double diff = 0.0;
-  for (int d = 0; d < op.n_dofs(); ++d) diff = std::max(diff, std::abs(k1[d] - k2[d]));
-  std::printf("threads: %d blocks, %d colours, max |K1 u - K2 u| = %.3e (max |Ku| %.3e)\n", op.n_blocks(),
-              op.n_colours(), diff, norm(k1));
-  // The summation order does not depend on the thread count (block colouring, one thread per block).
-  CHECK(diff == 0.0);
-  CHECK(op.n_colours() >= 2);
 #else
   WARN("built without OpenMP: nothing to compare");
 #endif
@@ -621,7 +627,7 @@ TEST_CASE("A constant-alpha band on element edges: each element integrates its o
           for (int q = 0; q < npe; ++q) {
             const std::size_t eq = static_cast<std::size_t>(e) * npe + q;
             const int g = sm.ibool()[eq];
-            m_elem[g] += c.element_weight(e) * kRock.density * sm.jacobian_weight()[eq];
+            m_elem[g] += c.element_weight(e) * kRock.density * sm.jacobian_weight(e, q);
           }
         }
         double worst_mass = 0.0, total = 0.0, total_point = 0.0;

@@ -12,16 +12,29 @@
 // Vector layout: displacements, forces and the damping diagonal are interleaved per global point,
 // [ux0, uz0, ux1, uz1, ...] (n_dofs() = 2 n_points()); the mass is per point (n_points()).
 //
-// Kernel. Sum factorisation, templated on the degree (runtime dispatch 1..10). Elements are grouped in
-// blocks of consecutive elements; the blocks are greedily coloured so that blocks of one colour share no
-// GLL point, and one thread processes a whole block: the scatter needs no atomics, and the order in which
-// contributions are summed is independent of the number of threads (results are bitwise reproducible).
-// Inside a block, 4 elements of the same kind are processed together, one per SIMD lane. Axis-aligned
-// rectangles use a kernel that reads 3 numbers per point (αJw(λ+2μ), αJwλ, αJwμ) plus 2 per element;
-// general bilinear quads read 7 per point (the 4 inverse-Jacobian entries too).
+// Kernel. Sum factorisation, templated on the degree (runtime dispatch 1..10; kernels/stiffness_kernel.hpp).
+// Elements are visited in the mesh's order, in blocks of 16 consecutive elements; inside a block, 4 elements
+// of the same kind are processed together, one per SIMD lane. Axis-aligned rectangles use a kernel that reads
+// 3 numbers per point (αJw(λ+2μ), αJwλ, αJwμ) plus 2 per element; general quads read 7 per point (the 4
+// inverse-Jacobian entries too). Identical coefficient blocks (equal elements) are stored once.
+//
+// Sweep and threads. The global points are numbered in first-encounter order of the elements (SpectralMesh),
+// so a point is first touched by the block that introduces it and last touched a few element rows later: the
+// time step is fused into the element sweep (prediction at the first touch, a = −M⁻¹ K u⁺ and the velocity
+// correction at the last touch: sweep_time_step()), and each state array streams through memory once per
+// step. With several threads, the blocks are cut into one contiguous range per thread; the points a range
+// shares with the previous one are predicted before the sweep and their contributions from the later range
+// are logged and added afterwards in sweep order. The order in which contributions are summed at every point
+// is the single-thread order, whatever the thread count: results are bitwise reproducible.
+//
+// Energy. Each sweep can also return u_eᵀ K_e u_e summed per block (the elements' strain energies, a sum of
+// non-negative terms): ½ Σ of them is ½ uᵀ K u without storing K u.
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "cosim/common/material.hpp"
@@ -29,13 +42,17 @@
 
 namespace cosim::sem {
 
+namespace kernels {
+struct SweepKernels;  // the sweep kernels of one degree (elastic_operator.cpp)
+}
+
 struct OperatorOptions {
   /// Boundary edges with these tags get the first-order Stacey (Clayton–Engquist) absorbing condition.
   std::vector<BoundaryTag> absorbing;
   /// Partition-of-unity weight α(x, z) ∈ (0, 1]; empty means α ≡ 1.
   std::function<double(double x, double z)> weight;
-  /// Elements per colouring block (0 = automatic, min(512, max(8, n_elements/32))).
-  int block_size = 0;
+  /// Fewest elements per thread range (0 = automatic, 2048): smaller sweeps run on fewer threads.
+  int min_elements_per_thread = 0;
 };
 
 class ElasticOperator {
@@ -49,6 +66,9 @@ class ElasticOperator {
   ElasticOperator(const SpectralMesh& mesh, const MaterialField& material_at, const OperatorOptions& options = {});
   /// Homogeneous material.
   ElasticOperator(const SpectralMesh& mesh, const Material& material, const OperatorOptions& options = {});
+  ~ElasticOperator();
+  ElasticOperator(const ElasticOperator&) = delete;
+  ElasticOperator& operator=(const ElasticOperator&) = delete;
 
   int degree() const { return degree_; }
   int n_points() const { return n_points_; }
@@ -56,9 +76,28 @@ class ElasticOperator {
   int n_elements() const { return n_elements_; }
 
   /// ku = K u (overwrites ku; both have n_dofs() entries and must not alias). Matrix-free, OpenMP over
-  /// blocks of elements, no allocation.
-  void apply_stiffness(const double* u, double* ku) const;
+  /// ranges of elements, no allocation after the first call with a given thread count. `block_energy`, when
+  /// not null (n_blocks() entries), receives u_eᵀ K_e u_e summed over each block's elements. Not safe to call
+  /// concurrently on one operator (the thread ranges keep scratch logs).
+  void apply_stiffness(const double* u, double* ku, double* block_energy = nullptr) const;
   void apply_stiffness(const std::vector<double>& u, std::vector<double>& ku) const;
+
+  /// What sweep_time_step() does besides a = −M⁻¹ K u⁺.
+  struct StepOptions {
+    double time_step = 0.0;  ///< dt, s
+    /// First touch: u⁺ = u + dt v + dt²/2 a, v* = v + dt/2 a (CentralDifference::predict). Off: u is u⁺ already.
+    bool predict = true;
+    /// Last touch: v⁺ = v* + dt/2 a (CentralDifference::correct) at every point but the deferred ones.
+    bool correct = false;
+  };
+  /// One fused sweep of a central-difference step: (predict,) a = −M⁻¹ K u⁺ at every point, (correct). u, v,
+  /// a have n_dofs() entries (interleaved). The deferred points (set_deferred_points) get a = −M⁻¹ K u⁺ and
+  /// keep v*: the caller adds its point terms there (source, Stacey) and corrects them. `block_energy` as
+  /// for apply_stiffness (of u⁺). Same threading, ordering and concurrency rules as apply_stiffness.
+  void sweep_time_step(double* u, double* v, double* a, const StepOptions& options, double* block_energy) const;
+  /// Points whose velocity correction sweep_time_step() leaves to the caller (global point indices; replaces
+  /// the previous set). The Stacey points are not deferred by default.
+  void set_deferred_points(const std::vector<int>& points);
 
   /// Lumped mass per global point, Σ α ρ J w (kg per metre of thickness), and its inverse.
   const std::vector<double>& mass() const { return mass_; }
@@ -93,36 +132,43 @@ class ElasticOperator {
 
   /// Heap memory held by the operator (kernel data, mass, damping, α), bytes.
   std::size_t memory_bytes() const;
+  /// Blocks of consecutive elements of the sweep (the entries of block_energy).
   int n_blocks() const { return static_cast<int>(block_batches_.size()) - 1; }
-  int n_colours() const { return static_cast<int>(colour_blocks_.size()) - 1; }
+  /// Thread ranges a sweep uses when n_threads threads are available (1 for small meshes).
+  int n_thread_ranges(int n_threads) const;
 
   /// Kernel lane layout (internal, exposed for the kernels): see elastic_operator.cpp.
   struct Batch {
-    int n_lanes = 0;               ///< elements in this batch (1..4)
+    int n_lanes = 0;               ///< elements in this batch (1..8)
     int general = 0;               ///< 0: axis-aligned kernel, 1: general bilinear kernel
     std::size_t coef_offset = 0;   ///< first lane vector of this batch in coef_
-    std::size_t ibool_offset = 0;  ///< first entry of this batch in lane_ibool_
+    std::size_t ibool_offset = 0;  ///< first entry of this batch in lane_index_
   };
 
  private:
   using PointMaterial = std::function<Material(int element, int local_point)>;
+  struct Partition;
+  enum class Mode { stiffness, acceleration, step };
   void build(const SpectralMesh& mesh, const PointMaterial& material, const OperatorOptions& options);
+  const Partition& partition(int n_threads) const;
+  void sweep(Mode mode, double* u, double* v, double* out, double dt, bool predict, double* block_energy) const;
 
   int degree_ = 0;
   int n_points_ = 0;
   int n_elements_ = 0;
-  std::vector<double> derivative_;  // (N+1)² GLL derivative matrix
+  int min_elements_per_thread_ = 2048;
+  std::vector<double> derivative_;   // (N+1)² GLL derivative matrix
   std::vector<Batch> batches_;
-  std::vector<int> block_batches_;  // batches of block b: [block_batches_[b], block_batches_[b+1])
-  std::vector<int> colour_blocks_;  // blocks of colour c: [colour_blocks_[c], colour_blocks_[c+1]) (blocks sorted)
-  std::vector<double> coef_;        // lane-interleaved kernel coefficients (4 doubles per lane vector)
-  std::vector<int> lane_ibool_;     // per batch: points_per_element × 4 global indices
+  std::vector<int> block_batches_;   // batches of block b: [block_batches_[b], block_batches_[b+1])
+  std::vector<std::uint32_t> block_points_;  // block b first touches the points [block_points_[b], block_points_[b+1])
+  std::vector<double> coef_;         // lane-interleaved kernel coefficients (8 doubles per lane vector)
+  std::vector<std::uint32_t> lane_index_;  // per batch: points_per_element × 8 point indices with flags
   std::vector<double> mass_, inverse_mass_, alpha_, damping_;
   double min_spacing_over_vp_ = 0.0;
   mutable std::vector<double> work_;
-  using BlockKernel = void (*)(const ElasticOperator::Batch* batches, int n_batches, const double* coef,
-                               const int* lane_ibool, const double* derivative, const double* u, double* ku);
-  BlockKernel kernel_ = nullptr;
+  const kernels::SweepKernels* kernels_ = nullptr;
+  mutable std::mutex partition_mutex_;
+  mutable std::vector<std::unique_ptr<Partition>> partitions_;  // by requested thread count, built on first use
 };
 
 }  // namespace cosim::sem

@@ -39,6 +39,14 @@ struct MapPoint {
   [[nodiscard]] double jacobian() const { return x_xi * z_eta - x_eta * z_xi; }
 };
 
+/// Geometric factors of an element's map at one GLL point (see SpectralMesh::geometric_factors).
+struct GeometricFactors {
+  double xi_x = 0.0, xi_z = 0.0;    ///< ∂ξ/∂x, ∂ξ/∂z, 1/m
+  double eta_x = 0.0, eta_z = 0.0;  ///< ∂η/∂x, ∂η/∂z, 1/m
+  double jacobian = 0.0;            ///< J = x_ξ z_η − x_η z_ξ, m²
+  double jacobian_weight = 0.0;     ///< J w_i w_j, m²
+};
+
 /// A mesh of quadrilaterals: 4-node (bilinear) or, with curved_nodes, 9-node (biquadratic) ones (gmsh_mesh.hpp
 /// reads both from Gmsh). Topology (point sharing) comes from the 4 vertices only.
 struct QuadMesh {
@@ -95,14 +103,13 @@ class SpectralMesh {
   const std::vector<double>& x() const { return x_; }
   const std::vector<double>& z() const { return z_; }
 
-  /// Per element-point geometric factors (indexed like ibool): ∂ξ/∂x, ∂ξ/∂z, ∂η/∂x, ∂η/∂z, the Jacobian
-  /// determinant J and J·w_i·w_j.
-  const std::vector<double>& dxi_dx() const { return xix_; }
-  const std::vector<double>& dxi_dz() const { return xiz_; }
-  const std::vector<double>& deta_dx() const { return etax_; }
-  const std::vector<double>& deta_dz() const { return etaz_; }
-  const std::vector<double>& jacobian() const { return jac_; }
-  const std::vector<double>& jacobian_weight() const { return jw_; }
+  /// Geometric factors of element e at its GLL points (points_per_element() entries, indexed like ibool:
+  /// j*(N+1) + i): ∂ξ/∂x, ∂ξ/∂z, ∂η/∂x, ∂η/∂z, the Jacobian determinant J and J·w_i·w_j. They are not stored
+  /// (six doubles per element point were 3/4 of the mesh's memory): each call recomputes them from the
+  /// element's map, with the same arithmetic every time, so repeated calls give identical values.
+  void geometric_factors(int element, GeometricFactors* out) const;
+  /// J·w_i·w_j at local point `local_point` of element e (the quadrature weight of ∫ f dA), m².
+  double jacobian_weight(int element, int local_point) const;
 
   /// True when element e is an axis-aligned rectangle with v0 bottom-left (∂ξ/∂z = ∂η/∂x = 0 and the
   /// Jacobian is constant, to round-off): the operator uses a cheaper kernel for those.
@@ -135,6 +142,7 @@ class SpectralMesh {
  private:
   void number_points();
   void compute_geometry();
+  GeometricFactors factors_at(int element, int i, int j) const;
   bool inverse_map(int element, double x, double z, double& xi, double& eta) const;
 
   QuadMesh quad_;
@@ -142,7 +150,6 @@ class SpectralMesh {
   int n_points_ = 0;
   std::vector<int> ibool_;
   std::vector<double> x_, z_;
-  std::vector<double> xix_, xiz_, etax_, etaz_, jac_, jw_;
   std::vector<std::uint8_t> axis_aligned_;
   std::vector<std::array<double, 4>> element_bbox_;
   std::array<double, 4> bbox_{};
