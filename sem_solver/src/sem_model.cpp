@@ -95,7 +95,6 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   }
   absorbing_force_previous_.assign(absorbing_dofs_.size(), 0.0);
   absorbing_increment_.assign(absorbing_dofs_.size(), 0.0);
-  internal_force_.assign(static_cast<std::size_t>(operator_->n_dofs()), 0.0);
 }
 
 TimeStepLimits SemModel::time_step_limits() const {
@@ -107,7 +106,15 @@ TimeStepLimits SemModel::time_step_limits() const {
 
 void SemModel::set_time_step(double time_step) {
   integrator_ = std::make_unique<CentralDifference>(static_cast<std::size_t>(operator_->n_dofs()), time_step);
-  std::fill(internal_force_.begin(), internal_force_.end(), 0.0);
+  block_energy_.assign(static_cast<std::size_t>(operator_->n_blocks()), 0.0);
+  prediction_pending_ = false;
+  // The points whose step the fused sweep leaves to add_point_terms(): the source's and the Stacey edges'.
+  deferred_points_.clear();
+  for (const int dof : absorbing_dofs_) deferred_points_.push_back(dof / 2);
+  for (const auto& [point, w] : source_weights_.weights) deferred_points_.push_back(point);
+  std::sort(deferred_points_.begin(), deferred_points_.end());
+  deferred_points_.erase(std::unique(deferred_points_.begin(), deferred_points_.end()), deferred_points_.end());
+  operator_->set_deferred_points(deferred_points_);
   std::fill(absorbing_force_previous_.begin(), absorbing_force_previous_.end(), 0.0);
   absorbed_work_ = 0.0;
   source_work_ = 0.0;
@@ -133,13 +140,15 @@ void SemModel::set_state(const std::vector<double>& displacement, const std::vec
           "SemModel::set_state: expected " + std::to_string(n_dofs) + " entries");
   integrator_->displacement() = displacement;
   integrator_->velocity() = velocity;
+  prediction_pending_ = false;
   // a = M⁻¹(F(t) − K u − C_abs v): compute_free_acceleration() evaluates at t + dt with v*, so do it here.
-  operator_->apply_stiffness(displacement.data(), internal_force_.data());
+  std::vector<double> internal_force(n_dofs);
+  operator_->apply_stiffness(displacement.data(), internal_force.data(), block_energy_.data());
   std::vector<double>& a = integrator_->acceleration();
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
   const std::vector<double>& damping = operator_->absorbing_damping();
   for (std::size_t dof = 0; dof < n_dofs; ++dof) {
-    a[dof] = -(internal_force_[dof] + damping[dof] * velocity[dof]) * inverse_mass[dof / 2];
+    a[dof] = -(internal_force[dof] + damping[dof] * velocity[dof]) * inverse_mass[dof / 2];
   }
   for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
     const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
@@ -186,27 +195,26 @@ void SemModel::predict() {
       interface_increment_[2 * i + c] = increment;
     }
   }
-  integrator_->predict();
+  prediction_pending_ = true;  // u⁺, v* are computed by the sweep of compute_free_acceleration()
 }
 
 void SemModel::compute_free_acceleration() {
-  const double time_next = time_ + integrator_->time_step();
-  const std::vector<double>& u = integrator_->displacement();
-  const std::vector<double>& v_star = integrator_->velocity();
-  std::vector<double>& a = integrator_->acceleration();
-  operator_->apply_stiffness(u.data(), internal_force_.data());
+  require(integrator_ != nullptr, "SemModel: set_time_step() has not been called");
+  ElasticOperator::StepOptions options;
+  options.time_step = integrator_->time_step();
+  options.predict = prediction_pending_;
+  options.correct = false;
+  operator_->sweep_time_step(integrator_->displacement().data(), integrator_->velocity().data(),
+                             integrator_->acceleration().data(), options, block_energy_.data());
+  prediction_pending_ = false;
+  add_point_terms(time_ + integrator_->time_step());
+}
 
-  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+void SemModel::add_point_terms(double time_next) {
+  const std::vector<double>& v_star = integrator_->velocity();
+  double* acc = integrator_->acceleration().data();
+  const double* inv_m = operator_->inverse_mass().data();
   const std::vector<double>& damping = operator_->absorbing_damping();
-  const double* ku = internal_force_.data();
-  double* acc = a.data();
-  const double* inv_m = inverse_mass.data();
-  const auto n_points = static_cast<std::ptrdiff_t>(operator_->n_points());
-#pragma omp parallel for schedule(static) if (n_points > 100000)
-  for (std::ptrdiff_t p = 0; p < n_points; ++p) {
-    acc[2 * p] = -ku[2 * p] * inv_m[p];
-    acc[2 * p + 1] = -ku[2 * p + 1] * inv_m[p];
-  }
   // Point force at t⁺.
   double amplitude = 0.0;
   if (source_) {
@@ -244,21 +252,37 @@ void SemModel::correct() {
 }
 
 void SemModel::step() {
+  // predict(), compute_free_acceleration() and correct() in one sweep over the elements: the sweep predicts,
+  // computes a = −M⁻¹ K u⁺ and corrects the velocity at every point but the deferred ones (source, Stacey),
+  // which add_point_terms() and the loop below finish with the same arithmetic as the separate calls.
   predict();
-  compute_free_acceleration();
-  correct();
+  ElasticOperator::StepOptions options;
+  options.time_step = integrator_->time_step();
+  options.predict = true;
+  options.correct = true;
+  operator_->sweep_time_step(integrator_->displacement().data(), integrator_->velocity().data(),
+                             integrator_->acceleration().data(), options, block_energy_.data());
+  prediction_pending_ = false;
+  add_point_terms(time_ + integrator_->time_step());
+  const double half_dt = 0.5 * integrator_->time_step();
+  double* v = integrator_->velocity().data();
+  const double* a = integrator_->acceleration().data();
+  for (const int point : deferred_points_) {
+    for (int c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+      v[dof] += half_dt * a[dof];
+    }
+  }
+  ++step_index_;
+  time_ = static_cast<double>(step_index_) * integrator_->time_step();
 }
 
 SemEnergy SemModel::energy() const {
   SemEnergy energy;
-  const std::vector<double>& u = integrator_->displacement();
   energy.kinetic = operator_->kinetic_energy(integrator_->velocity().data());
+  // ½ uᵀ K u as the sum of the elements' energies u_eᵀ K_e u_e (non-negative terms), in block order.
   double work = 0.0;
-  const auto n = static_cast<std::ptrdiff_t>(u.size());
-  const double* ku = internal_force_.data();
-  const double* up = u.data();
-#pragma omp parallel for reduction(+ : work) schedule(static) if (n > 200000)
-  for (std::ptrdiff_t i = 0; i < n; ++i) work += up[i] * ku[i];
+  for (const double e : block_energy_) work += e;
   energy.strain = 0.5 * work;
   energy.absorbed = absorbed_work_;
   energy.source_work = source_work_;
@@ -444,7 +468,7 @@ void SemModel::check_state(double energy_bound) const {
 
 std::size_t SemModel::memory_bytes() const {
   std::size_t bytes = mesh_->memory_bytes() + operator_->memory_bytes();
-  bytes += internal_force_.capacity() * sizeof(double);
+  bytes += block_energy_.capacity() * sizeof(double) + deferred_points_.capacity() * sizeof(int);
   if (integrator_) bytes += 3 * integrator_->n_dofs() * sizeof(double);
   return bytes;
 }
@@ -454,7 +478,6 @@ void SemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put(prefix + ".displacement", integrator_->displacement());
   archive.put(prefix + ".velocity", integrator_->velocity());
   archive.put(prefix + ".acceleration", integrator_->acceleration());
-  archive.put(prefix + ".internal_force", internal_force_);
   archive.put(prefix + ".absorbing_force_previous", absorbing_force_previous_);
   archive.put(prefix + ".absorbing_increment", absorbing_increment_);
   archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
@@ -474,7 +497,6 @@ void SemModel::load_state(const StateArchive& archive, const std::string& prefix
   integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
   integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);
   integrator_->acceleration() = archive.doubles(prefix + ".acceleration", n_dofs);
-  internal_force_ = archive.doubles(prefix + ".internal_force", internal_force_.size());
   absorbing_force_previous_ = archive.doubles(prefix + ".absorbing_force_previous", absorbing_force_previous_.size());
   absorbing_increment_ = archive.doubles(prefix + ".absorbing_increment", absorbing_increment_.size());
   const auto& source_increment = archive.doubles(prefix + ".source_increment", 2);
@@ -487,6 +509,10 @@ void SemModel::load_state(const StateArchive& archive, const std::string& prefix
   multiplier_work_ = archive.number(prefix + ".multiplier_work");
   time_ = archive.number(prefix + ".time");
   step_index_ = static_cast<long>(archive.integer(prefix + ".step_index"));
+  prediction_pending_ = false;
+  // The elements' energies at the restored u (K u is not stored): the same sweep gives the same values.
+  std::vector<double> internal_force(n_dofs);
+  operator_->apply_stiffness(integrator_->displacement().data(), internal_force.data(), block_energy_.data());
 }
 
 }  // namespace cosim::sem

@@ -10,6 +10,12 @@
 //   correct()                      v⁺ = v* + dt/2 a⁺, t ← t + dt
 // step() runs the three in order. Work terms for the energy balance are accumulated every step on the few
 // degrees of freedom they involve (source and absorbing edges), as force·(u⁺ − u) with the trapezoidal rule.
+//
+// Memory traffic. The displacement update of predict() is carried out by the element sweep of
+// compute_free_acceleration() (ElasticOperator::sweep_time_step: each point is predicted when the sweep first
+// touches it), so between predict() and compute_free_acceleration() the state still reads as the start of the
+// step; step() also fuses the velocity correction into the sweep. K u is not stored: the strain energy is the
+// sum of the elements' u_eᵀ K_e u_e, which the sweep returns per block.
 
 #include <array>
 #include <memory>
@@ -133,7 +139,12 @@ class SemModel {
   PointWeights source_weights_;
   std::vector<Receiver> receivers_;
   std::vector<PointWeights> receiver_weights_;
-  std::vector<double> internal_force_;  ///< K u at the current step
+  std::vector<double> block_energy_;     ///< u_eᵀ K_e u_e per block of elements at the current u (½ Σ = strain)
+  bool prediction_pending_ = false;      ///< predict() ran; the sweep of compute_free_acceleration() updates u, v
+  std::vector<int> deferred_points_;     ///< source and Stacey points: finished after the fused sweep
+
+  /// The point force at t⁺ and the implicit Stacey damping, on a = −M⁻¹ K u⁺ (after the sweep).
+  void add_point_terms(double time_next);
 
   // Work bookkeeping on the absorbing and source dofs only.
   std::vector<int> absorbing_dofs_;
