@@ -5,13 +5,17 @@
 //   build/bin/dem_bench                      # lattice, 1e4 1e5 1e6 particles, 1 and 2 threads
 //   build/bin/dem_bench --voronoi --sizes 1e5 --threads 1,2
 //
-// Column alt_ns/link: the same link loop with the alternative accumulation "one full force buffer per thread,
-// summed afterwards" (lattice only), for comparison with the library's halo partition (link_operator.hpp).
+// Columns B/part: DemModel::memory_bytes() per particle (its packing with the links, the link states, the
+// central-difference state); RSS/part: the resident set of the whole process (VmRSS) per particle after the
+// model is built (the packing is moved into the model; meaningful for the largest size). Column alt_ns/link: the same link loop
+// with the alternative accumulation "one full force buffer per thread, summed afterwards" (lattice only), for
+// comparison with the library's halo partition (link_operator.hpp).
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -35,6 +39,16 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t m = v.size() / 2;
   return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+/// Resident set size of this process (VmRSS), bytes; 0 where /proc is not available.
+double resident_bytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return 1024.0 * std::stod(line.substr(6));
+  }
+  return 0.0;
 }
 
 template <class F>
@@ -67,28 +81,33 @@ int run(int argc, char** argv) {
 
   cosim::dem::flush_denormals_to_zero();
   const cosim::Material material = cosim::Material::from_young_poisson(2200.0, 18.8e9, 0.25);
-  std::printf("%-9s %-9s %10s %10s %8s %14s %14s %14s %9s %13s\n", "packing", "particles", "links", "memory_MB",
-              "threads", "link_ns/link", "step_ns/link", "step_ns/part", "speedup", "alt_ns/link");
+  std::printf("%-9s %-9s %10s %10s %8s %8s %8s %14s %14s %14s %9s %13s\n", "packing", "particles", "links",
+              "memory_MB", "B/part", "RSS/part", "threads", "link_ns/link", "step_ns/link", "step_ns/part", "speedup",
+              "alt_ns/link");
   for (const double size : sizes) {
     const double spacing = 5.0;
     const double area = size * 0.5 * std::sqrt(3.0) * spacing * spacing;
     const double side = std::sqrt(area);
     const auto region = cosim::dem::ConvexRegion::rectangle(0.0, side, -side, 0.0);
-    cosim::dem::Packing packing;
+    cosim::dem::Packing built;
     if (voronoi) {
       cosim::dem::SeedParameters seeds;
       seeds.spacing = spacing;
       seeds.seed = 7;
-      packing = cosim::dem::make_voronoi_packing(region, cosim::dem::make_seeds(region, seeds), spacing, material,
+      built = cosim::dem::make_voronoi_packing(region, cosim::dem::make_seeds(region, seeds), spacing, material,
                                                  {4.0 * material.mu, 0.08});
     } else {
-      packing = cosim::dem::make_triangular_lattice(region, spacing, {0.0, 0.0}, material);
+      built = cosim::dem::make_triangular_lattice(region, spacing, {0.0, 0.0}, material);
     }
-    const std::size_t n = packing.n_particles();
-    const std::size_t n_links = packing.n_links();
-    cosim::dem::DemModel model(packing, material, cosim::dem::BreakingThresholds{}, std::nullopt, {});
+    const std::size_t n = built.n_particles();
+    const std::size_t n_links = built.n_links();
+    cosim::dem::DemModel model(std::move(built), material, cosim::dem::BreakingThresholds{}, std::nullopt, {});
+    const cosim::dem::Packing& packing = model.packing();  // the one copy, used by the link loops below too
     const double dt = 0.5 * model.time_step_limits().stability;
     model.set_time_step(dt);
+    // The model's own memory (its packing, links, state), and the whole process' resident set per particle.
+    const double bytes_per_particle = static_cast<double>(model.memory_bytes()) / static_cast<double>(n);
+    const double rss_per_particle = resident_bytes() / static_cast<double>(n);
     // A smooth non-zero state, so that no subnormal numbers appear.
     std::vector<double> u(2 * n), v(2 * n, 0.0);
     for (std::size_t i = 0; i < n; ++i) {
@@ -147,8 +166,9 @@ int run(int argc, char** argv) {
           }
         });
       }
-      std::printf("%-9s %-9zu %10zu %10.1f %8d %14.3f %14.3f %14.3f %9.2f %13.3f\n", voronoi ? "voronoi" : "lattice", n,
-                  n_links, static_cast<double>(model.memory_bytes()) / 1e6, op.thread_count(),
+      std::printf("%-9s %-9zu %10zu %10.1f %8.0f %8.0f %8d %14.3f %14.3f %14.3f %9.2f %13.3f\n",
+                  voronoi ? "voronoi" : "lattice", n, n_links, static_cast<double>(model.memory_bytes()) / 1e6,
+                  bytes_per_particle, rss_per_particle, op.thread_count(),
                   1e9 * link_s / static_cast<double>(n_links), 1e9 * step_s / static_cast<double>(n_links),
                   1e9 * step_s / static_cast<double>(n), single_step / step_s, 1e9 * alt_s / static_cast<double>(n_links));
     }

@@ -48,10 +48,21 @@ double largest_tridiagonal_eigenvalue(const std::vector<double>& d, const std::v
 
 }  // namespace
 
+namespace {
+
+/// The packing without spare capacity: the model keeps it for its whole life (the link operator uses its
+/// link arrays in place).
+Packing compacted(Packing packing) {
+  packing.shrink_to_fit();
+  return packing;
+}
+
+}  // namespace
+
 DemModel::DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
                    std::optional<PointForceSource> source, std::vector<Receiver> receivers,
                    const std::string& config_file)
-    : packing_(std::move(packing)),
+    : packing_(compacted(std::move(packing))),
       material_(material),
       operator_(packing_, breaking),
       source_(source),
@@ -347,8 +358,7 @@ void DemModel::check_state(double energy_bound) const {
 }
 
 std::size_t DemModel::memory_bytes() const {
-  std::size_t bytes = operator_.memory_bytes();
-  bytes += (packing_.x.capacity() * 8 + packing_.first.capacity() * 2 + packing_.nx.capacity() * 6) * sizeof(double);
+  std::size_t bytes = operator_.memory_bytes() + packing_.memory_bytes();
   bytes += (force_.capacity() + moment_.capacity() + inverse_mass_.capacity() + inverse_inertia_.capacity()) * sizeof(double);
   if (integrator_) bytes += 3 * integrator_->n_dofs() * sizeof(double);
   if (rotations_) bytes += 3 * rotations_->n_dofs() * sizeof(double);

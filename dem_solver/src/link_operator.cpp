@@ -41,29 +41,25 @@ void flush_denormals_to_zero() {
 }
 
 LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thresholds)
-    : n_particles_(packing.n_particles()),
+    : packing_(&packing),
+      n_particles_(packing.n_particles()),
+      n_links_(packing.n_links()),
       has_rotations_(packing.law == LinkLaw::normal_shear),
-      thresholds_(thresholds),
-      first_(packing.first),
-      second_(packing.second),
-      nx_(packing.nx),
-      nz_(packing.nz),
-      kn_(packing.normal_stiffness),
-      ks_(packing.shear_stiffness) {
+      thresholds_(thresholds) {
   require(thresholds.normal_strain > 0.0 && thresholds.shear_strain > 0.0,
           "link breaking: the critical strains must be > 0");
-  const std::size_t n = first_.size();
+  const std::size_t n = n_links_;
+  require(packing.second.size() == n && packing.nx.size() == n && packing.nz.size() == n &&
+              packing.length.size() == n && packing.normal_stiffness.size() == n &&
+              (!has_rotations_ || packing.shear_stiffness.size() == n),
+          "LinkOperator: the packing's link arrays have different lengths");
   for (std::size_t l = 0; l < n; ++l) {
-    require(first_[l] < second_[l] && (l == 0 || first_[l - 1] <= first_[l]),
+    require(packing.first[l] < packing.second[l] && (l == 0 || packing.first[l - 1] <= packing.first[l]),
             "LinkOperator: links must be sorted by first particle with first < second");
   }
-  half_length_.resize(n);
-  critical_normal_.resize(n);
-  critical_shear_.resize(n);
-  for (std::size_t l = 0; l < n; ++l) {
-    half_length_[l] = 0.5 * packing.length[l];
-    critical_normal_[l] = thresholds.normal_strain * packing.length[l];
-    critical_shear_[l] = thresholds.shear_strain * packing.length[l];
+  if (breakable()) {
+    kn_ = packing.normal_stiffness;
+    if (has_rotations_) ks_ = packing.shear_stiffness;
   }
   state_.assign(n, kIntact);
   partition(0);
@@ -71,23 +67,32 @@ LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thr
 
 LinkArrays LinkOperator::view() const {
   LinkArrays v;
-  v.first = first_.data();
-  v.second = second_.data();
-  v.nx = nx_.data();
-  v.nz = nz_.data();
-  v.half_length = half_length_.data();
-  v.kn = kn_.data();
-  v.ks = ks_.data();
-  v.critical_normal = critical_normal_.data();
-  v.critical_shear = critical_shear_.data();
-  v.state = state_.data();
+  v.first = packing_->first.data();
+  v.second = packing_->second.data();
+  v.nx = packing_->nx.data();
+  v.nz = packing_->nz.data();
+  v.length = packing_->length.data();
+  // The kernels write kn, ks (and the states) only when breaking, which needs a breakable operator: its own
+  // copies. An unbreakable operator reads the packing's stiffnesses in place.
+  if (breakable()) {
+    v.kn = const_cast<double*>(kn_.data());
+    v.ks = has_rotations_ ? const_cast<double*>(ks_.data()) : nullptr;
+  } else {
+    v.kn = const_cast<double*>(packing_->normal_stiffness.data());
+    v.ks = has_rotations_ ? const_cast<double*>(packing_->shear_stiffness.data()) : nullptr;
+  }
+  v.normal_strain = thresholds_.normal_strain;
+  v.shear_strain = thresholds_.shear_strain;
+  v.state = const_cast<std::uint8_t*>(state_.data());
   return v;
 }
 
 void LinkOperator::set_thread_count(int n_threads) { partition(n_threads); }
 
 void LinkOperator::partition(int requested) {
-  const std::size_t link_count = first_.size();
+  const std::size_t link_count = n_links_;
+  const std::vector<std::int32_t>& first_ = packing_->first;
+  const std::vector<std::int32_t>& second_ = packing_->second;
   int n_threads = requested > 0 ? requested : max_threads();
   n_threads = static_cast<int>(std::clamp<std::size_t>(link_count / kMinLinksPerThread, 1, static_cast<std::size_t>(n_threads)));
   for (; n_threads > 1; --n_threads) {
@@ -216,17 +221,20 @@ double LinkOperator::strain_energy(const double* u, const double* theta) const {
 void LinkOperator::diagonal(std::vector<double>& translation, std::vector<double>& rotation) const {
   translation.assign(2 * n_particles_, 0.0);
   rotation.assign(has_rotations_ ? n_particles_ : 0, 0.0);
-  for (std::size_t l = 0; l < first_.size(); ++l) {
-    const auto i = static_cast<std::size_t>(first_[l]);
-    const auto j = static_cast<std::size_t>(second_[l]);
-    const double xx = kn_[l] * nx_[l] * nx_[l] + ks_[l] * nz_[l] * nz_[l];
-    const double zz = kn_[l] * nz_[l] * nz_[l] + ks_[l] * nx_[l] * nx_[l];
+  const LinkArrays links = view();
+  for (std::size_t l = 0; l < n_links_; ++l) {
+    const auto i = static_cast<std::size_t>(links.first[l]);
+    const auto j = static_cast<std::size_t>(links.second[l]);
+    const double ks = links.ks != nullptr ? links.ks[l] : 0.0;
+    const double xx = links.kn[l] * links.nx[l] * links.nx[l] + ks * links.nz[l] * links.nz[l];
+    const double zz = links.kn[l] * links.nz[l] * links.nz[l] + ks * links.nx[l] * links.nx[l];
     translation[2 * i] += xx;
     translation[2 * i + 1] += zz;
     translation[2 * j] += xx;
     translation[2 * j + 1] += zz;
     if (has_rotations_) {
-      const double rr = ks_[l] * half_length_[l] * half_length_[l];
+      const double h = 0.5 * links.length[l];
+      const double rr = ks * h * h;
       rotation[i] += rr;
       rotation[j] += rr;
     }
@@ -237,13 +245,17 @@ double LinkOperator::gershgorin_bound(const std::vector<double>& inverse_mass,
                                       const std::vector<double>& inverse_inertia) const {
   // Row sums of |M^{-1/2} K M^{-1/2}|: each link couples the dofs (u_i, u_j, θ_i, θ_j) through the 6×6
   // matrix k_n b_n b_nᵀ + k_s b_s b_sᵀ with b_n = (−n, n, 0, 0), b_s = (−t, t, −h, −h).
+  const LinkArrays links = view();
   std::vector<double> row(3 * n_particles_, 0.0);
-  for (std::size_t l = 0; l < first_.size(); ++l) {
-    const auto i = static_cast<std::size_t>(first_[l]);
-    const auto j = static_cast<std::size_t>(second_[l]);
-    const double h = half_length_[l];
-    const double bn[6] = {-nx_[l], -nz_[l], nx_[l], nz_[l], 0.0, 0.0};
-    const double bs[6] = {nz_[l], -nx_[l], -nz_[l], nx_[l], -h, -h};
+  for (std::size_t l = 0; l < n_links_; ++l) {
+    const auto i = static_cast<std::size_t>(links.first[l]);
+    const auto j = static_cast<std::size_t>(links.second[l]);
+    const double h = 0.5 * links.length[l];
+    const double nx = links.nx[l], nz = links.nz[l];
+    const double kn = links.kn[l];
+    const double ks = links.ks != nullptr ? links.ks[l] : 0.0;
+    const double bn[6] = {-nx, -nz, nx, nz, 0.0, 0.0};
+    const double bs[6] = {nz, -nx, -nz, nx, -h, -h};
     const std::size_t dof[6] = {2 * i, 2 * i + 1, 2 * j, 2 * j + 1, 2 * n_particles_ + i, 2 * n_particles_ + j};
     double scale[6];
     for (int a = 0; a < 6; ++a) {
@@ -254,7 +266,7 @@ double LinkOperator::gershgorin_bound(const std::vector<double>& inverse_mass,
     }
     for (int a = 0; a < 6; ++a) {
       double sum = 0.0;
-      for (int b = 0; b < 6; ++b) sum += std::abs(kn_[l] * bn[a] * bn[b] + ks_[l] * bs[a] * bs[b]) * scale[b];
+      for (int b = 0; b < 6; ++b) sum += std::abs(kn * bn[a] * bn[b] + ks * bs[a] * bs[b]) * scale[b];
       row[dof[a]] += scale[a] * sum;
     }
   }
@@ -280,15 +292,27 @@ void LinkOperator::set_states(const std::vector<std::uint8_t>& states) {
     require(states[l] == kIntact || states[l] == kNewlyBroken || states[l] == kBroken,
             "link states: link " + std::to_string(l) + " has unknown state " + std::to_string(states[l]));
     state_[l] = states[l];
-    if (states[l] != kIntact) ++n_broken_;
+    if (states[l] != kIntact) {
+      ++n_broken_;
+      // A broken link has no stiffness (as when it broke); restoring intact links keeps the packing's values.
+      if (breakable()) {
+        kn_[l] = 0.0;
+        if (has_rotations_) ks_[l] = 0.0;
+      }
+    } else if (breakable()) {
+      kn_[l] = packing_->normal_stiffness[l];
+      if (has_rotations_) ks_[l] = packing_->shear_stiffness[l];
+    }
   }
 }
 
 std::size_t LinkOperator::memory_bytes() const {
-  return first_.capacity() * 8 + (nx_.capacity() + nz_.capacity() + half_length_.capacity() + kn_.capacity() +
-                                  ks_.capacity() + critical_normal_.capacity() + critical_shear_.capacity()) *
-                                     sizeof(double) +
-         state_.capacity();
+  std::size_t bytes = (kn_.capacity() + ks_.capacity()) * sizeof(double) + state_.capacity() +
+                      (particle_begin_.capacity() + halo_size_.capacity()) * sizeof(std::int32_t) +
+                      link_begin_.capacity() * sizeof(std::size_t) + tallies_.capacity() * sizeof(BreakTally);
+  for (const auto& h : halo_force_) bytes += h.capacity() * sizeof(double);
+  for (const auto& h : halo_moment_) bytes += h.capacity() * sizeof(double);
+  return bytes;
 }
 
 }  // namespace cosim::dem

@@ -157,6 +157,24 @@ double Packing::mean_link_length() const {
   return length.empty() ? 0.0 : std::accumulate(length.begin(), length.end(), 0.0) / static_cast<double>(length.size());
 }
 
+std::size_t Packing::memory_bytes() const {
+  return (x.capacity() + z.capacity() + area.capacity() + mass.capacity() + inertia.capacity()) * sizeof(double) +
+         on_boundary.capacity() + (first.capacity() + second.capacity()) * sizeof(std::int32_t) +
+         (nx.capacity() + nz.capacity() + length.capacity() + section.capacity() + normal_stiffness.capacity() +
+          shear_stiffness.capacity()) *
+             sizeof(double);
+}
+
+void Packing::shrink_to_fit() {
+  for (std::vector<double>* v : {&x, &z, &area, &mass, &inertia, &nx, &nz, &length, &section, &normal_stiffness,
+                                 &shear_stiffness}) {
+    v->shrink_to_fit();
+  }
+  on_boundary.shrink_to_fit();
+  first.shrink_to_fit();
+  second.shrink_to_fit();
+}
+
 Packing make_triangular_lattice(const ConvexRegion& region, double spacing, Vec2 origin, const Material& material) {
   require(spacing > 0.0, "triangular lattice: the spacing must be > 0");
   const double row_height = 0.5 * kSqrt3 * spacing;

@@ -8,9 +8,10 @@
 //                                                          zero for a rigid rotation)
 //   energy  ½ kn δn² + ½ ks δs²
 //   force on i  f = kn δn n + ks δs t  (and −f on j);  moment on i and on j  h ks δs.
-// Brittle failure: a link whose δn exceeds its critical elongation (tension only) or whose |δs| exceeds its
-// critical shear displacement breaks: its stiffnesses are set to zero, its critical values to +∞ (it never
-// acts again), its state to kNewlyBroken, and its strain energy at that instant is returned as released.
+// Brittle failure: an intact link whose δn exceeds its critical elongation ε_n l (tension only) or whose |δs|
+// exceeds its critical shear displacement ε_s l breaks: its stiffnesses are set to zero, its state to
+// kNewlyBroken (a link that is not intact is never checked again), and its strain energy at that instant is
+// returned as released.
 //
 // Accumulation without atomics: the caller gives each thread a contiguous block of particles
 // [.., own_end) and the links whose first particle is in it (links are sorted by first particle). A link's
@@ -26,18 +27,19 @@ namespace cosim::dem {
 
 enum LinkState : std::uint8_t { kIntact = 0, kNewlyBroken = 1, kBroken = 2 };
 
-/// Structure-of-arrays view of the links (sorted by `first`, first < second).
+/// Structure-of-arrays view of the links (sorted by `first`, first < second). The geometry is the packing's
+/// (one copy); h = l/2 and the critical values ε l are formed where they are used.
 struct LinkArrays {
   const std::int32_t* first = nullptr;
   const std::int32_t* second = nullptr;
   const double* nx = nullptr;
   const double* nz = nullptr;
-  const double* half_length = nullptr;  ///< h = l/2, m (normal–shear law only)
-  double* kn = nullptr;                 ///< normal stiffness, Pa (N/m per m of thickness)
-  double* ks = nullptr;                 ///< shear stiffness, Pa (normal–shear law only)
-  double* critical_normal = nullptr;    ///< critical elongation, m (+∞: unbreakable)
-  double* critical_shear = nullptr;     ///< critical |shear displacement|, m (normal–shear law only)
-  std::uint8_t* state = nullptr;        ///< LinkState
+  const double* length = nullptr;        ///< l, m (normal–shear law, breaking)
+  double* kn = nullptr;                  ///< normal stiffness, Pa (N/m per m of thickness); written on breaking only
+  double* ks = nullptr;                  ///< shear stiffness, Pa (normal–shear law only); written on breaking only
+  double normal_strain = std::numeric_limits<double>::infinity();  ///< critical elongation / l (+∞: unbreakable)
+  double shear_strain = std::numeric_limits<double>::infinity();   ///< critical |shear displacement| / l
+  std::uint8_t* state = nullptr;         ///< LinkState (breaking only)
 };
 
 struct BreakTally {
@@ -69,11 +71,10 @@ inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin,
     const std::int32_t j = second[l];
     const double dn = (u[2 * j] - u[2 * i]) * nx[l] + (u[2 * j + 1] - u[2 * i + 1]) * nz[l];
     if constexpr (kBreakable) {
-      if (dn > links.critical_normal[l]) {
+      if (links.state[l] == kIntact && dn > links.normal_strain * links.length[l]) {
         tally.released_energy += 0.5 * kn[l] * dn * dn;
         ++tally.n_broken;
         kn[l] = 0.0;
-        links.critical_normal[l] = std::numeric_limits<double>::infinity();
         links.state[l] = kNewlyBroken;
       }
     }
@@ -106,19 +107,18 @@ inline BreakTally accumulate_normal_shear(const LinkArrays& links, std::size_t b
     const std::int32_t j = links.second[l];
     const double n_x = links.nx[l];
     const double n_z = links.nz[l];
-    const double h = links.half_length[l];
+    const double h = 0.5 * links.length[l];
     const double dux = u[2 * j] - u[2 * i];
     const double duz = u[2 * j + 1] - u[2 * i + 1];
     const double dn = dux * n_x + duz * n_z;
     const double ds = -dux * n_z + duz * n_x - h * (theta[i] + theta[j]);
     if constexpr (kBreakable) {
-      if (dn > links.critical_normal[l] || std::abs(ds) > links.critical_shear[l]) {
+      if (links.state[l] == kIntact &&
+          (dn > links.normal_strain * links.length[l] || std::abs(ds) > links.shear_strain * links.length[l])) {
         tally.released_energy += 0.5 * (links.kn[l] * dn * dn + links.ks[l] * ds * ds);
         ++tally.n_broken;
         links.kn[l] = 0.0;
         links.ks[l] = 0.0;
-        links.critical_normal[l] = std::numeric_limits<double>::infinity();
-        links.critical_shear[l] = std::numeric_limits<double>::infinity();
         links.state[l] = kNewlyBroken;
       }
     }
@@ -156,7 +156,7 @@ inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std
     const double dn = dux * links.nx[l] + duz * links.nz[l];
     energy += links.kn[l] * dn * dn;
     if (theta != nullptr) {
-      const double ds = -dux * links.nz[l] + duz * links.nx[l] - links.half_length[l] * (theta[i] + theta[j]);
+      const double ds = -dux * links.nz[l] + duz * links.nx[l] - 0.5 * links.length[l] * (theta[i] + theta[j]);
       energy += links.ks[l] * ds * ds;
     }
   }

@@ -1,6 +1,8 @@
 #pragma once
-// The internal-force operator of a packing: owns the link arrays (structure of arrays, sorted by first
-// particle), the thread partition, and applies −K u with optional brittle breaking (link_kernels.hpp).
+// The internal-force operator of a packing: applies −K u with optional brittle breaking (link_kernels.hpp) to
+// the packing's link arrays (structure of arrays, sorted by first particle), which it does not copy: the
+// packing must outlive the operator and keep its links. It owns what evolves (the link states, and copies of
+// the stiffnesses for a breakable operator, since breaking zeroes them) and the thread partition.
 //
 // Parallel accumulation without atomics: the links are split into one contiguous chunk per thread at particle
 // boundaries (chunks balanced by link count); a thread owns the particles of its chunk and writes forces of
@@ -33,7 +35,12 @@ void flush_denormals_to_zero();
 
 class LinkOperator {
  public:
+  /// `packing` must outlive the operator, unchanged (its link arrays are used in place).
   LinkOperator(const Packing& packing, const BreakingThresholds& thresholds);
+  LinkOperator(Packing&&, const BreakingThresholds&) = delete;  // would dangle
+  // Neither copied nor moved: it refers to its packing by address (a DemModel holds both, so it is neither).
+  LinkOperator(const LinkOperator&) = delete;
+  LinkOperator& operator=(const LinkOperator&) = delete;
 
   /// Threads used by apply(); 0 means the OpenMP maximum. Tiny problems (< 20000 links per thread) use fewer.
   void set_thread_count(int n_threads);
@@ -63,12 +70,16 @@ class LinkOperator {
 
   [[nodiscard]] bool has_rotations() const { return has_rotations_; }
   [[nodiscard]] bool breakable() const { return thresholds_.enabled(); }
-  [[nodiscard]] std::size_t n_links() const { return first_.size(); }
+  [[nodiscard]] std::size_t n_links() const { return n_links_; }
   [[nodiscard]] std::size_t n_particles() const { return n_particles_; }
-  [[nodiscard]] const std::vector<std::int32_t>& first() const { return first_; }
-  [[nodiscard]] const std::vector<std::int32_t>& second() const { return second_; }
+  [[nodiscard]] const std::vector<std::int32_t>& first() const { return packing_->first; }
+  [[nodiscard]] const std::vector<std::int32_t>& second() const { return packing_->second; }
   [[nodiscard]] const std::vector<std::uint8_t>& state() const { return state_; }
-  [[nodiscard]] const std::vector<double>& normal_stiffness() const { return kn_; }
+  /// Current kn of every link (0 once broken).
+  [[nodiscard]] const std::vector<double>& normal_stiffness() const {
+    return breakable() ? kn_ : packing_->normal_stiffness;
+  }
+  /// Heap memory the operator owns (not the packing's link arrays), bytes.
   [[nodiscard]] std::size_t memory_bytes() const;
 
  private:
@@ -76,13 +87,13 @@ class LinkOperator {
   void partition(int n_threads);
   BreakTally accumulate(const double* u, const double* theta, double* force, double* moment, bool breaking) const;
 
+  const Packing* packing_ = nullptr;
   std::size_t n_particles_ = 0;
+  std::size_t n_links_ = 0;
   bool has_rotations_ = false;
   BreakingThresholds thresholds_;
-  std::vector<std::int32_t> first_, second_;
-  std::vector<double> nx_, nz_, half_length_;
-  mutable std::vector<double> kn_, ks_, critical_normal_, critical_shear_;
-  mutable std::vector<std::uint8_t> state_;
+  std::vector<double> kn_, ks_;       // breakable only: the stiffnesses, zeroed as links break
+  std::vector<std::uint8_t> state_;
   std::size_t n_broken_ = 0;
 
   int n_threads_ = 1;

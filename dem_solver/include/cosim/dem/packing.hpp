@@ -54,6 +54,10 @@ struct Packing {
   /// Minimum and mean link length, m.
   [[nodiscard]] double min_link_length() const;
   [[nodiscard]] double mean_link_length() const;
+  /// Heap memory of the arrays (their capacities), bytes.
+  [[nodiscard]] std::size_t memory_bytes() const;
+  /// Releases the arrays' spare capacity (packings are built by appending).
+  void shrink_to_fit();
 };
 
 /// The link law of a Voronoi packing: kn = normal_modulus · s / l, ks = shear_ratio · kn.
