@@ -598,30 +598,67 @@ double ElasticOperator::strain_energy(const double* u) const {
   return strain_energy(u, work_.data());
 }
 
+namespace {
+
+/// Σ_k term(k) over k in [0, n), in fixed chunks of kChunk terms, each summed with kWays interleaved partial sums
+/// (vectorisable), the chunk sums added in chunk order: the result does not depend on the thread count.
+template <class Term>
+double chunked_sum(std::ptrdiff_t n, Term term) {
+  constexpr std::ptrdiff_t kChunk = 4096;
+  constexpr int kWays = 8;
+  const std::ptrdiff_t n_chunks = (n + kChunk - 1) / kChunk;
+  std::vector<double> partial(static_cast<std::size_t>(n_chunks));
+  double* out = partial.data();
+#pragma omp parallel for schedule(static) if (n > 100000)
+  for (std::ptrdiff_t c = 0; c < n_chunks; ++c) {
+    const std::ptrdiff_t k0 = c * kChunk;
+    const std::ptrdiff_t k1 = std::min(n, k0 + kChunk);
+    double acc[kWays] = {};
+    std::ptrdiff_t k = k0;
+    for (; k + kWays <= k1; k += kWays) {
+      for (int w = 0; w < kWays; ++w) acc[w] += term(k + w);
+    }
+    for (; k < k1; ++k) acc[0] += term(k);
+    out[c] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+  }
+  double sum = 0.0;
+  for (const double p : partial) sum += p;
+  return sum;
+}
+
+}  // namespace
+
 double ElasticOperator::kinetic_energy(const double* v) const {
-  double s = 0.0;
-  for (int g = 0; g < n_points_; ++g) s += mass_[g] * (v[2 * g] * v[2 * g] + v[2 * g + 1] * v[2 * g + 1]);
+  const double* m = mass_.data();
+  const double s = chunked_sum(n_points_, [&](std::ptrdiff_t g) {
+    return m[g] * (v[2 * g] * v[2 * g] + v[2 * g + 1] * v[2 * g + 1]);
+  });
   return 0.5 * s;
 }
 
 double ElasticOperator::max_eigenvalue_estimate(int iterations, unsigned seed) const {
   const int nd = n_dofs();
-  std::vector<double> x(nd), kx(nd);
+  std::vector<double> y(nd), ky(nd);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> dist(-1.0, 1.0);
-  for (auto& v : x) v = dist(rng);
+  for (auto& v : y) v = dist(rng);
+  const double* inv_m = inverse_mass_.data();
+  const double* m = mass_.data();
+  // Power iteration on M⁻¹K with the Rayleigh quotient λ = xᵀKx for xᵀMx = 1, x = scale·y: one sweep and one
+  // fused pass per iteration (λ = scale² yᵀ K y; y ← scale M⁻¹ K y, whose M-norm² is scale² Σ (Ky)²/m).
+  double scale = 1.0 / std::sqrt(chunked_sum(nd, [&](std::ptrdiff_t d) { return m[d / 2] * y[d] * y[d]; }));
   double lambda = 0.0;
+  double* py = y.data();
+  const double* pky = ky.data();
   for (int it = 0; it < iterations; ++it) {
-    // Normalise in the M-norm, then x ← M⁻¹ K x; Rayleigh quotient xᵀKx / xᵀMx.
-    double xmx = 0.0;
-    for (int d = 0; d < nd; ++d) xmx += mass_[d / 2] * x[d] * x[d];
-    const double s = 1.0 / std::sqrt(xmx);
-    for (auto& v : x) v *= s;
-    apply_stiffness(x.data(), kx.data());
-    double xkx = 0.0;
-    for (int d = 0; d < nd; ++d) xkx += x[d] * kx[d];
-    lambda = xkx;
-    for (int d = 0; d < nd; ++d) x[d] = kx[d] * inverse_mass_[d / 2];
+    apply_stiffness(py, ky.data());
+    const double yky = chunked_sum(nd, [&](std::ptrdiff_t d) { return py[d] * pky[d]; });
+    const double norm2 = chunked_sum(nd, [&](std::ptrdiff_t d) { return pky[d] * pky[d] * inv_m[d / 2]; });
+    lambda = scale * scale * yky;
+    const double s = scale;
+#pragma omp parallel for schedule(static) if (nd > 100000)
+    for (std::ptrdiff_t d = 0; d < nd; ++d) py[d] = pky[d] * inv_m[d / 2] * s;
+    scale = 1.0 / (s * std::sqrt(norm2));
   }
   return lambda;
 }

@@ -115,6 +115,13 @@ void SemModel::set_time_step(double time_step) {
   std::sort(deferred_points_.begin(), deferred_points_.end());
   deferred_points_.erase(std::unique(deferred_points_.begin(), deferred_points_.end()), deferred_points_.end());
   operator_->set_deferred_points(deferred_points_);
+  absorbing_mass_.resize(absorbing_dofs_.size());
+  absorbing_denominator_.resize(absorbing_dofs_.size());
+  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+    absorbing_mass_[k] = 1.0 / operator_->inverse_mass()[dof / 2];
+    absorbing_denominator_[k] = absorbing_mass_[k] + 0.5 * time_step * operator_->absorbing_damping()[dof];
+  }
   std::fill(absorbing_force_previous_.begin(), absorbing_force_previous_.end(), 0.0);
   absorbed_work_ = 0.0;
   source_work_ = 0.0;
@@ -236,9 +243,9 @@ void SemModel::add_point_terms(double time_next) {
   const double half_dt = 0.5 * integrator_->time_step();
   for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
     const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
-    const double mass = 1.0 / inv_m[dof / 2];
+    const double mass = absorbing_mass_[k];  // 1 / (1 / M) and M + dt/2 C, formed by set_time_step()
     const double residual = acc[dof] * mass - damping[dof] * v_star[dof];
-    acc[dof] = residual / (mass + half_dt * damping[dof]);
+    acc[dof] = residual / absorbing_denominator_[k];
     const double damping_force = damping[dof] * (v_star[dof] + half_dt * acc[dof]);
     absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * absorbing_increment_[k];
     absorbing_force_previous_[k] = damping_force;
@@ -434,6 +441,20 @@ void SemModel::apply_interface_multipliers(const double* multipliers) {
 void SemModel::check_state(double energy_bound) const {
   const std::vector<double>& u = integrator_->displacement();
   const std::vector<double>& v = integrator_->velocity();
+  {
+    // Fast path: 0·x is 0 for a finite x and NaN otherwise; the sum is 0 exactly when every value is finite.
+    double probe = 0.0;
+    const double* pu = u.data();
+    const double* pv = v.data();
+    const auto n = static_cast<std::ptrdiff_t>(u.size());
+#pragma omp simd reduction(+ : probe)
+    for (std::ptrdiff_t i = 0; i < n; ++i) probe += 0.0 * pu[i] + 0.0 * pv[i];
+    if (probe == 0.0) {
+      const SemEnergy e = energy();
+      if (std::isfinite(e.total_mechanical()) && e.total_mechanical() <= energy_bound) return;
+    }
+  }
+  // Something is wrong: find the place of the largest (or the first non-finite) displacement for the message.
   std::size_t worst = 0;
   double worst_value = 0.0;
   bool finite = true;

@@ -150,6 +150,8 @@ class SemModel {
   std::vector<int> absorbing_dofs_;
   std::vector<double> absorbing_force_previous_;  ///< C_abs v* of the previous step, per absorbing dof
   std::vector<double> absorbing_increment_;       ///< u⁺ − u of the current step, per absorbing dof
+  std::vector<double> absorbing_mass_;            ///< 1 / (1 / M) per absorbing dof (set_time_step)
+  std::vector<double> absorbing_denominator_;     ///< M + dt/2 C_abs per absorbing dof (set_time_step)
   std::array<double, 2> source_increment_{};      ///< interpolated u⁺ − u at the source
   double source_force_previous_ = 0.0;            ///< F(t) of the previous step (scalar amplitude)
   double absorbed_work_ = 0.0;
