@@ -644,20 +644,49 @@ double ElasticOperator::max_eigenvalue_estimate(int iterations, unsigned seed) c
   for (auto& v : y) v = dist(rng);
   const double* inv_m = inverse_mass_.data();
   const double* m = mass_.data();
-  // Power iteration on M⁻¹K with the Rayleigh quotient λ = xᵀKx for xᵀMx = 1, x = scale·y: one sweep and one
-  // fused pass per iteration (λ = scale² yᵀ K y; y ← scale M⁻¹ K y, whose M-norm² is scale² Σ (Ky)²/m).
-  double scale = 1.0 / std::sqrt(chunked_sum(nd, [&](std::ptrdiff_t d) { return m[d / 2] * y[d] * y[d]; }));
-  double lambda = 0.0;
   double* py = y.data();
   const double* pky = ky.data();
+  // Power iteration on M⁻¹K with the Rayleigh quotient λ = xᵀKx for xᵀMx = 1, x = scale·y: one sweep and one
+  // fused pass per iteration (λ = scale² yᵀ K y; y ← scale M⁻¹ K y, whose M-norm² is scale² Σ (Ky)²/m).
+  double scale = 1.0 / std::sqrt(chunked_sum(n_points_, [&](std::ptrdiff_t g) {
+                   return m[g] * (py[2 * g] * py[2 * g] + py[2 * g + 1] * py[2 * g + 1]);
+                 }));
+  // The pass over fixed chunks of points: both sums per chunk (kWays partial sums each), added in chunk order.
+  constexpr std::ptrdiff_t kChunk = 2048;
+  constexpr int kWays = 4;
+  const std::ptrdiff_t n_chunks = (n_points_ + kChunk - 1) / kChunk;
+  std::vector<double> partial(2 * static_cast<std::size_t>(n_chunks));
+  double* sums = partial.data();
+  const std::ptrdiff_t n_points = n_points_;
+  double lambda = 0.0;
   for (int it = 0; it < iterations; ++it) {
     apply_stiffness(py, ky.data());
-    const double yky = chunked_sum(nd, [&](std::ptrdiff_t d) { return py[d] * pky[d]; });
-    const double norm2 = chunked_sum(nd, [&](std::ptrdiff_t d) { return pky[d] * pky[d] * inv_m[d / 2]; });
-    lambda = scale * scale * yky;
     const double s = scale;
-#pragma omp parallel for schedule(static) if (nd > 100000)
-    for (std::ptrdiff_t d = 0; d < nd; ++d) py[d] = pky[d] * inv_m[d / 2] * s;
+#pragma omp parallel for schedule(static) if (n_points > 50000)
+    for (std::ptrdiff_t c = 0; c < n_chunks; ++c) {
+      const std::ptrdiff_t g0 = c * kChunk;
+      const std::ptrdiff_t g1 = std::min(n_points, g0 + kChunk);
+      double yky[kWays] = {}, norm2[kWays] = {};
+      for (std::ptrdiff_t g = g0; g < g1; g += kWays) {
+        for (int w = 0; w < kWays; ++w) {
+          if (g + w >= g1) break;
+          const std::ptrdiff_t p = g + w;
+          const double kx = pky[2 * p], kz = pky[2 * p + 1];
+          yky[w] += py[2 * p] * kx + py[2 * p + 1] * kz;
+          norm2[w] += (kx * kx + kz * kz) * inv_m[p];
+          py[2 * p] = kx * inv_m[p] * s;
+          py[2 * p + 1] = kz * inv_m[p] * s;
+        }
+      }
+      sums[2 * c] = (yky[0] + yky[1]) + (yky[2] + yky[3]);
+      sums[2 * c + 1] = (norm2[0] + norm2[1]) + (norm2[2] + norm2[3]);
+    }
+    double yky = 0.0, norm2 = 0.0;
+    for (std::ptrdiff_t c = 0; c < n_chunks; ++c) {
+      yky += sums[2 * c];
+      norm2 += sums[2 * c + 1];
+    }
+    lambda = s * s * yky;
     scale = 1.0 / (s * std::sqrt(norm2));
   }
   return lambda;

@@ -447,7 +447,7 @@ void SemModel::check_state(double energy_bound) const {
     const double* pu = u.data();
     const double* pv = v.data();
     const auto n = static_cast<std::ptrdiff_t>(u.size());
-#pragma omp simd reduction(+ : probe)
+#pragma omp parallel for simd reduction(+ : probe) schedule(static) if (n > 200000)
     for (std::ptrdiff_t i = 0; i < n; ++i) probe += 0.0 * pu[i] + 0.0 * pv[i];
     if (probe == 0.0) {
       const SemEnergy e = energy();
