@@ -1,6 +1,7 @@
 #include "cosim/sem/elastic_operator.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -8,6 +9,7 @@
 #include <numeric>
 #include <random>
 #include <string>
+#include <thread>
 #include <unordered_map>
 
 #ifdef _OPENMP
@@ -36,8 +38,12 @@ struct ElasticOperator::Partition {
   std::vector<int> block_begin;                      // n_threads + 1
   std::vector<std::uint32_t> lower;                  // n_threads
   std::vector<int> log_blocks_end;                   // n_threads: blocks of range t before this one log
+  std::vector<int> tail_begin;                       // n_threads: first block of range t touching boundary[t + 1]
   std::vector<std::vector<std::uint32_t>> boundary;  // n_threads (boundary[0] empty)
   mutable std::vector<std::vector<kernels::LogEntry>> logs;
+  // Point-to-point synchronisation of one sweep (sweep number `epoch`): range t's pre-pass is done, its sweep
+  // is done. Range t − 1 waits for the first before its tail blocks, range t for the second before its replay.
+  std::unique_ptr<std::atomic<std::uint64_t>[]> prepass_done, sweep_done;
 };
 
 namespace {
@@ -448,6 +454,7 @@ const ElasticOperator::Partition& ElasticOperator::partition(int n_threads) cons
     }
     p.lower.assign(static_cast<std::size_t>(n_ranges), 0);
     p.log_blocks_end.assign(static_cast<std::size_t>(n_ranges), 0);
+    p.tail_begin.assign(static_cast<std::size_t>(n_ranges), 0);
     p.boundary.assign(static_cast<std::size_t>(n_ranges), {});
     p.logs.assign(static_cast<std::size_t>(n_ranges), {});
     bool valid = true;
@@ -479,7 +486,37 @@ const ElasticOperator::Partition& ElasticOperator::partition(int n_threads) cons
       for (std::uint32_t& g : shared) g |= deferred[g] ? kDeferred : 0u;
       p.logs[ut].resize(n_logged);
     }
-    if (valid) break;
+    if (valid) {
+      // Tails: range t − 1 from its first block touching a point of boundary[t] (the last range has none).
+      std::vector<char> shared(static_cast<std::size_t>(n_points_), 0);
+      for (int t = 0; t < n_ranges; ++t) {
+        const auto ut = static_cast<std::size_t>(t);
+        p.tail_begin[ut] = p.block_begin[ut + 1];
+        if (t + 1 == n_ranges) continue;
+        for (const std::uint32_t entry : p.boundary[ut + 1]) shared[entry & kPointMask] = 1;
+        bool found = false;
+        for (int b = p.block_begin[ut]; b < p.block_begin[ut + 1] && !found; ++b) {
+          for (int bt = block_batches_[static_cast<std::size_t>(b)]; bt < block_batches_[static_cast<std::size_t>(b) + 1] && !found; ++bt) {
+            const Batch& batch = batches_[static_cast<std::size_t>(bt)];
+            for (int q = 0; q < npe * kLanes && !found; ++q) {
+              if (q % kLanes >= batch.n_lanes) continue;
+              if (shared[lane_index_[batch.ibool_offset + static_cast<std::size_t>(q)] & kPointMask]) {
+                p.tail_begin[ut] = b;
+                found = true;
+              }
+            }
+          }
+        }
+        for (const std::uint32_t entry : p.boundary[ut + 1]) shared[entry & kPointMask] = 0;
+      }
+      p.prepass_done = std::make_unique<std::atomic<std::uint64_t>[]>(static_cast<std::size_t>(n_ranges));
+      p.sweep_done = std::make_unique<std::atomic<std::uint64_t>[]>(static_cast<std::size_t>(n_ranges));
+      for (int t = 0; t < n_ranges; ++t) {
+        p.prepass_done[static_cast<std::size_t>(t)].store(0);
+        p.sweep_done[static_cast<std::size_t>(t)].store(0);
+      }
+      break;
+    }
     part = std::make_unique<Partition>();
   }
   slot = std::move(part);
@@ -531,7 +568,15 @@ void ElasticOperator::sweep(Mode mode, double* u, double* v, double* out, double
   }
   std::vector<kernels::LogEntry*> log_end(static_cast<std::size_t>(n_ranges), nullptr);
   kernels::LogEntry** ends = log_end.data();
-#pragma omp parallel num_threads(n_ranges) default(none) shared(part, layout, kernel, state_of, ends, n_ranges, sweep_mode)
+  const std::uint64_t epoch = ++sweep_epoch_;
+  // Waits until `flag` reaches this sweep (the other range's release), yielding the core after a short spin.
+  auto wait_for = [epoch](const std::atomic<std::uint64_t>& flag) {
+    for (int spins = 0; flag.load(std::memory_order_acquire) != epoch; ++spins) {
+      if (spins > 2000) std::this_thread::yield();
+    }
+  };
+#pragma omp parallel num_threads(n_ranges) default(none) \
+    shared(part, layout, kernel, state_of, ends, n_ranges, sweep_mode, epoch, wait_for)
   {
 #ifdef _OPENMP
     const int id = omp_get_thread_num();
@@ -539,24 +584,32 @@ void ElasticOperator::sweep(Mode mode, double* u, double* v, double* out, double
 #else
     const int id = 0, team = 1;
 #endif
-    // Pre-pass: the points shared with the previous range are touched first (predicted or zeroed).
+    // Pre-pass: the points range t shares with range t − 1 are touched first (predicted or zeroed).
     for (int t = id; t < n_ranges; t += team) {
-      if (t == 0) continue;
-      const kernels::SweepState s = state_of(t);
-      for (const std::uint32_t entry : part.boundary[static_cast<std::size_t>(t)]) {
-        const std::uint32_t g = entry & kPointMask;
-        kernels::first_touch_range(s, sweep_mode, g, g + 1);
+      const auto ut = static_cast<std::size_t>(t);
+      if (t > 0) {
+        const kernels::SweepState s = state_of(t);
+        for (const std::uint32_t entry : part.boundary[ut]) {
+          const std::uint32_t g = entry & kPointMask;
+          kernels::first_touch_range(s, sweep_mode, g, g + 1);
+        }
       }
+      part.prepass_done[ut].store(epoch, std::memory_order_release);
     }
-#pragma omp barrier
+    // The sweep of each range; its tail (blocks touching the next range's shared points) after their pre-pass.
     for (int t = id; t < n_ranges; t += team) {
-      ends[t] = kernel(layout, state_of(t), part.block_begin[static_cast<std::size_t>(t)],
-                       part.block_begin[static_cast<std::size_t>(t) + 1]);
+      const auto ut = static_cast<std::size_t>(t);
+      kernels::SweepState s = state_of(t);
+      s.log = kernel(layout, s, part.block_begin[ut], part.tail_begin[ut]);
+      if (t + 1 < n_ranges) wait_for(part.prepass_done[ut + 1]);
+      ends[t] = kernel(layout, s, part.tail_begin[ut], part.block_begin[ut + 1]);
+      part.sweep_done[ut].store(epoch, std::memory_order_release);
     }
-#pragma omp barrier
+    // Range t's logged contributions go to the shared points once range t − 1 has added its own.
     for (int t = id; t < n_ranges; t += team) {
       if (t == 0) continue;
       const auto ut = static_cast<std::size_t>(t);
+      wait_for(part.sweep_done[ut - 1]);
       kernels::finish_range(state_of(t), sweep_mode, part.logs[ut].data(), ends[t], part.boundary[ut].data(),
                             part.boundary[ut].size());
     }

@@ -512,6 +512,78 @@ TEST_CASE("Threaded and single-threaded stiffness agree bitwise", "[unit]") {
 #endif
 }
 
+TEST_CASE("The fused time-step sweep equals the separate operations, bitwise, for any thread count", "[unit]") {
+  // sweep_time_step(): u⁺ = u + dt v + dt²/2 a, v* = v + dt/2 a at each point's first touch, a = −M⁻¹ K u⁺ and
+  // v⁺ = v* + dt/2 a at its last touch (deferred points keep v*). The same expressions written out here, with
+  // K u from apply_stiffness, must give the same bits; a mesh mixing both kernels, cut into thread ranges.
+  QuadMesh q = make_rectangle_mesh(0.0, 40.0, 0.0, 40.0, 40, 40);
+  for (auto& v : q.vertices) {
+    if (v[0] > 0.5 && v[0] < 19.5 && v[1] > 0.5 && v[1] < 39.5) v[0] += 0.15 * std::sin(3.0 * v[1]);
+  }
+  const SpectralMesh sm(q, 4);
+  OperatorOptions opt;
+  opt.min_elements_per_thread = 64;
+  opt.absorbing = {BoundaryTag::left, BoundaryTag::bottom};
+  ElasticOperator op(sm, kRock, opt);
+  const std::vector<int> deferred = {0, 17, 400, op.n_points() - 1};
+  op.set_deferred_points(deferred);
+  const auto u0 = random_vector(op.n_dofs(), 3), v0 = random_vector(op.n_dofs(), 4), a0 = random_vector(op.n_dofs(), 5);
+  const double dt = 1e-5;
+  const double half_dt = 0.5 * dt, half_dt2 = 0.5 * dt * dt;
+  // Reference: the separate passes.
+  std::vector<double> u = u0, v = v0, a = a0, ku(op.n_dofs()), e_ref(op.n_blocks());
+  for (int d = 0; d < op.n_dofs(); ++d) {
+    u[d] += dt * v[d] + half_dt2 * a[d];
+    v[d] += half_dt * a[d];
+  }
+  op.apply_stiffness(u.data(), ku.data(), e_ref.data());
+  for (int g = 0; g < op.n_points(); ++g) {
+    a[2 * g] = -ku[2 * g] * op.inverse_mass()[g];
+    a[2 * g + 1] = -ku[2 * g + 1] * op.inverse_mass()[g];
+  }
+  std::vector<double> v_star = v;
+  for (int d = 0; d < op.n_dofs(); ++d) v[d] += half_dt * a[d];
+  for (const int g : deferred) {
+    v[2 * g] = v_star[2 * g];
+    v[2 * g + 1] = v_star[2 * g + 1];
+  }
+#ifdef _OPENMP
+  const int saved = omp_get_max_threads();
+  for (const int threads : {1, 2, 3, 4}) {
+    omp_set_num_threads(threads);
+#else
+  for (const int threads : {1}) {
+#endif
+    for (const bool correct : {true, false}) {
+      std::vector<double> uf = u0, vf = v0, af = a0, e(op.n_blocks());
+      ElasticOperator::StepOptions step;
+      step.time_step = dt;
+      step.predict = true;
+      step.correct = correct;
+      op.sweep_time_step(uf.data(), vf.data(), af.data(), step, e.data());
+      // Bitwise comparisons, as booleans (Catch would print whole vectors).
+      const bool same_u = uf == u, same_v = vf == (correct ? v : v_star), same_a = af == a, same_e = e == e_ref;
+      std::printf("fused sweep, %d threads (%d ranges), correct %d: u %s, v %s, a %s, block energies %s\n", threads,
+                  op.n_thread_ranges(threads), correct ? 1 : 0, same_u ? "equal" : "DIFFER",
+                  same_v ? "equal" : "DIFFER", same_a ? "equal" : "DIFFER", same_e ? "equal" : "DIFFER");
+      CHECK(same_u);
+      CHECK(same_v);
+      CHECK(same_a);
+      CHECK(same_e);
+    }
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(saved);
+#endif
+  // The block energies are u_eᵀ K_e u_e: their half-sum is the strain energy ½ uᵀ K u.
+  double sum = 0.0;
+  for (const double x : e_ref) sum += x;
+  const double strain = 0.5 * dot(u, ku);
+  std::printf("½ Σ block energies %.15e, ½ uᵀKu %.15e (rel. diff %.2e)\n", 0.5 * sum, strain,
+              std::abs(0.5 * sum - strain) / strain);
+  CHECK(std::abs(0.5 * sum - strain) < 1e-13 * strain);
+}
+
 TEST_CASE("Interpolation weights reproduce polynomials of degree N; locate() rejects outside points", "[unit]") {
   QuadMesh q = make_rectangle_mesh(0.0, 3.0, 0.0, 3.0, 3, 3, centre_hole_3x3());
   distort(q, 0.15, 1.0, 13);

@@ -1,11 +1,18 @@
 // Time stepping of the SEM model: exact discrete energy conservation in a closed free box, the energy
-// balance with absorbing edges, and the Stacey reflection of a normally incident plane P wave.
+// balance with absorbing edges, the Stacey reflection of a normally incident plane P wave, and the fused step
+// against the separate calls.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include "cosim/common/config.hpp"
 #include "cosim/sem/sem_model.hpp"
@@ -202,4 +209,84 @@ dt = "auto"
   // edge (free, or with a wrong sign) reflects ~100 %.
   CHECK(reflected < 1e-6);
   CHECK(e.absorbed / incident == Approx(1.0).margin(1e-3));
+}
+
+TEST_CASE("the fused step equals predict, free acceleration and correct, for any thread count", "[unit][sem]") {
+  // step() runs one element sweep (prediction at each point's first touch, a = −M⁻¹ K u⁺ and the velocity
+  // correction at its last touch) and finishes the source and Stacey points afterwards; the coupled split calls
+  // the same sweep without the correction. Both must give the state of the separate operations, bit for bit,
+  // whatever the number of threads (the thread ranges keep the single-thread summation order). 8192 elements:
+  // up to 4 thread ranges of the default minimum 2048 elements.
+  const std::string text = R"(
+[material]
+density = 2200.0
+young_modulus = 18.8e9
+poisson_ratio = 0.25
+[mesh]
+xmin = -800.0
+xmax = 800.0
+zmin = -800.0
+zmax = 0.0
+element_size = 12.5
+degree = 4
+absorbing = ["left", "right", "bottom"]
+[source]
+x = 10.0
+z = -30.0
+direction = [0.6, -0.8]
+amplitude = 2.0e5
+central_frequency = 14.5
+delay = 0.05
+[time]
+duration = 0.1
+dt = "auto"
+)";
+  const cosim::sem::SemConfig config = config_from(text);
+  auto run = [&](bool split, int threads) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#else
+    (void)threads;
+#endif
+    cosim::sem::SemModel model(config);
+    model.set_time_step(0.5 * model.elastic_operator().cfl_time_step(1.0));
+    for (int n = 0; n < 20; ++n) {
+      if (split) {
+        model.predict();
+        model.compute_free_acceleration();
+        model.correct();
+      } else {
+        model.step();
+      }
+    }
+    std::printf("  %s, %d thread(s): %d thread ranges\n", split ? "predict + free acceleration + correct" : "step()",
+                threads, model.elastic_operator().n_thread_ranges(threads));
+    const auto& cd = model.integrator();
+    return std::make_pair(std::vector<std::vector<double>>{cd.displacement(), cd.velocity(), cd.acceleration()},
+                          model.energy());
+  };
+#ifdef _OPENMP
+  const int saved = omp_get_max_threads();
+#endif
+  const auto reference = run(true, 1);
+  std::printf("fused step: %zu dofs, 20 steps; strain energy %.9e J/m\n", reference.first[0].size(),
+              reference.second.strain);
+  CHECK(reference.second.strain > 0.0);
+  for (const bool split : {false, true}) {
+    for (const int threads : {1, 2, 3}) {
+      const auto other = run(split, threads);
+      for (int k = 0; k < 3; ++k) {  // u, v, a bitwise (count the differing entries: vectors are not printed)
+        std::size_t differ = 0;
+        for (std::size_t d = 0; d < reference.first[k].size(); ++d) differ += other.first[k][d] != reference.first[k][d];
+        CHECK(differ == 0);
+      }
+      CHECK(other.second.strain == reference.second.strain);
+      CHECK(other.second.kinetic == reference.second.kinetic);
+      CHECK(other.second.absorbed == reference.second.absorbed);
+      CHECK(other.second.source_work == reference.second.source_work);
+    }
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(saved);
+#endif
 }

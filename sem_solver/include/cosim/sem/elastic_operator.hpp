@@ -167,6 +167,7 @@ class ElasticOperator {
   double min_spacing_over_vp_ = 0.0;
   mutable std::vector<double> work_;
   const kernels::SweepKernels* kernels_ = nullptr;
+  mutable std::uint64_t sweep_epoch_ = 0;  // sweeps so far (the thread ranges' synchronisation, elastic_operator.cpp)
   mutable std::mutex partition_mutex_;
   mutable std::vector<std::unique_ptr<Partition>> partitions_;  // by requested thread count, built on first use
 };
