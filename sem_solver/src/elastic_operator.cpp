@@ -41,6 +41,7 @@ struct ElasticOperator::Partition {
   std::vector<int> tail_begin;                       // n_threads: first block of range t touching boundary[t + 1]
   std::vector<std::vector<std::uint32_t>> boundary;  // n_threads (boundary[0] empty)
   mutable std::vector<std::vector<kernels::LogEntry>> logs;
+  mutable std::vector<kernels::LogEntry*> log_end;   // n_threads: end of each range's log after the sweep
   // Point-to-point synchronisation of one sweep (sweep number `epoch`): range t's pre-pass is done, its sweep
   // is done. Range t − 1 waits for the first before its tail blocks, range t for the second before its replay.
   std::unique_ptr<std::atomic<std::uint64_t>[]> prepass_done, sweep_done;
@@ -457,6 +458,7 @@ const ElasticOperator::Partition& ElasticOperator::partition(int n_threads) cons
     p.tail_begin.assign(static_cast<std::size_t>(n_ranges), 0);
     p.boundary.assign(static_cast<std::size_t>(n_ranges), {});
     p.logs.assign(static_cast<std::size_t>(n_ranges), {});
+    p.log_end.assign(static_cast<std::size_t>(n_ranges), nullptr);
     bool valid = true;
     for (int t = 0; t < n_ranges && valid; ++t) {
       const auto ut = static_cast<std::size_t>(t);
@@ -566,8 +568,7 @@ void ElasticOperator::sweep(Mode mode, double* u, double* v, double* out, double
     kernel(layout, state_of(0), 0, n_blocks());
     return;
   }
-  std::vector<kernels::LogEntry*> log_end(static_cast<std::size_t>(n_ranges), nullptr);
-  kernels::LogEntry** ends = log_end.data();
+  kernels::LogEntry** ends = part.log_end.data();
   const std::uint64_t epoch = ++sweep_epoch_;
   // Waits until `flag` reaches this sweep (the other range's release), yielding the core after a short spin.
   auto wait_for = [epoch](const std::atomic<std::uint64_t>& flag) {
@@ -653,19 +654,21 @@ double ElasticOperator::strain_energy(const double* u) const {
 
 namespace {
 
-/// Σ_k term(k) over k in [0, n), in fixed chunks of kChunk terms, each summed with kWays interleaved partial sums
-/// (vectorisable), the chunk sums added in chunk order: the result does not depend on the thread count.
+/// Σ_k term(k) over k in [0, n), in fixed chunks (4096 terms, more for n > 4096², so that there are at most 4096
+/// chunks), each summed with kWays interleaved partial sums (vectorisable), the chunk sums added in chunk order:
+/// the result depends on n only, not on the thread count. No allocation.
 template <class Term>
 double chunked_sum(std::ptrdiff_t n, Term term) {
-  constexpr std::ptrdiff_t kChunk = 4096;
+  constexpr std::ptrdiff_t kMaxChunks = 4096;
   constexpr int kWays = 8;
-  const std::ptrdiff_t n_chunks = (n + kChunk - 1) / kChunk;
-  std::vector<double> partial(static_cast<std::size_t>(n_chunks));
-  double* out = partial.data();
+  const std::ptrdiff_t chunk = std::max<std::ptrdiff_t>(4096, (n + kMaxChunks - 1) / kMaxChunks);
+  const std::ptrdiff_t n_chunks = (n + chunk - 1) / chunk;
+  double partial[kMaxChunks];
+  double* out = partial;
 #pragma omp parallel for schedule(static) if (n > 100000)
   for (std::ptrdiff_t c = 0; c < n_chunks; ++c) {
-    const std::ptrdiff_t k0 = c * kChunk;
-    const std::ptrdiff_t k1 = std::min(n, k0 + kChunk);
+    const std::ptrdiff_t k0 = c * chunk;
+    const std::ptrdiff_t k1 = std::min(n, k0 + chunk);
     double acc[kWays] = {};
     std::ptrdiff_t k = k0;
     for (; k + kWays <= k1; k += kWays) {
@@ -675,7 +678,7 @@ double chunked_sum(std::ptrdiff_t n, Term term) {
     out[c] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
   }
   double sum = 0.0;
-  for (const double p : partial) sum += p;
+  for (std::ptrdiff_t c = 0; c < n_chunks; ++c) sum += partial[c];
   return sum;
 }
 
