@@ -7,6 +7,7 @@
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/partition_of_unity.hpp"
+#include "cosim/sem/overlap_hole.hpp"
 #include "cosim/sem/patch_coupling.hpp"
 
 namespace cosim::sem {
@@ -26,9 +27,15 @@ BoundaryTag tag_from_name(const std::string& name) {
 SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
     : source_(config.source), receivers_(config.receivers) {
   const RectangleMeshConfig& m = config.mesh;
-  require(!(config.gmsh_mesh && coupling.overlap), config.source_file + ": a Gmsh mesh cannot be coupled (yet)");
-  std::vector<bool> removed;
   OperatorOptions options;
+  QuadMesh quad;
+  if (config.gmsh_mesh) {  // gmsh_mesh.hpp: edges already classified by their physical curves
+    quad = config.gmsh_mesh->mesh->mesh;
+    options.absorbing = {BoundaryTag::absorbing};
+  } else {
+    quad = make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z);
+    for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
+  }
   if (coupling.overlap && coupling.role == protocol::Role::point_owner) {
     // The SEM is the patch itself: no hole, α2 at every GLL point.
     const PartitionOfUnity pu = *coupling.overlap;
@@ -38,42 +45,32 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   } else if (coupling.overlap) {
     const PartitionOfUnity& pu = *coupling.overlap;
     pu.validate();
-    // Remove the elements lying entirely in the DEM-only region. The depth below Γ2 is a minimum of linear
-    // functions (concave), so an element whose four corners are at least w deep is entirely that deep.
-    const double dx = (m.xmax - m.xmin) / m.n_elements_x;
-    const double dz = (m.zmax - m.zmin) / m.n_elements_z;
-    const double tolerance = 1e-9 * std::max(dx, dz);
-    removed.assign(static_cast<std::size_t>(m.n_elements_x) * m.n_elements_z, false);
-    std::size_t n_removed = 0;
-    for (int iz = 0; iz < m.n_elements_z; ++iz) {
-      for (int ix = 0; ix < m.n_elements_x; ++ix) {
-        bool inside = true;
-        for (int corner = 0; corner < 4; ++corner) {
-          const double x = m.xmin + (ix + (corner & 1)) * dx;
-          const double z = m.zmin + (iz + (corner >> 1)) * dz;
-          inside = inside && pu.depth_in_patch(x, z) >= pu.overlap_width - tolerance;
-        }
-        removed[static_cast<std::size_t>(iz) * m.n_elements_x + ix] = inside;
-        n_removed += inside ? 1 : 0;
-      }
+    const std::string origin = config.source_file + ": [coupling.overlap]";
+    check_patch_against_mesh(quad, options.absorbing, pu, origin);
+    // Inside the patch the SEM is weighted by α1 < 1 or absent: a source there belongs to the DEM.
+    if (config.source && pu.depth_in_patch(config.source->x, config.source->z) >= -1e-9 * pu.overlap_width) {
+      throw Error(config.source_file + ": the SEM's source at (x, z) = (" + format_number(config.source->x) + ", " +
+                  format_number(config.source->z) + ") m lies in the DEM patch " + pu.describe() +
+                  ", where the SEM is weighted by alpha1 < 1 or has its hole: give the source to the DEM (its "
+                  "[source] table) in the patch's DEM-only region, or move it out of the patch");
     }
-    require(n_removed > 0, config.source_file + ": the DEM-only region of the overlap contains no whole SEM element; "
-                                                "widen the DEM patch or refine the SEM mesh");
-    // α1 at every GLL point; points on the hole's edge (Γ1) take the band's inner value, never 0. (The operator
-    // integrates each element with its own side's α at its edge points: on Γ2 the outside elements keep α1 = 1.)
-    const double inner_value = pu.profile == WeightProfile::constant ? pu.constant_value : pu.minimum;
+    // The hole: the elements lying wholly in the DEM-only region (overlap_hole.hpp), from any quad mesh.
+    const std::vector<bool> removed = hole_elements(quad, pu);
+    const auto n_removed = static_cast<std::size_t>(std::count(removed.begin(), removed.end(), true));
+    require(n_removed > 0, origin + ": the DEM-only region of the patch " + pu.describe() +
+                               " (deeper than the band's " + format_number(pu.overlap_width) +
+                               " m) contains no whole SEM element; widen the DEM patch, narrow the band or refine "
+                               "the SEM mesh");
+    quad = remove_elements(quad, removed);
+    // α1 at every GLL point; points of Q (the hole's edge, and the part of Q in the elements that straddle Γ1)
+    // take the band's inner value, never 0. (The operator integrates each element with its own side's α at its
+    // edge points: on Γ2 the outside elements keep α1 = 1.)
+    const double inner_value = pu.inner_continuum_weight();
     options.weight = [pu, inner_value](double x, double z) {
       return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);
     };
   }
-  if (config.gmsh_mesh) {  // gmsh_mesh.hpp: edges already classified by their physical curves
-    mesh_ = std::make_unique<SpectralMesh>(config.gmsh_mesh->mesh->mesh, m.degree);
-    options.absorbing = {BoundaryTag::absorbing};
-  } else {
-    mesh_ = std::make_unique<SpectralMesh>(
-        make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z, removed), m.degree);
-    for (const std::string& name : m.absorbing) options.absorbing.push_back(tag_from_name(name));
-  }
+  mesh_ = std::make_unique<SpectralMesh>(std::move(quad), m.degree);
   operator_ = std::make_unique<ElasticOperator>(*mesh_, config.material, options);
 
   auto locate = [&](double x, double z, const std::string& what) {
@@ -84,7 +81,24 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
                   format_number(z) + ") m is outside the mesh: " + error.what());
     }
   };
-  if (source_) source_weights_ = locate(source_->x, source_->z, "the source");
+  if (source_) {
+    // The source's own message names the key and the fix (a hole of the coupled problem is outside too).
+    const std::string where = source_->location.empty() ? config.source_file : source_->location;
+    const std::string outside = where + ": key 'source.x', 'source.z': the source at (x, z) = (" +
+                                format_number(source_->x) + ", " + format_number(source_->z) + ") m is outside the mesh: ";
+    const std::string fix = "; move the source inside the mesh (and out of the coupled problem's hole)";
+    try {
+      if (source_->is_moment_source()) {
+        for (const SpectralMesh::BasisGradient& g : mesh_->basis_gradients(source_->x, source_->z)) {
+          moment_forces_.push_back({g.point, source_->moment_nodal_force(g.d_dx, g.d_dz)});
+        }
+      } else {
+        source_weights_ = PointWeights{mesh_->interpolation_weights(source_->x, source_->z)};
+      }
+    } catch (const Error& error) {
+      throw Error(outside + error.what() + fix);
+    }
+  }
   for (const Receiver& receiver : receivers_) {
     receiver_weights_.push_back(locate(receiver.x, receiver.z, "receiver '" + receiver.name + "'"));
   }
@@ -108,10 +122,12 @@ void SemModel::set_time_step(double time_step) {
   integrator_ = std::make_unique<CentralDifference>(static_cast<std::size_t>(operator_->n_dofs()), time_step);
   block_energy_.assign(static_cast<std::size_t>(operator_->n_blocks()), 0.0);
   prediction_pending_ = false;
-  // The points whose step the fused sweep leaves to add_point_terms(): the source's and the Stacey edges'.
+  // The points whose step the fused sweep leaves to add_point_terms(): the source's (a point force's or a
+  // moment tensor's) and the Stacey edges'.
   deferred_points_.clear();
   for (const int dof : absorbing_dofs_) deferred_points_.push_back(dof / 2);
   for (const auto& [point, w] : source_weights_.weights) deferred_points_.push_back(point);
+  for (const NodalForce& nodal : moment_forces_) deferred_points_.push_back(nodal.point);
   std::sort(deferred_points_.begin(), deferred_points_.end());
   deferred_points_.erase(std::unique(deferred_points_.begin(), deferred_points_.end()), deferred_points_.end());
   operator_->set_deferred_points(deferred_points_);
@@ -127,15 +143,25 @@ void SemModel::set_time_step(double time_step) {
   source_work_ = 0.0;
   time_ = 0.0;
   step_index_ = 0;
+  moment_increment_ = 0.0;
   // Initial acceleration at rest: a(0) = M⁻¹ F(0).
   source_force_previous_ = source_ ? source_->time_function(0.0) : 0.0;
-  if (source_) {
-    std::vector<double>& a = integrator_->acceleration();
-    const std::vector<double>& inverse_mass = operator_->inverse_mass();
-    for (const auto& [point, w] : source_weights_.weights) {
-      for (int c = 0; c < 2; ++c) {
-        a[2 * point + c] += w * source_force_previous_ * source_->direction[c] * inverse_mass[point];
-      }
+  add_source_acceleration(source_force_previous_, integrator_->acceleration());
+}
+
+void SemModel::add_source_acceleration(double amplitude, std::vector<double>& a) const {
+  if (!source_) return;
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  if (source_->is_moment_source()) {
+    for (const NodalForce& nodal : moment_forces_) {
+      const auto point = static_cast<std::size_t>(nodal.point);
+      for (std::size_t c = 0; c < 2; ++c) a[2 * point + c] += amplitude * nodal.force[c] * inverse_mass[point];
+    }
+    return;
+  }
+  for (const auto& [point, w] : source_weights_.weights) {
+    for (int c = 0; c < 2; ++c) {
+      a[2 * point + c] += w * amplitude * source_->direction[c] * inverse_mass[point];
     }
   }
 }
@@ -161,13 +187,7 @@ void SemModel::set_state(const std::vector<double>& displacement, const std::vec
     const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
     absorbing_force_previous_[k] = damping[dof] * velocity[dof];
   }
-  if (source_) {
-    for (const auto& [point, w] : source_weights_.weights) {
-      for (int c = 0; c < 2; ++c) {
-        a[2 * point + c] += w * source_force_previous_ * source_->direction[c] * inverse_mass[point];
-      }
-    }
-  }
+  add_source_acceleration(source_force_previous_, a);
 }
 
 double SemModel::time_step() const {
@@ -190,6 +210,13 @@ void SemModel::predict() {
     for (int c = 0; c < 2; ++c) {
       const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
       source_increment_[c] += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+    }
+  }
+  moment_increment_ = 0.0;
+  for (const NodalForce& nodal : moment_forces_) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(nodal.point) + c;
+      moment_increment_ += nodal.force[c] * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
     }
   }
   for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
@@ -222,17 +249,16 @@ void SemModel::add_point_terms(double time_next) {
   double* acc = integrator_->acceleration().data();
   const double* inv_m = operator_->inverse_mass().data();
   const std::vector<double>& damping = operator_->absorbing_damping();
-  // Point force at t⁺.
-  double amplitude = 0.0;
+  // The source at t⁺, and its work over the step, trapezoidal in the force.
   if (source_) {
-    amplitude = source_->time_function(time_next);
-    for (const auto& [point, w] : source_weights_.weights) {
+    const double amplitude = source_->time_function(time_next);
+    add_source_acceleration(amplitude, integrator_->acceleration());
+    if (source_->is_moment_source()) {
+      source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
+    } else {
       for (int c = 0; c < 2; ++c) {
-        acc[2 * point + c] += w * amplitude * source_->direction[c] * inv_m[point];
+        source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
       }
-    }
-    for (int c = 0; c < 2; ++c) {
-      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
     }
     source_force_previous_ = amplitude;
   }
@@ -294,6 +320,22 @@ SemEnergy SemModel::energy() const {
   energy.absorbed = absorbed_work_;
   energy.source_work = source_work_;
   return energy;
+}
+
+bool SemModel::covers(double x, double z) const {
+  try {
+    (void)mesh_->locate(x, z);
+    return true;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+std::vector<std::uint8_t> SemModel::covers(const std::vector<double>& x, const std::vector<double>& z) const {
+  require(x.size() == z.size(), "SemModel::covers: need as many x as z");
+  std::vector<std::uint8_t> covered(x.size(), 0);
+  for (std::size_t k = 0; k < x.size(); ++k) covered[k] = covers(x[k], z[k]) ? 1 : 0;
+  return covered;
 }
 
 std::array<double, 2> SemModel::receiver_displacement(std::size_t receiver) const {
@@ -391,6 +433,33 @@ SparseTriplets SemModel::interface_operator() const {
       touched[j] = 0;
     }
     columns.clear();
+  }
+  return h;
+}
+
+InterfaceOperatorParts SemModel::interface_operator_factors() const {
+  InterfaceOperatorParts h;
+  h.matrix.n_rows = static_cast<std::int64_t>(n_interface_rows());
+  std::vector<int> points;
+  for (const PointWeights& weights : interface_weights_) {
+    for (const auto& [point, w] : weights.weights) points.push_back(point);
+  }
+  std::sort(points.begin(), points.end());
+  points.erase(std::unique(points.begin(), points.end()), points.end());
+  h.n_inner = static_cast<std::int64_t>(2 * points.size());
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  for (const int point : points) {
+    for (int c = 0; c < 2; ++c) h.inner.push_back(inverse_mass[static_cast<std::size_t>(point)]);
+  }
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    for (const auto& [point, w] : interface_weights_[i].weights) {
+      const auto j = static_cast<std::int64_t>(std::lower_bound(points.begin(), points.end(), point) - points.begin());
+      for (int c = 0; c < 2; ++c) {
+        h.factor_rows.push_back(static_cast<std::int64_t>(2 * i + c));
+        h.factor_cols.push_back(2 * j + c);
+        h.factor_values.push_back(w);
+      }
+    }
   }
   return h;
 }
@@ -502,6 +571,7 @@ void SemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put(prefix + ".absorbing_force_previous", absorbing_force_previous_);
   archive.put(prefix + ".absorbing_increment", absorbing_increment_);
   archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
+  archive.put(prefix + ".source_moment_increment", moment_increment_);
   archive.put(prefix + ".source_force_previous", source_force_previous_);
   archive.put(prefix + ".absorbed_work", absorbed_work_);
   archive.put(prefix + ".source_work", source_work_);
@@ -522,6 +592,11 @@ void SemModel::load_state(const StateArchive& archive, const std::string& prefix
   absorbing_increment_ = archive.doubles(prefix + ".absorbing_increment", absorbing_increment_.size());
   const auto& source_increment = archive.doubles(prefix + ".source_increment", 2);
   source_increment_ = {source_increment[0], source_increment[1]};
+  // Checkpoints written before moment sources existed have no moment increment (their sources are forces).
+  const std::string moment_increment = prefix + ".source_moment_increment";
+  require(archive.contains(moment_increment) || moment_forces_.empty(),
+          archive.source() + ": no '" + moment_increment + "' in the checkpoint, but the model has a moment source");
+  moment_increment_ = archive.contains(moment_increment) ? archive.number(moment_increment) : 0.0;
   source_force_previous_ = archive.number(prefix + ".source_force_previous");
   absorbed_work_ = archive.number(prefix + ".absorbed_work");
   source_work_ = archive.number(prefix + ".source_work");

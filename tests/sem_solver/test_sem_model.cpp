@@ -216,7 +216,29 @@ TEST_CASE("the fused step equals predict, free acceleration and correct, for any
   // correction at its last touch) and finishes the source and Stacey points afterwards; the coupled split calls
   // the same sweep without the correction. Both must give the state of the separate operations, bit for bit,
   // whatever the number of threads (the thread ranges keep the single-thread summation order). 8192 elements:
-  // up to 4 thread ranges of the default minimum 2048 elements.
+  // up to 4 thread ranges of the default minimum 2048 elements. Two sources: a point force inside an element,
+  // and a moment tensor on an element vertex (its forces T·∇φ_g reach the points of the four elements there,
+  // which the sweep must leave to the source term too).
+  const std::string force_source = R"(
+[source]
+x = 10.0
+z = -30.0
+direction = [0.6, -0.8]
+amplitude = 2.0e5
+central_frequency = 14.5
+delay = 0.05
+)";
+  const std::string moment_source = R"(
+[source]
+mechanism = "moment_tensor"
+x = 0.0
+z = -25.0
+moment = 1.0e6
+tensor = [[1.0, 0.4], [0.4, -0.5]]
+central_frequency = 14.5
+delay = 0.05
+)";
+  const std::string source_text = GENERATE_COPY(force_source, moment_source);
   const std::string text = R"(
 [material]
 density = 2200.0
@@ -230,18 +252,12 @@ zmax = 0.0
 element_size = 12.5
 degree = 4
 absorbing = ["left", "right", "bottom"]
-[source]
-x = 10.0
-z = -30.0
-direction = [0.6, -0.8]
-amplitude = 2.0e5
-central_frequency = 14.5
-delay = 0.05
 [time]
 duration = 0.1
 dt = "auto"
-)";
+)" + source_text;
   const cosim::sem::SemConfig config = config_from(text);
+  INFO(source_text);
   auto run = [&](bool split, int threads) {
 #ifdef _OPENMP
     omp_set_num_threads(threads);
@@ -269,9 +285,11 @@ dt = "auto"
   const int saved = omp_get_max_threads();
 #endif
   const auto reference = run(true, 1);
-  std::printf("fused step: %zu dofs, 20 steps; strain energy %.9e J/m\n", reference.first[0].size(),
-              reference.second.strain);
+  std::printf("fused step (%s): %zu dofs, 20 steps; strain energy %.9e J/m, source work %.9e J/m\n",
+              config.source->is_moment_source() ? "moment tensor" : "point force", reference.first[0].size(),
+              reference.second.strain, reference.second.source_work);
   CHECK(reference.second.strain > 0.0);
+  CHECK(reference.second.source_work != 0.0);
   for (const bool split : {false, true}) {
     for (const int threads : {1, 2, 3}) {
       const auto other = run(split, threads);

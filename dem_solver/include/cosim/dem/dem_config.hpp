@@ -12,7 +12,8 @@
 //   seed = 2026                     # voronoi: random seed (same seed, same packing)
 //   rotational_inertia = "balanced" # voronoi: "balanced" (I = m k_θθ/k_uu, default) or "cell" (the cell's
 //                                   # polar moment; rigid cells), see packing.hpp and docs/DEM.md
-//   [packing.region]                # a rectangle ...
+//   [packing.region]                # a rectangle ... (in a coupled run optional: the DEM is the patch of
+//                                   # [coupling.overlap]; if given it must be that patch)
 //   type = "rectangle"
 //   xmin = -820.0                   # m
 //   xmax = 1820.0
@@ -67,7 +68,12 @@ struct CalibrationConfig {
 struct PackingConfig {
   PackingType type = PackingType::triangular_lattice;
   double spacing = 0.0;            ///< m
-  std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m
+  std::vector<Vec2> region;        ///< convex region, counter-clockwise vertices, m (coupled: the patch's)
+  /// Where [packing.region] was read ("file:line:column"; empty when absent: a coupled DEM takes the patch).
+  std::string region_origin;
+  /// Per edge of `region`: on the model's free surface. Empty: every edge (a standalone DEM); a coupled DEM
+  /// takes the patch's free-surface sides ([coupling.overlap] free_surface).
+  std::vector<bool> free_surface_edges;
   std::optional<Vec2> origin;      ///< lattice: a particle position
   double surface_mass_correction = kLatticeSurfaceMassExcess;  ///< lattice: top row's relative mass excess
   SeedParameters seeds;            ///< voronoi
@@ -80,9 +86,10 @@ struct DemConfig {
   std::string source_file;  ///< where it was read from (for messages and provenance)
   std::string text;         ///< the configuration text as read
   Material material;
+  std::string material_origin;  ///< "file:line:column [material]" (or [dem.material]), for messages
   PackingConfig packing;
   BreakingThresholds breaking;
-  std::optional<PointForceSource> source;
+  std::optional<PointSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;
   OutputConfig output;

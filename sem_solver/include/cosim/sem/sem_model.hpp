@@ -11,6 +11,12 @@
 // step() runs the three in order. Work terms for the energy balance are accumulated every step on the few
 // degrees of freedom they involve (source and absorbing edges), as force·(u⁺ − u) with the trapezoidal rule.
 //
+// Sources (problem_config.hpp): a point force f(t) at x_s is spread by the basis, F_g = φ_g(x_s) f(t); a
+// moment tensor M(t) = R(t) T at x_s by the basis gradients, F_g = M(t)·∇φ_g(x_s) (the weak form of the body
+// force −∇·(M δ), whose work Σ F_g·u_g = M : ∇u(x_s) is the moment against the strain at the source; on an
+// element edge or vertex ∇φ_g is the angle-weighted mean of the one-sided gradients, mesh.hpp). The moment
+// source is as sharp as one element: it stands for a point source at wavelengths of a few elements and more.
+//
 // Memory traffic. The displacement update of predict() is carried out by the element sweep of
 // compute_free_acceleration() (ElasticOperator::sweep_time_step: each point is predicted when the sweep first
 // touches it), so between predict() and compute_free_acceleration() the state still reads as the start of the
@@ -18,6 +24,7 @@
 // sum of the elements' u_eᵀ K_e u_e, which the sweep returns per block.
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -42,7 +49,7 @@ struct SemEnergy {
   double kinetic = 0.0;      ///< ½ vᵀ M v
   double strain = 0.0;       ///< ½ uᵀ K u
   double absorbed = 0.0;     ///< work done on the absorbing edges, ∫ vᵀ C_abs v dt ≥ 0
-  double source_work = 0.0;  ///< work done by the point force, ∫ f·v dt
+  double source_work = 0.0;  ///< work done by the source, ∫ F·v dt (force or moment tensor)
   [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
   [[nodiscard]] double balance() const { return kinetic + strain + absorbed - source_work; }
 };
@@ -55,8 +62,9 @@ struct TimeStepLimits {
 
 /// What the coupled problem adds to a standalone SEM model.
 struct SemCouplingOptions {
-  /// The bridging zone. Point receiver (the SEM around the patch): elements lying entirely in its DEM-only
-  /// region are removed (the SEM's hole) and α1 weights the mass and stiffness integrands at every GLL point.
+  /// The bridging zone. Point receiver (the SEM around the patch): the patch is checked against the mesh,
+  /// elements lying entirely in its DEM-only region are removed (the SEM's hole, overlap_hole.hpp; from the
+  /// structured mesher's or a Gmsh mesh) and α1 weights the mass and stiffness integrands at every GLL point.
   /// Point owner (the SEM is the patch P, patch_coupling.hpp): no hole, α2 = 1 − α1 weights them instead.
   std::optional<PartitionOfUnity> overlap;
   protocol::Role role = protocol::Role::point_receiver;
@@ -91,7 +99,19 @@ class SemModel {
   [[nodiscard]] std::array<double, 2> receiver_displacement(std::size_t receiver) const;
   [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
 
+  /// The nodal forces of a moment source per unit R(t) (N per N·m/m): F_g = T·∇φ_g(x_s), one entry per GLL
+  /// point g touched; empty for a point force or without a source.
+  struct NodalForce {
+    int point = 0;
+    std::array<double, 2> force{};
+  };
+  [[nodiscard]] const std::vector<NodalForce>& moment_source_forces() const { return moment_forces_; }
+
   // ---- coupling (DESIGN §2; seed eqs. 14-15) -------------------------------------------------------------
+  /// True when (x, z) lies in the (holed) mesh: what the point owner's CoverageQuery asks.
+  [[nodiscard]] bool covers(double x, double z) const;
+  /// covers() at each point: 1 or 0 per point.
+  [[nodiscard]] std::vector<std::uint8_t> covers(const std::vector<double>& x, const std::vector<double>& z) const;
   /// Sets the interface points (the multipliers' positions, owned by the other participant) and builds C1:
   /// row 2i+c interpolates component c at point i, (C1 u)_{2i+c} = Σ_g φ_g(x_i) u_{2g+c}. Throws
   /// cosim::Error naming a point outside the (holed) mesh or on a Stacey edge.
@@ -102,6 +122,11 @@ class SemModel {
   [[nodiscard]] std::size_t n_interface_rows() const { return 2 * interface_weights_.size(); }
   /// H1 = C1 M1⁻¹ C1ᵀ (m/kg), both triangles: H1(2i+c, 2j+c) = Σ_g φ_g(x_i) φ_g(x_j) / M_g.
   [[nodiscard]] SparseTriplets interface_operator() const;
+  /// The same H1 as its factors: B = C1 restricted to the GLL points it touches (numbered j in increasing global
+  /// index; B(2i+c, 2j+c) = φ_{g_j}(x_i)) and inner = 1/M at those points, for the coupler's Woodbury solve.
+  /// Over a band, each element's ~25 GLL points serve all the points inside it: H1 has (points per element)²
+  /// entries per element, B only 25 per point.
+  [[nodiscard]] InterfaceOperatorParts interface_operator_factors() const;
   /// g1 = C1 ã (m/s²), to call after compute_free_acceleration().
   void interface_acceleration(double* out) const;
   /// C1 u (m) at the current displacement.
@@ -132,18 +157,23 @@ class SemModel {
     std::vector<std::pair<int, double>> weights;  ///< (global point, basis weight)
   };
 
+  /// Adds the source's forces times `amplitude` (R(t): N/m for a force, N·m/m for a moment) divided by the
+  /// lumped mass to the acceleration a.
+  void add_source_acceleration(double amplitude, std::vector<double>& a) const;
+
   std::unique_ptr<SpectralMesh> mesh_;
   std::unique_ptr<ElasticOperator> operator_;
   std::unique_ptr<CentralDifference> integrator_;
-  std::optional<PointForceSource> source_;
-  PointWeights source_weights_;
+  std::optional<PointSource> source_;
+  PointWeights source_weights_;             ///< point force: φ_g(x_s)
+  std::vector<NodalForce> moment_forces_;   ///< moment source: T·∇φ_g(x_s)
   std::vector<Receiver> receivers_;
   std::vector<PointWeights> receiver_weights_;
   std::vector<double> block_energy_;     ///< u_eᵀ K_e u_e per block of elements at the current u (½ Σ = strain)
   bool prediction_pending_ = false;      ///< predict() ran; the sweep of compute_free_acceleration() updates u, v
-  std::vector<int> deferred_points_;     ///< source and Stacey points: finished after the fused sweep
+  std::vector<int> deferred_points_;     ///< source (force or moment) and Stacey points: finished after the sweep
 
-  /// The point force at t⁺ and the implicit Stacey damping, on a = −M⁻¹ K u⁺ (after the sweep).
+  /// The source at t⁺ and the implicit Stacey damping, on a = −M⁻¹ K u⁺ (after the sweep).
   void add_point_terms(double time_next);
 
   // Work bookkeeping on the absorbing and source dofs only.
@@ -152,8 +182,9 @@ class SemModel {
   std::vector<double> absorbing_increment_;       ///< u⁺ − u of the current step, per absorbing dof
   std::vector<double> absorbing_mass_;            ///< 1 / (1 / M) per absorbing dof (set_time_step)
   std::vector<double> absorbing_denominator_;     ///< M + dt/2 C_abs per absorbing dof (set_time_step)
-  std::array<double, 2> source_increment_{};      ///< interpolated u⁺ − u at the source
-  double source_force_previous_ = 0.0;            ///< F(t) of the previous step (scalar amplitude)
+  std::array<double, 2> source_increment_{};      ///< point force: interpolated u⁺ − u at the source
+  double moment_increment_ = 0.0;                 ///< moment source: Σ_g T·∇φ_g · (u⁺ − u)_g = T : ∇(u⁺ − u)
+  double source_force_previous_ = 0.0;            ///< R(t) of the previous step (scalar amplitude)
   double absorbed_work_ = 0.0;
   double source_work_ = 0.0;
 
