@@ -247,7 +247,6 @@ void SemModel::compute_free_acceleration() {
 void SemModel::add_point_terms(double time_next) {
   const std::vector<double>& v_star = integrator_->velocity();
   double* acc = integrator_->acceleration().data();
-  const double* inv_m = operator_->inverse_mass().data();
   const std::vector<double>& damping = operator_->absorbing_damping();
   // The source at t⁺, and its work over the step, trapezoidal in the force.
   if (source_) {
