@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -186,21 +187,26 @@ TEST_CASE("DEM explosive source: a run continued from a checkpoint is bit for bi
   const cosim::dem::Packing lattice = cosim::dem::make_triangular_lattice(region, a, {0.0, 0.0}, kMaterial);
   cosim::PointSource source = moment_source(1.3, 0.9, {{{1.0, 0.0}, {0.0, 1.0}}});
   source.mechanism = cosim::SourceMechanism::explosive;
+  // A DemModel is neither copied nor moved (its link operator refers to its packing by address): build it in place.
   auto make = [&]() {
-    cosim::dem::DemModel model(lattice, kMaterial, cosim::dem::BreakingThresholds{}, source, {});
-    model.set_time_step(0.2 * a / kMaterial.p_wave_speed);
+    auto model = std::make_unique<cosim::dem::DemModel>(lattice, kMaterial, cosim::dem::BreakingThresholds{},
+                                                        source, std::vector<cosim::Receiver>{});
+    model->set_time_step(0.2 * a / kMaterial.p_wave_speed);
     return model;
   };
   const long n_first = 300, n_second = 250;  // the source peaks at t0 = 0.1 s ≈ step 320: both halves load
-  cosim::dem::DemModel reference = make();
+  const auto reference_model = make();
+  cosim::dem::DemModel& reference = *reference_model;
   for (long n = 0; n < n_first + n_second; ++n) reference.step();
-  cosim::dem::DemModel first = make();
+  const auto first_model = make();
+  cosim::dem::DemModel& first = *first_model;
   for (long n = 0; n < n_first; ++n) first.step();
   cosim::StateArchive archive;
   first.save_state(archive, "dem");
   const std::string path = std::string(COSIM_BINARY_DIR) + "/test_dem_explosive_checkpoint.h5";
   archive.write_atomically(path);
-  cosim::dem::DemModel second = make();
+  const auto second_model = make();
+  cosim::dem::DemModel& second = *second_model;
   second.load_state(cosim::StateArchive::read(path), "dem");
   for (long n = 0; n < n_second; ++n) second.step();
   const auto& u_reference = reference.integrator().displacement();

@@ -16,6 +16,12 @@
 // force −∇·(M δ), whose work Σ F_g·u_g = M : ∇u(x_s) is the moment against the strain at the source; on an
 // element edge or vertex ∇φ_g is the angle-weighted mean of the one-sided gradients, mesh.hpp). The moment
 // source is as sharp as one element: it stands for a point source at wavelengths of a few elements and more.
+//
+// Memory traffic. The displacement update of predict() is carried out by the element sweep of
+// compute_free_acceleration() (ElasticOperator::sweep_time_step: each point is predicted when the sweep first
+// touches it), so between predict() and compute_free_acceleration() the state still reads as the start of the
+// step; step() also fuses the velocity correction into the sweep. K u is not stored: the strain energy is the
+// sum of the elements' u_eᵀ K_e u_e, which the sweep returns per block.
 
 #include <array>
 #include <cstdint>
@@ -163,12 +169,19 @@ class SemModel {
   std::vector<NodalForce> moment_forces_;   ///< moment source: T·∇φ_g(x_s)
   std::vector<Receiver> receivers_;
   std::vector<PointWeights> receiver_weights_;
-  std::vector<double> internal_force_;  ///< K u at the current step
+  std::vector<double> block_energy_;     ///< u_eᵀ K_e u_e per block of elements at the current u (½ Σ = strain)
+  bool prediction_pending_ = false;      ///< predict() ran; the sweep of compute_free_acceleration() updates u, v
+  std::vector<int> deferred_points_;     ///< source (force or moment) and Stacey points: finished after the sweep
+
+  /// The source at t⁺ and the implicit Stacey damping, on a = −M⁻¹ K u⁺ (after the sweep).
+  void add_point_terms(double time_next);
 
   // Work bookkeeping on the absorbing and source dofs only.
   std::vector<int> absorbing_dofs_;
   std::vector<double> absorbing_force_previous_;  ///< C_abs v* of the previous step, per absorbing dof
   std::vector<double> absorbing_increment_;       ///< u⁺ − u of the current step, per absorbing dof
+  std::vector<double> absorbing_mass_;            ///< 1 / (1 / M) per absorbing dof (set_time_step)
+  std::vector<double> absorbing_denominator_;     ///< M + dt/2 C_abs per absorbing dof (set_time_step)
   std::array<double, 2> source_increment_{};      ///< point force: interpolated u⁺ − u at the source
   double moment_increment_ = 0.0;                 ///< moment source: Σ_g T·∇φ_g · (u⁺ − u)_g = T : ∇(u⁺ − u)
   double source_force_previous_ = 0.0;            ///< R(t) of the previous step (scalar amplitude)
