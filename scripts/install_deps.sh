@@ -15,6 +15,7 @@ packages=(
   libcli11-dev
   libcgal-dev
   python3-numpy python3-matplotlib python3-h5py
+  python3-zmq python3-msgpack                   # the Python participant (tests/coupler/point_masses_participant.py)
   clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz_protocol.sh)
   gmsh                                          # the Gmsh mesh tests (tests/sem_solver/test_gmsh_run.cpp)
 )

@@ -42,6 +42,15 @@ add_dependencies(test_common lamb_analytic)
 # The coupler's tests start real processes: the coupler, sem_solver and a stand-in participant.
 add_executable(point_masses_participant coupler/point_masses_participant.cpp)
 target_link_libraries(point_masses_participant PRIVATE cosim::common CLI11::CLI11)
+# Its arithmetic is exactly what its source says (no a*b + c fused into one FMA, which -march=native allows), so
+# that the same model in another language (tests/coupler/point_masses_participant.py) can give the same bits.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(point_masses_participant PRIVATE -ffp-contract=off)
+endif()
 add_dependencies(test_coupler coupler sem_solver point_masses_participant)
+# The same participant in Python (tests/coupler/point_masses_participant.py): Debian's interpreter, which has
+# python3-zmq and python3-msgpack (a pyenv or venv interpreter on PATH usually has not).
+set(COSIM_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Python (>= 3.11, with zmq and msgpack) for the Python participant's test")
+target_compile_definitions(test_coupler PRIVATE COSIM_TEST_PYTHON="${COSIM_TEST_PYTHON}")
 add_dependencies(test_dem_solver dem_solver dem_calibrate)
 add_dependencies(test_coupler dem_solver)

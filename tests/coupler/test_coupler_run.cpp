@@ -552,3 +552,111 @@ TEST_CASE("coupler run: checkpoints by wall-clock time, and checkpointing change
   CHECK(WEXITSTATUS(status) == 1);
   CHECK(message.find("no committed checkpoint") != std::string::npos);
 }
+
+namespace {
+
+// The point-mass run's record (tests/coupler/sem_point_masses.toml): the SEM's seismogram at r150, the SEM's own
+// energy record and the coupler's (which holds the masses' energies, the balance and the drift).
+std::map<std::string, std::vector<double>> point_masses_record(const RunOutcome& run) {
+  std::map<std::string, std::vector<double>> record;
+  const auto seismogram = cosim::read_seismogram(run.directory + "/out/sem/seismograms.h5", "r150");
+  record["sem.r150.ux"] = seismogram.ux;
+  record["sem.r150.uz"] = seismogram.uz;
+  read_energy_csv(run.directory + "/out/sem/energy.csv", "energy.sem.", record);
+  read_energy_csv(run.directory + "/out/energy.csv", "energy.", record);
+  return record;
+}
+
+// The configuration of the point-mass run with its `masses` participant started by `masses_command` (CONFIG and
+// the options follow it), `coupling_extra` added to [coupling].
+std::string point_masses_config(const std::string& masses_command, const std::string& coupling_extra = "") {
+  std::string text = read_file(std::string(COSIM_SOURCE_DIR) + "/tests/coupler/sem_point_masses.toml");
+  replace_all(text, "@MASSES_EXTRA@", "");
+  replace_all(text, "{bin}/point_masses_participant", masses_command);
+  replace_all(text, "step_timeout = 5.0\n", "step_timeout = 5.0\n" + coupling_extra);
+  return text;
+}
+
+// The Python participant, after checking that its interpreter has what it needs: the test fails (it does not
+// skip) if not.
+std::string python_participant() {
+  const std::string python = COSIM_TEST_PYTHON;
+  const std::string probe = python + " -c 'import zmq, msgpack, tomllib' > /dev/null 2>&1";
+  if (std::system(probe.c_str()) != 0) {
+    FAIL(python + " cannot import zmq, msgpack and tomllib: the Python participant needs Python >= 3.11 with "
+         "Debian's python3-zmq and python3-msgpack (scripts/install_deps.sh); another interpreter: cmake "
+         "-DCOSIM_TEST_PYTHON=...");
+  }
+  return python + " " + COSIM_SOURCE_DIR + "/tests/coupler/point_masses_participant.py";
+}
+
+}  // namespace
+
+TEST_CASE("coupler run: the point masses in Python, written from docs/PROTOCOL.md, give the C++ stand-in's numbers",
+          "[integration][coupler][python]") {
+  const std::string python = python_participant();
+  const RunOutcome cpp = run_coupler_on("python_reference", point_masses_config("{bin}/point_masses_participant"), "");
+  const RunOutcome py = run_coupler_on("python_participant", point_masses_config(python), "");
+  std::printf("SEM + C++ point masses: exit %d after %.2f s; SEM + Python point masses: exit %d after %.2f s\n",
+              cpp.exit_code, cpp.seconds, py.exit_code, py.seconds);
+  if (cpp.exit_code != 0) std::printf("%s\n", cpp.output.c_str());
+  if (py.exit_code != 0) std::printf("%s\n", py.output.c_str());
+  REQUIRE(cpp.exit_code == 0);
+  REQUIRE(py.exit_code == 0);
+  CHECK(py.output.find("point_masses_participant.py") != std::string::npos);  // it was the Python one that ran
+
+  // Every value of the SEM's seismogram and of both energy records, compared bitwise: the script does the C++
+  // model's operations in the same order (and the stand-in is built without FMA contraction), so any
+  // difference is a difference of arithmetic or of protocol, not round-off to be tolerated.
+  const auto expected = point_masses_record(cpp);
+  const auto actual = point_masses_record(py);
+  REQUIRE(actual.size() == expected.size());
+  std::size_t n_values = 0, differing = 0;
+  double max_relative = 0.0;  // max |difference| / max |value| of its series
+  for (const auto& [name, values] : expected) {
+    const auto& other = actual.at(name);
+    REQUIRE(other.size() == values.size());
+    double scale = 0.0, difference = 0.0;
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      scale = std::max(scale, std::abs(values[k]));
+      difference = std::max(difference, std::abs(values[k] - other[k]));
+      if (values[k] != other[k]) ++differing;
+    }
+    n_values += values.size();
+    if (difference > 0.0) {
+      std::printf("  %s: max |difference| %.3e of max |value| %.3e\n", name.c_str(), difference, scale);
+      max_relative = std::max(max_relative, scale > 0.0 ? difference / scale : 1.0);
+    }
+  }
+  std::printf("Python vs C++ point masses: %zu of %zu values differ (seismogram, SEM and coupler energy records); "
+              "max relative difference %.3e\n", differing, n_values, max_relative);
+  CHECK(differing == 0);
+  CHECK(max_relative <= 1e-12);  // what a difference of one rounding somewhere would give; implied by the above
+
+  // The run did something (the pushed mass moved, the SEM was shaken) and the two models stayed glued.
+  double max_uz = 0.0, max_kinetic = 0.0, max_drift = 0.0;
+  for (const double u : actual.at("sem.r150.uz")) max_uz = std::max(max_uz, std::abs(u));
+  for (const double e : actual.at("energy.masses.kinetic")) max_kinetic = std::max(max_kinetic, e);
+  for (const double d : actual.at("energy.drift")) max_drift = std::max(max_drift, d);
+  std::printf("Python run: max |uz| at r150 %.3e m, max kinetic energy of the masses %.3e J/m, max interface drift "
+              "%.3e m\n", max_uz, max_kinetic, max_drift);
+  CHECK(max_uz > 0.0);
+  CHECK(max_kinetic > 0.0);
+  CHECK(max_drift < 1e-17);  // displacements ~1e-8 m: round-off
+  CHECK(leftover_processes(cpp) == 0);
+  CHECK(leftover_processes(py) == 0);
+}
+
+TEST_CASE("coupler run: the Python participant refuses a checkpoint it cannot write, and the run stops saying why",
+          "[integration][coupler][python]") {
+  const RunOutcome run =
+      run_coupler_on("python_checkpoint", point_masses_config(python_participant(), "checkpoint_every = 50\n"), "");
+  std::printf("Python participant asked for a checkpoint: exit %d after %.2f s\n%s", run.exit_code, run.seconds,
+              run.output.c_str());
+  CHECK(run.exit_code == 1);
+  CHECK(run.output.find("'masses' aborted the coupling") != std::string::npos);
+  CHECK(run.output.find("asks for a checkpoint of level 50, but this participant (point_masses_participant.py) "
+                        "cannot write checkpoints") != std::string::npos);
+  CHECK(run.seconds < 30.0);
+  CHECK(leftover_processes(run) == 0);
+}
