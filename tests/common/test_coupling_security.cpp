@@ -128,7 +128,7 @@ TEST_CASE("security: [coupling.security] is parsed strictly", "[unit][config][tr
   CHECK(curve.security.authorized_keys == directory + "/keys");
 }
 
-TEST_CASE("security: keygen writes the key pairs; each process loads the keys it needs", "[unit][config][transport]") {
+TEST_CASE("security: keygen writes the key pairs, each process loads the keys it needs", "[unit][config][transport]") {
   const std::string directory = scratch("keygen");
   const auto files = cosim::write_curve_keys(directory + "/keys", {"sem", "dem"});
   REQUIRE(files.size() == 6);

@@ -202,7 +202,7 @@ TEST_CASE("Lamb impulse response: arrivals, Rayleigh pole and Dirac term, ellipt
   CHECK_THROWS_AS(cosim::analytic::lamb_impulse_response(poisson, 0.0), cosim::Error);
 }
 
-TEST_CASE("Lamb: Cagniard-de Hoop and frequency-wavenumber solutions agree; arrival times",
+TEST_CASE("Lamb: Cagniard-de Hoop and frequency-wavenumber solutions agree, arrival times",
           "[integration][lamb]") {
   const cosim::Ricker ricker;  // A = 2e5 N/m, fc = 14.5 Hz, t0 = 0.1 s
   const double wp = M_PI * ricker.central_frequency;

@@ -472,7 +472,7 @@ TEST_CASE("coupler run --restart: a run killed mid-run resumes bit for bit", "[i
   }
 }
 
-TEST_CASE("coupler run: SIGTERM checkpoints and stops; --restart finishes bit for bit; another configuration is refused",
+TEST_CASE("coupler run: SIGTERM checkpoints and stops, --restart finishes bit for bit, another configuration is refused",
           "[integration][coupler][restart]") {
   const std::string text = restart_config_text();
   const RunOutcome reference = run_coupler_on("signal_reference", text, "--quiet --single-process");

@@ -326,7 +326,7 @@ TEST_CASE("blow-up detection names step, time and particle", "[unit][dem][timest
   CHECK(message.find("Reduce dt") != std::string::npos);
 }
 
-TEST_CASE("a packing in a convex polygon from the configuration; a non-convex one is refused", "[unit][dem][packing]") {
+TEST_CASE("a packing in a convex polygon from the configuration, a non-convex one is refused", "[unit][dem][packing]") {
   auto text = [](const std::string& vertices) {
     return R"(
 [material]

@@ -581,7 +581,7 @@ TEST_CASE("The fused time-step sweep equals the separate operations, bitwise, fo
   CHECK(std::abs(0.5 * sum - strain) < 1e-13 * strain);
 }
 
-TEST_CASE("Interpolation weights reproduce polynomials of degree N; locate() rejects outside points", "[unit]") {
+TEST_CASE("Interpolation weights reproduce polynomials of degree N, locate() rejects outside points", "[unit]") {
   QuadMesh q = make_rectangle_mesh(0.0, 3.0, 0.0, 3.0, 3, 3, centre_hole_3x3());
   distort(q, 0.15, 1.0, 13);
   for (const int n : {1, 4, 7}) {
