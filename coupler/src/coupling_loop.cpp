@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "cosim/common/config.hpp"
@@ -68,137 +69,232 @@ void check_interface_materials(const protocol::InterfacePoints& points,
   }
 }
 
-CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings) {
-  const Logger logger("coupler");
-  const std::vector<std::string> participants{settings.point_owner, settings.point_receiver};
-  protocol::accept_participants(endpoint,
-                                {{settings.point_owner, protocol::Role::point_owner},
-                                 {settings.point_receiver, protocol::Role::point_receiver}},
-                                settings.config_hash, settings.setup_timeout);
-  logger.info("participants '" + settings.point_owner + "' (point owner) and '" + settings.point_receiver +
-              "' (point receiver) joined");
+// One coupled run, from the coupler's side. run() is the method in a screenful: set up (handshake, the interface
+// points, H and its factorisation, dt), then for each time level gather the free accelerations, solve H Λ = S,
+// broadcast Λ (preceded by a Checkpoint request when one is due), record the energies, commit a checkpoint.
+class CouplingRun {
+ public:
+  CouplingRun(transport::Endpoint& endpoint, const CouplerSettings& settings)
+      : endpoint_(endpoint), settings_(settings), participants_{settings.point_owner, settings.point_receiver} {}
+
+  CouplerResult run() {
+    set_up();
+    const std::int64_t first_level = result_.start_level == 0 ? 0 : result_.start_level + 1;
+    ProgressReporter progress(logger_, static_cast<long>(result_.n_steps), settings_.progress_interval);
+    loop_start_ = last_checkpoint_time_ = mark_ = Clock::now();
+    for (std::int64_t level = first_level; level <= result_.n_steps; ++level) {  // level 0: initial accelerations
+      gather_free_accelerations(level);
+      solve(level);
+      const std::optional<protocol::Checkpoint> checkpoint = checkpoint_due(level);
+      broadcast_multipliers(level, checkpoint);
+      if (level % settings_.energy_every == 0 || level == result_.n_steps) record_energy(level);
+      progress.update(static_cast<long>(level), free_accelerations_.back().time_s);
+      result_.timings.energy_s += seconds_since_mark();
+      result_.last_level = level;
+      if (checkpoint) {
+        commit_checkpoint(*checkpoint);
+        if (checkpoint->stop) {
+          result_.stopped = true;
+          logger_.warning("stopped on request after time level " + std::to_string(level) + " of " +
+                          std::to_string(result_.n_steps) + "; resume with `coupler run --restart DIR CONFIG`");
+          break;
+        }
+      }
+      mark_ = Clock::now();  // the checkpoint's time is not the loop's
+    }
+    result_.timings.loop_s = std::chrono::duration<double>(Clock::now() - loop_start_).count();
+    for (const std::string& name : participants_) {
+      protocol::receive_message<protocol::Goodbye>(endpoint_, name, settings_.setup_timeout, "at the end of the run");
+      endpoint_.expect_disconnect(name);
+    }
+    progress.finish(static_cast<long>(result_.last_level), static_cast<double>(result_.last_level) * result_.time_step);
+    result_.last_multipliers = multipliers_;
+    report_summary(first_level);
+    return result_;
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  // The handshake, the coverage query, the interface points, both operators and H's factorisation, dt, and the
+  // restart state; ends by sending RunSettings.
+  void set_up() {
+    protocol::accept_participants(endpoint_,
+                                  {{settings_.point_owner, protocol::Role::point_owner},
+                                   {settings_.point_receiver, protocol::Role::point_receiver}},
+                                  settings_.config_hash, settings_.setup_timeout);
+    logger_.info("participants '" + settings_.point_owner + "' (point owner) and '" + settings_.point_receiver +
+                 "' (point receiver) joined");
+    forward_coverage();
+    const auto points = protocol::receive_message<protocol::InterfacePoints>(endpoint_, settings_.point_owner,
+                                                                             settings_.setup_timeout, "during setup");
+    protocol::send_message(endpoint_, settings_.point_receiver, points);
+    n_rows_ = static_cast<std::int64_t>(points.n_rows());
+    logger_.info(std::to_string(points.n_points()) + " interface points, " + std::to_string(n_rows_) + " multipliers");
+    const double smallest_stable = build_condensed_system(points);
+
+    require(settings_.energy_every >= 1, "coupler: energy_every must be >= 1 (the drift check needs the reports)");
+    result_.n_interface_rows = n_rows_;
+    if (settings_.time_step) {
+      if (*settings_.time_step > smallest_stable) {
+        throw Error("coupler: configured dt = " + format_number(*settings_.time_step) +
+                    " s is above the smallest stable step of the participants, " + format_number(smallest_stable) +
+                    " s");
+      }
+      result_.time_step = *settings_.time_step;
+    } else {
+      result_.time_step = settings_.safety_factor * smallest_stable;
+    }
+    result_.n_steps = static_cast<std::int64_t>(std::ceil(settings_.duration / result_.time_step - 1e-9));
+    logger_.info("dt = " + format_number(result_.time_step) + " s, " + std::to_string(result_.n_steps) + " steps");
+    if (settings_.restart) load_restart(*settings_.restart);
+
+    protocol::RunSettings run_settings;
+    run_settings.time_step_s = result_.time_step;
+    run_settings.n_steps = result_.n_steps;
+    run_settings.energy_every = settings_.energy_every;
+    run_settings.start_level = result_.start_level;
+    for (const std::string& name : participants_) protocol::send_message(endpoint_, name, run_settings);
+    rhs_.assign(n_rows_, 0.0);
+    multipliers_.assign(n_rows_, 0.0);
+    free_accelerations_.resize(participants_.size());
+  }
 
   // Which of the point owner's deep points the receiver still covers (its hole need not follow Γ1).
-  const auto query = protocol::receive_message<protocol::CoverageQuery>(endpoint, settings.point_owner,
-                                                                        settings.setup_timeout, "during setup");
-  protocol::send_message(endpoint, settings.point_receiver, query);
-  const auto coverage = protocol::receive_message<protocol::Coverage>(endpoint, settings.point_receiver,
-                                                                      settings.setup_timeout, "during setup");
-  if (coverage.covered.size() != query.n_points()) {
-    throw protocol::ProtocolError("Coverage from '" + settings.point_receiver + "' answers " +
-                                  std::to_string(coverage.covered.size()) + " points; the query had " +
-                                  std::to_string(query.n_points()));
-  }
-  protocol::send_message(endpoint, settings.point_owner, coverage);
-
-  const auto points = protocol::receive_message<protocol::InterfacePoints>(endpoint, settings.point_owner,
-                                                                           settings.setup_timeout, "during setup");
-  protocol::send_message(endpoint, settings.point_receiver, points);
-  const auto n_rows = static_cast<std::int64_t>(points.n_rows());
-  logger.info(std::to_string(points.n_points()) + " interface points, " + std::to_string(n_rows) + " multipliers");
-
-  std::vector<OperatorContribution> contributions;
-  std::vector<std::pair<std::string, protocol::InterfaceOperator>> operators;
-  double smallest_stable = 0.0;
-  for (const std::string& name : participants) {
-    auto h = protocol::receive_message<protocol::InterfaceOperator>(endpoint, name, settings.setup_timeout,
-                                                                    "during setup");
-    if (h.n_rows != n_rows) {
-      throw protocol::ProtocolError("InterfaceOperator from '" + name + "' has " + std::to_string(h.n_rows) +
-                                    " rows; the interface has " + std::to_string(n_rows));
+  void forward_coverage() {
+    const auto query = protocol::receive_message<protocol::CoverageQuery>(endpoint_, settings_.point_owner,
+                                                                          settings_.setup_timeout, "during setup");
+    protocol::send_message(endpoint_, settings_.point_receiver, query);
+    const auto coverage = protocol::receive_message<protocol::Coverage>(endpoint_, settings_.point_receiver,
+                                                                        settings_.setup_timeout, "during setup");
+    if (coverage.covered.size() != query.n_points()) {
+      throw protocol::ProtocolError("Coverage from '" + settings_.point_receiver + "' answers " +
+                                    std::to_string(coverage.covered.size()) + " points; the query had " +
+                                    std::to_string(query.n_points()));
     }
-    smallest_stable = contributions.empty() ? h.stable_dt_s : std::min(smallest_stable, h.stable_dt_s);
-    logger.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries" +
-                (h.n_inner > 0 ? " and a factored part B D B^T (B " + std::to_string(h.factor_values.size()) +
-                                     " entries, " + std::to_string(h.n_inner) + " inner values)"
-                               : std::string()) +
-                ", stable dt " + format_number(h.stable_dt_s) + " s");
-    contributions.push_back(to_contribution(name, h));
-    h.rows.clear();  // only the material is kept for the check below
-    h.cols.clear();
-    h.values.clear();
-    h.factor_rows.clear();
-    h.factor_cols.clear();
-    h.factor_values.clear();
-    operators.emplace_back(name, std::move(h));
+    protocol::send_message(endpoint_, settings_.point_owner, coverage);
   }
-  check_interface_materials(points, operators);
-  CondensedSystem system(n_rows, contributions);
-  contributions.clear();
-  logger.info(system.describe());
 
-  require(settings.energy_every >= 1, "coupler: energy_every must be >= 1 (the drift check needs the reports)");
-  CouplerResult result;
-  result.n_interface_rows = n_rows;
-  if (settings.time_step) {
-    if (*settings.time_step > smallest_stable) {
-      throw Error("coupler: configured dt = " + format_number(*settings.time_step) +
-                  " s is above the smallest stable step of the participants, " + format_number(smallest_stable) +
-                  " s");
+  // Receives both InterfaceOperators, checks the materials at the points, factorises H; returns the smaller
+  // stable step of the two.
+  double build_condensed_system(const protocol::InterfacePoints& points) {
+    std::vector<OperatorContribution> contributions;
+    std::vector<std::pair<std::string, protocol::InterfaceOperator>> operators;
+    double smallest_stable = 0.0;
+    for (const std::string& name : participants_) {
+      auto h = protocol::receive_message<protocol::InterfaceOperator>(endpoint_, name, settings_.setup_timeout,
+                                                                      "during setup");
+      if (h.n_rows != n_rows_) {
+        throw protocol::ProtocolError("InterfaceOperator from '" + name + "' has " + std::to_string(h.n_rows) +
+                                      " rows; the interface has " + std::to_string(n_rows_));
+      }
+      smallest_stable = contributions.empty() ? h.stable_dt_s : std::min(smallest_stable, h.stable_dt_s);
+      logger_.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries" +
+                   (h.n_inner > 0 ? " and a factored part B D B^T (B " + std::to_string(h.factor_values.size()) +
+                                        " entries, " + std::to_string(h.n_inner) + " inner values)"
+                                  : std::string()) +
+                   ", stable dt " + format_number(h.stable_dt_s) + " s");
+      contributions.push_back(to_contribution(name, h));
+      h.rows.clear();  // only the material is kept for the check below
+      h.cols.clear();
+      h.values.clear();
+      h.factor_rows.clear();
+      h.factor_cols.clear();
+      h.factor_values.clear();
+      operators.emplace_back(name, std::move(h));
     }
-    result.time_step = *settings.time_step;
-  } else {
-    result.time_step = settings.safety_factor * smallest_stable;
+    check_interface_materials(points, operators);
+    system_.emplace(n_rows_, contributions);
+    logger_.info(system_->describe());
+    return smallest_stable;
   }
-  result.n_steps = static_cast<std::int64_t>(std::ceil(settings.duration / result.time_step - 1e-9));
-  logger.info("dt = " + format_number(result.time_step) + " s, " + std::to_string(result.n_steps) + " steps");
-  // Energy record: columns appear with the first reports (or come from the checkpoint).
-  std::vector<std::string> columns;
-  if (settings.restart) {
-    const StateArchive& archive = *settings.restart;
+
+  void load_restart(const StateArchive& archive) {
     const std::string& file = archive.source();
-    if (archive.text("config_hash") != settings.config_hash) {
+    if (archive.text("config_hash") != settings_.config_hash) {
       throw Error(file + ": the checkpoint was written with a configuration whose hash is " +
-                  archive.text("config_hash") + "; this configuration's is " + settings.config_hash +
+                  archive.text("config_hash") + "; this configuration's is " + settings_.config_hash +
                   ": a run can only be resumed with the configuration it started with");
     }
-    if (archive.number("time_step") != result.time_step || archive.integer("n_steps") != result.n_steps) {
+    if (archive.number("time_step") != result_.time_step || archive.integer("n_steps") != result_.n_steps) {
       throw Error(file + ": the checkpoint's run has dt = " + format_number(archive.number("time_step")) + " s and " +
                   std::to_string(archive.integer("n_steps")) + " steps; the participants now give dt = " +
-                  format_number(result.time_step) + " s and " + std::to_string(result.n_steps) + " steps");
+                  format_number(result_.time_step) + " s and " + std::to_string(result_.n_steps) + " steps");
     }
-    result.start_level = archive.integer("level");
-    result.last_checkpoint = result.start_level;
-    result.energy = archive.get_table("energy");
-    columns = result.energy.columns;
-    result.max_drift = archive.number("max_drift");
-    result.max_relative_residual = archive.number("max_relative_residual");
-    logger.info("resuming after time level " + std::to_string(result.start_level) + " from " + file);
+    result_.start_level = archive.integer("level");
+    result_.last_checkpoint = result_.start_level;
+    result_.energy = archive.get_table("energy");
+    columns_ = result_.energy.columns;
+    result_.max_drift = archive.number("max_drift");
+    result_.max_relative_residual = archive.number("max_relative_residual");
+    logger_.info("resuming after time level " + std::to_string(result_.start_level) + " from " + file);
   }
-  protocol::RunSettings run_settings;
-  run_settings.time_step_s = result.time_step;
-  run_settings.n_steps = result.n_steps;
-  run_settings.energy_every = settings.energy_every;
-  run_settings.start_level = result.start_level;
-  for (const std::string& name : participants) protocol::send_message(endpoint, name, run_settings);
 
-  auto record_energy = [&](std::int64_t step) {
+  void gather_free_accelerations(std::int64_t level) {
+    for (std::size_t p = 0; p < participants_.size(); ++p) {
+      const Bytes bytes = endpoint_.receive_from(participants_[p], settings_.step_timeout);
+      result_.timings.waiting_s += seconds_since_mark();
+      free_accelerations_[p] = protocol::decode_step<protocol::FreeAcceleration>(bytes, participants_[p], level,
+                                                                                static_cast<std::size_t>(n_rows_));
+      result_.timings.decoding_s += seconds_since_mark();
+    }
+  }
+
+  // H Λ = S with S = Σ_i g_i; the residual is checked at the first and the last level.
+  void solve(std::int64_t level) {
+    std::fill(rhs_.begin(), rhs_.end(), 0.0);
+    for (const auto& g : free_accelerations_) {
+      for (std::int64_t k = 0; k < n_rows_; ++k) rhs_[k] += g.values[k];
+    }
+    system_->solve(rhs_.data(), multipliers_.data());
+    if (level == 1 || level == result_.n_steps) {
+      result_.max_relative_residual =
+          std::max(result_.max_relative_residual, system_->relative_residual(rhs_.data(), multipliers_.data()));
+    }
+    result_.timings.solving_s += seconds_since_mark();
+  }
+
+  void broadcast_multipliers(std::int64_t level, const std::optional<protocol::Checkpoint>& checkpoint) {
+    protocol::Multipliers message;
+    message.step = level;
+    message.time_s = free_accelerations_.back().time_s;
+    message.values = multipliers_;
+    for (const std::string& name : participants_) {
+      if (checkpoint) protocol::send_message(endpoint_, name, *checkpoint);
+      protocol::send_message(endpoint_, name, message);
+    }
+    result_.timings.sending_s += seconds_since_mark();
+  }
+
+  // The participants' EnergyReports of a level: one row of the energy record (their energies, the total
+  // mechanical energy, the global balance, the drift max_k |Σ_i (C_i U_i)_k|).
+  void record_energy(std::int64_t level) {
     std::map<std::string, protocol::EnergyReport> reports;
-    for (const std::string& name : participants) {
-      auto report = protocol::receive_message<protocol::EnergyReport>(endpoint, name, settings.step_timeout,
-                                                                      "after step " + std::to_string(step));
-      if (report.step != step) {
+    for (const std::string& name : participants_) {
+      auto report = protocol::receive_message<protocol::EnergyReport>(endpoint_, name, settings_.step_timeout,
+                                                                      "after step " + std::to_string(level));
+      if (report.step != level) {
         throw protocol::ProtocolError("EnergyReport from '" + name + "' is for step " + std::to_string(report.step) +
-                                      ", expected " + std::to_string(step));
+                                      ", expected " + std::to_string(level));
       }
-      if (static_cast<std::int64_t>(report.interface_displacement_m.size()) != n_rows) {
+      if (static_cast<std::int64_t>(report.interface_displacement_m.size()) != n_rows_) {
         throw protocol::ProtocolError("EnergyReport from '" + name + "' carries " +
                                       std::to_string(report.interface_displacement_m.size()) +
-                                      " interface displacements, expected " + std::to_string(n_rows));
+                                      " interface displacements, expected " + std::to_string(n_rows_));
       }
       reports.emplace(name, std::move(report));
     }
-    if (columns.empty()) {
-      columns.push_back("t");
-      for (const std::string& name : participants) {
-        for (const auto& [key, value] : reports.at(name).energies_J_per_m) columns.push_back(name + "." + key);
+    if (columns_.empty()) {  // the columns appear with the first reports (or come from the checkpoint)
+      columns_.push_back("t");
+      for (const std::string& name : participants_) {
+        for (const auto& [key, value] : reports.at(name).energies_J_per_m) columns_.push_back(name + "." + key);
       }
-      columns.insert(columns.end(), {"total_mechanical", "balance", "drift"});
-      result.energy = TimeSeriesTable(columns);
+      columns_.insert(columns_.end(), {"total_mechanical", "balance", "drift"});
+      result_.energy = TimeSeriesTable(columns_);
     }
-    std::vector<double> row{reports.at(participants[0]).time_s};
+    std::vector<double> row{reports.at(participants_[0]).time_s};
     double mechanical = 0.0, balance = 0.0;
-    for (const std::string& name : participants) {
+    for (const std::string& name : participants_) {
       const auto& energies = reports.at(name).energies_J_per_m;
       for (const auto& [key, value] : energies) row.push_back(value);
       auto get = [&](const char* key) {
@@ -210,141 +306,98 @@ CouplerResult run(transport::Endpoint& endpoint, const CouplerSettings& settings
                  get("multiplier_work");
     }
     double drift = 0.0;
-    for (std::int64_t k = 0; k < n_rows; ++k) {
+    for (std::int64_t k = 0; k < n_rows_; ++k) {
       double sum = 0.0;
-      for (const std::string& name : participants) sum += reports.at(name).interface_displacement_m[k];
+      for (const std::string& name : participants_) sum += reports.at(name).interface_displacement_m[k];
       drift = std::max(drift, std::abs(sum));
     }
-    result.max_drift = std::max(result.max_drift, drift);
+    result_.max_drift = std::max(result_.max_drift, drift);
     row.insert(row.end(), {mechanical, balance, drift});
-    if (row.size() != columns.size()) {
-      throw protocol::ProtocolError("EnergyReport at step " + std::to_string(step) +
+    if (row.size() != columns_.size()) {
+      throw protocol::ProtocolError("EnergyReport at step " + std::to_string(level) +
                                     " names other energies than the first report did");
     }
-    result.energy.append(row);
-  };
+    result_.energy.append(row);
+  }
 
-  // One solve per time level k = 0..n_steps: level 0 constrains the initial accelerations.
-  std::vector<double> rhs(n_rows), multipliers(n_rows);
-  ProgressReporter progress(logger, static_cast<long>(result.n_steps), settings.progress_interval);
-  using Clock = std::chrono::steady_clock;
-  const auto seconds_since = [](Clock::time_point& mark) {
-    const Clock::time_point now = Clock::now();
-    const double elapsed = std::chrono::duration<double>(now - mark).count();
-    mark = now;
-    return elapsed;
-  };
-  CouplerTimings& timings = result.timings;
-  const Clock::time_point loop_start = Clock::now();
-  Clock::time_point mark = loop_start;
-  Clock::time_point last_checkpoint_time = loop_start;
   // A checkpoint is taken after a level, never after level 0 or the last one.
-  auto checkpoint_due = [&](std::int64_t level) -> std::optional<protocol::Checkpoint> {
-    if (level == 0 || level >= result.n_steps) return std::nullopt;
-    const bool stop = settings.stop_requested != nullptr && settings.stop_requested->load();
-    const bool by_level = settings.checkpoint_every > 0 && level % settings.checkpoint_every == 0;
-    const bool by_clock = settings.checkpoint_interval > 0.0 &&
-                          std::chrono::duration<double>(Clock::now() - last_checkpoint_time).count() >=
-                              settings.checkpoint_interval;
+  std::optional<protocol::Checkpoint> checkpoint_due(std::int64_t level) const {
+    if (level == 0 || level >= result_.n_steps) return std::nullopt;
+    const bool stop = settings_.stop_requested != nullptr && settings_.stop_requested->load();
+    const bool by_level = settings_.checkpoint_every > 0 && level % settings_.checkpoint_every == 0;
+    const bool by_clock = settings_.checkpoint_interval > 0.0 &&
+                          std::chrono::duration<double>(Clock::now() - last_checkpoint_time_).count() >=
+                              settings_.checkpoint_interval;
     if (!stop && !by_level && !by_clock) return std::nullopt;
-    if (settings.checkpoint_directory.empty()) {
+    if (settings_.checkpoint_directory.empty()) {
       throw Error("coupler: a checkpoint is due at level " + std::to_string(level) + " but no checkpoint directory "
                   "was given");
     }
     return protocol::Checkpoint{level, stop};
-  };
-  auto commit_checkpoint = [&](const protocol::Checkpoint& checkpoint) {
-    for (const std::string& name : participants) {
+  }
+
+  // Once every participant has written its checkpoint of the level, the coupler's own file commits it.
+  void commit_checkpoint(const protocol::Checkpoint& checkpoint) {
+    for (const std::string& name : participants_) {
       const auto written = protocol::receive_message<protocol::CheckpointWritten>(
-          endpoint, name, settings.setup_timeout, "after the checkpoint of level " + std::to_string(checkpoint.step));
+          endpoint_, name, settings_.setup_timeout, "after the checkpoint of level " + std::to_string(checkpoint.step));
       if (written.step != checkpoint.step) {
         throw protocol::ProtocolError("CheckpointWritten from '" + name + "' is for level " +
                                       std::to_string(written.step) + ", expected " + std::to_string(checkpoint.step));
       }
     }
-    make_directory(settings.checkpoint_directory);
+    make_directory(settings_.checkpoint_directory);
     StateArchive archive;
-    archive.put_text("config_hash", settings.config_hash);
+    archive.put_text("config_hash", settings_.config_hash);
     archive.put_integer("level", checkpoint.step);
-    archive.put("time_step", result.time_step);
-    archive.put_integer("n_steps", result.n_steps);
-    archive.put_table("energy", result.energy);
-    archive.put("max_drift", result.max_drift);
-    archive.put("max_relative_residual", result.max_relative_residual);
-    archive.write_atomically(coupler_checkpoint_file(settings.checkpoint_directory));
-    result.last_checkpoint = checkpoint.step;
-    last_checkpoint_time = Clock::now();
-    logger.info("checkpoint of time level " + std::to_string(checkpoint.step) + " committed (" +
-                coupler_checkpoint_file(settings.checkpoint_directory) + ")");
-  };
-  std::vector<protocol::FreeAcceleration> free_accelerations(participants.size());
-  const std::int64_t first_level = result.start_level == 0 ? 0 : result.start_level + 1;
-  for (std::int64_t level = first_level; level <= result.n_steps; ++level) {
-    for (std::size_t p = 0; p < participants.size(); ++p) {
-      const Bytes bytes = endpoint.receive_from(participants[p], settings.step_timeout);
-      timings.waiting_s += seconds_since(mark);
-      free_accelerations[p] = protocol::decode_step<protocol::FreeAcceleration>(bytes, participants[p], level,
-                                                                               static_cast<std::size_t>(n_rows));
-      timings.decoding_s += seconds_since(mark);
-    }
-    std::fill(rhs.begin(), rhs.end(), 0.0);
-    for (const auto& g : free_accelerations) {
-      for (std::int64_t k = 0; k < n_rows; ++k) rhs[k] += g.values[k];
-    }
-    system.solve(rhs.data(), multipliers.data());
-    if (level == 1 || level == result.n_steps) {
-      result.max_relative_residual =
-          std::max(result.max_relative_residual, system.relative_residual(rhs.data(), multipliers.data()));
-    }
-    timings.solving_s += seconds_since(mark);
-    protocol::Multipliers message;
-    message.step = level;
-    message.time_s = free_accelerations.back().time_s;
-    message.values = multipliers;
-    const std::optional<protocol::Checkpoint> checkpoint = checkpoint_due(level);
-    for (const std::string& name : participants) {
-      if (checkpoint) protocol::send_message(endpoint, name, *checkpoint);
-      protocol::send_message(endpoint, name, message);
-    }
-    timings.sending_s += seconds_since(mark);
-    if (level % settings.energy_every == 0 || level == result.n_steps) record_energy(level);
-    progress.update(static_cast<long>(level), message.time_s);
-    timings.energy_s += seconds_since(mark);
-    result.last_level = level;
-    if (checkpoint) {
-      commit_checkpoint(*checkpoint);
-      if (checkpoint->stop) {
-        result.stopped = true;
-        logger.warning("stopped on request after time level " + std::to_string(level) + " of " +
-                       std::to_string(result.n_steps) + "; resume with `coupler run --restart DIR CONFIG`");
-        break;
-      }
-    }
-    mark = Clock::now();  // the checkpoint's time is not the loop's
+    archive.put("time_step", result_.time_step);
+    archive.put_integer("n_steps", result_.n_steps);
+    archive.put_table("energy", result_.energy);
+    archive.put("max_drift", result_.max_drift);
+    archive.put("max_relative_residual", result_.max_relative_residual);
+    archive.write_atomically(coupler_checkpoint_file(settings_.checkpoint_directory));
+    result_.last_checkpoint = checkpoint.step;
+    last_checkpoint_time_ = Clock::now();
+    logger_.info("checkpoint of time level " + std::to_string(checkpoint.step) + " committed (" +
+                 coupler_checkpoint_file(settings_.checkpoint_directory) + ")");
   }
-  timings.loop_s = std::chrono::duration<double>(Clock::now() - loop_start).count();
-  for (const std::string& name : participants) {
-    protocol::receive_message<protocol::Goodbye>(endpoint, name, settings.setup_timeout, "at the end of the run");
-    endpoint.expect_disconnect(name);
-  }
-  progress.finish(static_cast<long>(result.last_level), static_cast<double>(result.last_level) * result.time_step);
-  result.last_multipliers = multipliers;
-  {
+
+  void report_summary(std::int64_t first_level) const {
     std::ostringstream out;
-    out << "max interface drift |C1 U1 + C2 U2| = " << result.max_drift << " m; max relative residual of H Lambda = S "
-        << result.max_relative_residual;
-    logger.info(out.str());
-    const double per_level = 1e6 / static_cast<double>(std::max<std::int64_t>(1, result.last_level - first_level + 1));
+    out << "max interface drift |C1 U1 + C2 U2| = " << result_.max_drift << " m; max relative residual of H Lambda = S "
+        << result_.max_relative_residual;
+    logger_.info(out.str());
+    const CouplerTimings& t = result_.timings;
+    const double per_level = 1e6 / static_cast<double>(std::max<std::int64_t>(1, result_.last_level - first_level + 1));
     char line[400];
     std::snprintf(line, sizeof line,
                   "time per level (us): %.1f in all = waiting %.1f + decoding %.2f + solving %.2f + sending %.2f + "
                   "energy/progress %.2f",
-                  timings.loop_s * per_level, timings.waiting_s * per_level, timings.decoding_s * per_level,
-                  timings.solving_s * per_level, timings.sending_s * per_level, timings.energy_s * per_level);
-    logger.info(line);
+                  t.loop_s * per_level, t.waiting_s * per_level, t.decoding_s * per_level, t.solving_s * per_level,
+                  t.sending_s * per_level, t.energy_s * per_level);
+    logger_.info(line);
   }
-  return result;
-}
+
+  // Wall time since the last mark, and moves the mark to now.
+  double seconds_since_mark() {
+    const Clock::time_point now = Clock::now();
+    const double elapsed = std::chrono::duration<double>(now - mark_).count();
+    mark_ = now;
+    return elapsed;
+  }
+
+  transport::Endpoint& endpoint_;
+  const CouplerSettings& settings_;
+  const std::vector<std::string> participants_;  ///< the point owner, then the point receiver
+  const Logger logger_{"coupler"};
+  std::int64_t n_rows_ = 0;
+  std::optional<CondensedSystem> system_;
+  CouplerResult result_;
+  std::vector<std::string> columns_;  ///< of the energy record
+  std::vector<protocol::FreeAcceleration> free_accelerations_;
+  std::vector<double> rhs_, multipliers_;
+  Clock::time_point loop_start_, last_checkpoint_time_, mark_;
+};
 
 }  // namespace
 
@@ -354,7 +407,7 @@ std::string coupler_checkpoint_file(const std::string& checkpoint_directory) {
 
 CouplerResult run_coupling(transport::Endpoint& endpoint, const CouplerSettings& settings) {
   try {
-    return run(endpoint, settings);
+    return CouplingRun(endpoint, settings).run();
   } catch (const protocol::PeerAborted& aborted) {
     protocol::abort_peers(endpoint, {settings.point_owner, settings.point_receiver},
                           "participant '" + aborted.sender() + "' aborted: " + aborted.reason());
