@@ -277,7 +277,7 @@ ObliqueGeometry make_geometry(WaveType wave, double angle_degrees, double wavele
   // First in coordinates relative to (x_m, z_c) = (0, 0). The pulse: its centre 2 λ behind Γ2 over the whole
   // beam (ψ(2 λ) ~ 1e-15), and every line point it crosses ahead of its front (the whole incident pulse crosses
   // the line after t = 0).
-  const double support = 0.5 * g.plateau + g.taper_cut * g.taper_width;  // half-height of the beam, m
+  const double support = 0.5 * g.plateau + g.taper_cut * g.taper_width;  // the beam's half-width (in s), m
   g.pulse_center = -support * tan_t - std::max(2.0 * lambda, D / cos_t + (kPulseHalfLength + 0.1) * lambda);
   // How far the beam's edges spread by diffraction (a Gaussian edge of width σ widens to σ (1 + (X λ / (π σ²))²)^½
   // over a distance X): X the farthest the beam travels, to the narrow patch's right band at the top of the beam,
@@ -289,16 +289,16 @@ ObliqueGeometry make_geometry(WaveType wave, double angle_degrees, double wavele
   const double spread = spread_over(travel), spread_back = spread_over(2.0 * travel);
   // The measuring line spans where the incident beam crosses it and where the reflections land: a ray of mode m
   // leaving the line at depth d_l, at τ_s, crosses d = −D at τ_s + (d_l + D) tan θ_m. Sources: the beam's
-  // height range on the left band (d from 0 to the elements straddling Γ1: SEM → DEM) and on the narrow
+  // width range on the left band (d from 0 to the elements straddling Γ1: SEM → DEM) and on the narrow
   // patch's right band (DEM → SEM).
   double tau_low = 1e300, tau_high = -1e300;
   auto tau_of = [&](double s, double depth) { return g.tau_of(s, depth); };
-  for (const double z : {-support, support}) {
-    tau_low = std::min(tau_low, tau_of(z, -D));
-    tau_high = std::max(tau_high, tau_of(z, -D));
+  for (const double s : {-support, support}) {
+    tau_low = std::min(tau_low, tau_of(s, -D));
+    tau_high = std::max(tau_high, tau_of(s, -D));
     for (const double line : {0.0, w + straddle, w + g.narrow_dem_only - straddle, 2.0 * w + g.narrow_dem_only}) {
       for (const PlaneMode& m : g.modes) {
-        const double landing = tau_of(z, line) + (line + D) * m.tangent_of_angle();
+        const double landing = tau_of(s, line) + (line + D) * m.tangent_of_angle();
         tau_low = std::min(tau_low, landing);
         tau_high = std::max(tau_high, landing);
       }
@@ -348,10 +348,10 @@ ObliqueGeometry make_geometry(WaveType wave, double angle_degrees, double wavele
                                         spread * std::sqrt(std::log(1.0 / sizing.corner_amplitude)));
   g.patch_bottom = -0.5 * g.plateau - corner_margin;
   g.patch_top = 0.5 * g.plateau + corner_margin;
-  for (const double z : {-support, support}) {
+  for (const double s : {-support, support}) {
     for (const double line : {w + g.narrow_dem_only - straddle, 2.0 * w + g.narrow_dem_only}) {
       for (const PlaneMode& m : g.modes) {
-        const double tau_on_gamma2 = tau_of(z, line) + line * m.tangent_of_angle();
+        const double tau_on_gamma2 = tau_of(s, line) + line * m.tangent_of_angle();
         g.patch_top = std::max(g.patch_top, tau_on_gamma2 * cos_t + 2.0 * lambda);
       }
     }
