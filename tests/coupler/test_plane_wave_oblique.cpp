@@ -1279,7 +1279,10 @@ constexpr double kVoronoiBound = 5e-3;  // ≤ 0.5 % for Voronoi
 }  // namespace
 
 // CI: the lattice, P and S at 0° and 30°, both directions, from pulses peaking at 10 particles per wavelength
-// (|R|² at 10 and at 20 read from their spectra; the table reads 20 from pulses peaking there too).
+// (|R|² at 10 and at 20 read from their spectra; the table reads 20 from pulses peaking there too). Not here:
+// 60° (~15 min a case: the beam's footprint along the band grows as 1/cos θ) and Voronoi, whose measured ratio
+// at 10 particles/λ includes the packing's own backscatter, grows with the window and reaches 0.55 % (P 30°,
+// SEM → DEM; docs/COUPLING.md "Oblique plane waves").
 TEST_CASE("oblique plane waves crossing the overlap: |R|^2 at 10 and 20 particles per wavelength",
           "[integration][coupler]") {
   const auto start = std::chrono::steady_clock::now();
