@@ -16,8 +16,8 @@
 // Measurement: a line parallel to the band, D = 30 m upstream of Γ2 (outside every element the band touches),
 // sampled every λ/10; at each point the traction t = σ n and the velocity from the SEM's basis; the energy
 // crossing it is Σ Δτ Σ ±(t·v) dt, and per frequency Re(t̂ · v̂*) (its spectral density), over a window per point
-// computed from the plane-wave arrival times of every reflected mode (P and S, propagating ones). Three runs per
-// case, all at the coupled dt:
+// computed from the plane-wave arrival times of every reflected mode (P and S, propagating ones), kept open
+// 2 λ / c after the last (Sizing::dispersive_tail). Three runs per case, all at the coupled dt:
 //   monolithic SEM (no DEM)                                    → the incident flux towards the band;
 //   coupled with a wide patch (DEM-only width W_A)             → minus the monolithic: what the left band
 //                                                                reflects (SEM → DEM), before anything from
