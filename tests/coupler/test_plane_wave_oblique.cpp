@@ -1300,7 +1300,7 @@ TEST_CASE("oblique plane waves crossing the overlap: |R|^2 at 10 and 20 particle
 // One case of the table: WAVE = P | S, ANGLE (degrees), PPW (the pulse's peak, particles per wavelength),
 // PACKING = lattice | voronoi (defaults P, 0, 10, lattice); TAIL (Sizing::dispersive_tail, 0.5 λ / c) to check
 // that the windows hold the whole reflection. For running the table's cells one at a time.
-TEST_CASE("oblique plane waves: one case from the environment", "[.][oblique_case]") {
+TEST_CASE("oblique plane waves: one case from the environment", "[.][oblique_case][slow]") {
   const char* wave_name = std::getenv("WAVE");
   const char* packing_name = std::getenv("PACKING");
   const WaveType wave = wave_name && std::string(wave_name) == "S" ? WaveType::s : WaveType::p;
