@@ -16,6 +16,7 @@
 #include "cosim/common/session.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/sem/sem_participant.hpp"
+#include "../support/in_process_coupling.hpp"
 #include "point_masses.hpp"
 
 namespace {
@@ -68,46 +69,17 @@ LoopRun run_loop(const std::string& url) {
     x.push_back(s + 3.1);
     z.push_back(-41.3);
   }
-  auto coupler_endpoint = cosim::transport::make_bound_endpoint(url);
   const auto sem_config_value = sem_config();
   cosim::sem::SemParticipant sem(sem_config_value, {});
   cosim::testing::PointMasses masses(x, z, 5.0e4);  // 50 t per metre of thickness each, ~ one SEM element's mass
-  std::exception_ptr sem_error, masses_error;
   cosim::coupling::ParticipantOptions sem_options;
   sem_options.name = "sem";
   sem_options.config_hash = hash;
   cosim::coupling::ParticipantOptions masses_options;
   masses_options.name = "masses";
   masses_options.config_hash = hash;
-  std::thread sem_thread([&] {
-    try {
-      auto endpoint = cosim::transport::make_connected_endpoint(url, "sem");
-      cosim::coupling::run_coupled_participant(*endpoint, sem, sem_options);
-    } catch (...) {
-      sem_error = std::current_exception();
-    }
-  });
-  std::thread masses_thread([&] {
-    try {
-      auto endpoint = cosim::transport::make_connected_endpoint(url, "masses");
-      cosim::coupling::run_coupled_participant(*endpoint, masses, masses_options);
-    } catch (...) {
-      masses_error = std::current_exception();
-    }
-  });
   LoopRun run;
-  std::exception_ptr coupler_error;
-  try {
-    run.coupler = cosim::coupler::run_coupling(*coupler_endpoint, settings);
-  } catch (...) {
-    coupler_error = std::current_exception();
-  }
-  sem_thread.join();
-  masses_thread.join();
-  coupler_endpoint->close();
-  if (coupler_error) std::rethrow_exception(coupler_error);
-  if (sem_error) std::rethrow_exception(sem_error);
-  if (masses_error) std::rethrow_exception(masses_error);
+  run.coupler = cosim::testing::run_in_process(url, settings, {{sem, sem_options}, {masses, masses_options}});
   run.seismograms = sem.seismograms();
   return run;
 }

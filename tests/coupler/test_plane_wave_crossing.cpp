@@ -55,6 +55,7 @@
 #include "cosim/dem/dem_participant.hpp"
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_model.hpp"
+#include "../support/in_process_coupling.hpp"
 
 namespace {
 
@@ -317,42 +318,17 @@ CoupledRun run_coupled(WaveType wave, const CrossingGeometry& g, int band_elemen
   settings.step_timeout = std::chrono::milliseconds(60000);
   settings.progress_interval = 1e9;
 
-  auto coupler_endpoint = cosim::transport::make_bound_endpoint(url);
   PlaneWaveSem sem(sem_config(g), pu, wave, g);
   cosim::dem::DemParticipant dem(dem_config(g), pu);
-  std::exception_ptr sem_error, dem_error, coupler_error;
-  auto participant = [&](cosim::coupling::CoupledModel& model, const std::string& name, std::exception_ptr& error) {
-    return std::thread([&model, name, &error, &url, &hash] {
-      try {
-        auto endpoint = cosim::transport::make_connected_endpoint(url, name);
-        cosim::coupling::ParticipantOptions options;
-        options.name = name;
-        options.config_hash = hash;
-        options.setup_timeout = std::chrono::milliseconds(300000);
-        options.step_timeout = std::chrono::milliseconds(60000);
-        cosim::coupling::run_coupled_participant(*endpoint, model, options);
-      } catch (...) {
-        error = std::current_exception();
-      }
-    });
-  };
-  std::thread sem_thread = participant(sem, "sem", sem_error);
-  std::thread dem_thread = participant(dem, "dem", dem_error);
+  const std::chrono::milliseconds setup_timeout(300000), step_timeout(60000);
+  const cosim::coupler::CouplerResult result = cosim::testing::run_in_process(
+      url, settings,
+      {{sem, cosim::testing::participant_options("sem", hash, setup_timeout, step_timeout)},
+       {dem, cosim::testing::participant_options("dem", hash, setup_timeout, step_timeout)}});
   CoupledRun run;
-  try {
-    const cosim::coupler::CouplerResult result = cosim::coupler::run_coupling(*coupler_endpoint, settings);
-    run.time_step = result.time_step;
-    run.n_steps = result.n_steps;
-    run.max_drift = result.max_drift;
-  } catch (...) {
-    coupler_error = std::current_exception();
-  }
-  sem_thread.join();
-  dem_thread.join();
-  coupler_endpoint->close();
-  if (coupler_error) std::rethrow_exception(coupler_error);
-  if (sem_error) std::rethrow_exception(sem_error);
-  if (dem_error) std::rethrow_exception(dem_error);
+  run.time_step = result.time_step;
+  run.n_steps = result.n_steps;
+  run.max_drift = result.max_drift;
   run.traces = sem.traces();
   run.n_particles = dem.model().packing().n_particles();
   run.n_interface_particles = dem.interface_particles().size();

@@ -73,6 +73,7 @@
 #include "cosim/sem/mesh.hpp"
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_model.hpp"
+#include "../support/in_process_coupling.hpp"
 
 namespace {
 
@@ -699,42 +700,17 @@ CoupledRun run_coupled(const ObliqueGeometry& g, PackingKind packing, double dem
   settings.step_timeout = std::chrono::milliseconds(120000);
   settings.progress_interval = 1e9;
 
-  auto coupler_endpoint = cosim::transport::make_bound_endpoint(url);
   BeamSem sem(sem_config(g), pu, g);
   cosim::dem::DemParticipant dem(dem_config(g, packing, dem_only_width, seeds), pu);
-  std::exception_ptr sem_error, dem_error, coupler_error;
-  auto participant = [&](cosim::coupling::CoupledModel& model, const std::string& name, std::exception_ptr& error) {
-    return std::thread([&model, name, &error, &url, &hash] {
-      try {
-        auto endpoint = cosim::transport::make_connected_endpoint(url, name);
-        cosim::coupling::ParticipantOptions options;
-        options.name = name;
-        options.config_hash = hash;
-        options.setup_timeout = std::chrono::milliseconds(600000);
-        options.step_timeout = std::chrono::milliseconds(120000);
-        cosim::coupling::run_coupled_participant(*endpoint, model, options);
-      } catch (...) {
-        error = std::current_exception();
-      }
-    });
-  };
-  std::thread sem_thread = participant(sem, "sem", sem_error);
-  std::thread dem_thread = participant(dem, "dem", dem_error);
+  const std::chrono::milliseconds setup_timeout(600000), step_timeout(120000);
+  const cosim::coupler::CouplerResult result = cosim::testing::run_in_process(
+      url, settings,
+      {{sem, cosim::testing::participant_options("sem", hash, setup_timeout, step_timeout)},
+       {dem, cosim::testing::participant_options("dem", hash, setup_timeout, step_timeout)}});
   CoupledRun run;
-  try {
-    const cosim::coupler::CouplerResult result = cosim::coupler::run_coupling(*coupler_endpoint, settings);
-    run.time_step = result.time_step;
-    run.n_steps = result.n_steps;
-    run.max_drift = result.max_drift;
-  } catch (...) {
-    coupler_error = std::current_exception();
-  }
-  sem_thread.join();
-  dem_thread.join();
-  coupler_endpoint->close();
-  if (coupler_error) std::rethrow_exception(coupler_error);
-  if (sem_error) std::rethrow_exception(sem_error);
-  if (dem_error) std::rethrow_exception(dem_error);
+  run.time_step = result.time_step;
+  run.n_steps = result.n_steps;
+  run.max_drift = result.max_drift;
   run.line = sem.record();
   run.n_particles = dem.model().packing().n_particles();
   run.n_tied = dem.interface_particles().size();
