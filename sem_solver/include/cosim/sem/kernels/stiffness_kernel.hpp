@@ -214,6 +214,25 @@ struct LanePairs {
 };
 static_assert(kLanes == 4 || kLanes == 8, "gather_pairs and LanePairs are written for 4 or 8 lanes");
 
+/// The reference-coordinate derivatives of (ux, uz) at point (i, j) of an element: a1, b1 = ∂/∂ξ of ux, uz;
+/// a2, b2 = ∂/∂η (sums over k in increasing order, the kernel's order of operations).
+template <int N>
+[[gnu::always_inline]] inline void reference_gradients(const double (&D)[N + 1][N + 1], const vd* ux, const vd* uz,
+                                                       int i, int j, vd& a1, vd& b1, vd& a2, vd& b2) {
+  constexpr int n = N + 1;
+  a1 = D[i][0] * ux[j * n];
+  b1 = D[i][0] * uz[j * n];
+  a2 = D[j][0] * ux[i];
+  b2 = D[j][0] * uz[i];
+#pragma GCC unroll 11
+  for (int k = 1; k < n; ++k) {
+    a1 += D[i][k] * ux[j * n + k];
+    b1 += D[i][k] * uz[j * n + k];
+    a2 += D[j][k] * ux[k * n + i];
+    b2 += D[j][k] * uz[k * n + i];
+  }
+}
+
 /// Element forces of one batch: f = K_e u_e for each lane (gathered from u), and Σ_p u·f added to `energy`.
 template <int N>
 inline void batch_forces(const ElasticOperator::Batch& batch, const double* coef, const std::uint32_t* ib,
@@ -234,17 +253,8 @@ inline void batch_forces(const ElasticOperator::Batch& batch, const double* coef
     for (int j = 0; j < n; ++j) {
 #pragma GCC unroll 11
       for (int i = 0; i < n; ++i) {
-        vd a1 = D[i][0] * ux[j * n];
-        vd b1 = D[i][0] * uz[j * n];
-        vd a2 = D[j][0] * ux[i];
-        vd b2 = D[j][0] * uz[i];
-#pragma GCC unroll 11
-        for (int k = 1; k < n; ++k) {
-          a1 += D[i][k] * ux[j * n + k];
-          b1 += D[i][k] * uz[j * n + k];
-          a2 += D[j][k] * ux[k * n + i];
-          b2 += D[j][k] * uz[k * n + i];
-        }
+        vd a1, b1, a2, b2;
+        reference_gradients<N>(D, ux, uz, i, j, a1, b1, a2, b2);
         const int p = j * n + i;
         const double* cp = c + kRectPerPoint * kLanes * p;
         const vd P = load_lanes(cp);
@@ -263,17 +273,8 @@ inline void batch_forces(const ElasticOperator::Batch& batch, const double* coef
     for (int j = 0; j < n; ++j) {
 #pragma GCC unroll 11
       for (int i = 0; i < n; ++i) {
-        vd a1 = D[i][0] * ux[j * n];
-        vd b1 = D[i][0] * uz[j * n];
-        vd a2 = D[j][0] * ux[i];
-        vd b2 = D[j][0] * uz[i];
-#pragma GCC unroll 11
-        for (int k = 1; k < n; ++k) {
-          a1 += D[i][k] * ux[j * n + k];
-          b1 += D[i][k] * uz[j * n + k];
-          a2 += D[j][k] * ux[k * n + i];
-          b2 += D[j][k] * uz[k * n + i];
-        }
+        vd a1, b1, a2, b2;
+        reference_gradients<N>(D, ux, uz, i, j, a1, b1, a2, b2);
         const int p = j * n + i;
         const double* cp = c + kGeneralPerPoint * kLanes * p;
         const vd xix = load_lanes(cp);
