@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <vector>
 
 namespace cosim::coupler {
 
@@ -39,8 +40,8 @@ void ProcessGroup::start(const std::string& name, const std::string& command) {
   children_.push_back({name, pid, true, 0});
 }
 
-std::optional<std::string> ProcessGroup::poll_failure() {
-  std::optional<std::string> failure;
+std::vector<std::string> ProcessGroup::reap_failures() {
+  std::vector<std::string> failures;
   for (Child& child : children_) {
     if (!child.running) continue;
     int status = 0;
@@ -49,9 +50,24 @@ std::optional<std::string> ProcessGroup::poll_failure() {
     child.running = false;
     child.status = status;
     const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-    if (!failure && !clean) failure = describe_status(child.name, status);
+    if (!clean) failures.push_back(describe_status(child.name, status));
   }
-  return failure;
+  return failures;
+}
+
+std::optional<std::string> ProcessGroup::poll_failure() {
+  const std::vector<std::string> failures = reap_failures();
+  if (failures.empty()) return std::nullopt;
+  std::string joined = failures.front();
+  for (std::size_t i = 1; i < failures.size(); ++i) joined += "; " + failures[i];
+  return joined;
+}
+
+bool ProcessGroup::any_running() const {
+  for (const Child& child : children_) {
+    if (child.running) return true;
+  }
+  return false;
 }
 
 std::optional<std::string> ProcessGroup::wait_all(std::chrono::milliseconds timeout) {
@@ -59,9 +75,7 @@ std::optional<std::string> ProcessGroup::wait_all(std::chrono::milliseconds time
   std::optional<std::string> failure;
   for (;;) {
     if (auto found = poll_failure(); found && !failure) failure = found;
-    bool any_running = false;
-    for (const Child& child : children_) any_running = any_running || child.running;
-    if (!any_running) return failure;
+    if (!any_running()) return failure;
     if (std::chrono::steady_clock::now() > deadline) {
       std::string names;
       for (const Child& child : children_) {
@@ -85,10 +99,8 @@ void ProcessGroup::terminate_all(std::chrono::milliseconds grace) {
   if (!any) return;
   const auto deadline = std::chrono::steady_clock::now() + grace;
   while (std::chrono::steady_clock::now() < deadline) {
-    (void)poll_failure();
-    bool running = false;
-    for (const Child& child : children_) running = running || child.running;
-    if (!running) return;
+    (void)reap_failures();
+    if (!any_running()) return;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   for (Child& child : children_) {
@@ -102,9 +114,19 @@ void ProcessGroup::terminate_all(std::chrono::milliseconds grace) {
 
 void ProcessGroup::fail_now(const std::string& reason) {
   const Logger logger("coupler");
-  logger.error(reason + "; stopping the run");
+  // The participants check their own sections concurrently: one that found an error in its input may be a
+  // moment behind the one that failed first. Let them end on their own for a short while, so that every
+  // participant's message is printed (not only the fastest one's) and each failure is named.
+  std::string failures = reason;
+  const auto deadline = std::chrono::steady_clock::now() + kFailureGrace;
+  for (;;) {
+    for (const std::string& failure : reap_failures()) failures += "; " + failure;
+    if (!any_running() || std::chrono::steady_clock::now() > deadline) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  logger.error(failures + "; stopping the run");
   terminate_all();
-  std::fprintf(stderr, "coupler: error: %s\n", reason.c_str());
+  std::fprintf(stderr, "coupler: error: %s\n", failures.c_str());
   std::fflush(nullptr);
   std::_Exit(1);
 }

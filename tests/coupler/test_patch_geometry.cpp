@@ -40,7 +40,13 @@ const char* kOverlapTop = "zmax = 0.0\nfree_surface = [\"top\"]     # the patch'
 
 TEST_CASE("patch geometry: the free-surface sides are checked against the SEM mesh", "[integration][coupler]") {
   // A buried patch whose top side is said to be on the free surface: the former default's silent crack.
-  const auto buried_top = run("buried_top", tiny(kOverlapTop, "zmax = -20.0\nfree_surface = [\"top\"]"));
+  // Its DEM receiver is moved inside the patch, so that the only error is the one under test (the participants
+  // check their sections concurrently, and the first to fail would otherwise depend on timing).
+  std::string buried_text = tiny(kOverlapTop, "zmax = -20.0\nfree_surface = [\"top\"]");
+  const std::string dem_receiver = "x = 300.0\nz = 0.0";
+  REQUIRE(buried_text.rfind(dem_receiver) != std::string::npos);
+  buried_text.replace(buried_text.rfind(dem_receiver), dem_receiver.size(), "x = 300.0\nz = -50.0");
+  const auto buried_top = run("buried_top", buried_text);
   CHECK(buried_top.exit_code != 0);
   CHECK(contains(buried_top.output, "buried_top.toml: [coupling.overlap]"));
   CHECK(contains(buried_top.output, "free_surface lists the patch's side 'top' from (400, -20) to (200, -20) m"));

@@ -29,8 +29,8 @@ class ProcessGroup {
   /// Starts `command` through /bin/sh -c in a new process group; `name` is used in messages.
   void start(const std::string& name, const std::string& command);
 
-  /// Reaps any process that has ended; returns a description of the first that ended abnormally (non-zero
-  /// status or a signal). A clean exit is not a failure here: the transport judges whether it said Goodbye.
+  /// Reaps any process that has ended; describes those that ended abnormally (non-zero status or a
+  /// signal), joined by "; ". A clean exit is not a failure here: the transport judges whether it said Goodbye.
   std::optional<std::string> poll_failure();
   /// Waits up to `timeout` for every process to end; returns the description of a failure, if any.
   std::optional<std::string> wait_all(std::chrono::milliseconds timeout);
@@ -51,7 +51,14 @@ class ProcessGroup {
     bool running = false;
     int status = 0;
   };
+  /// How long the others may take to end on their own once one participant has failed (their own error
+  /// messages are printed too); then they are terminated.
+  static constexpr std::chrono::milliseconds kFailureGrace{1000};
+  /// Says which participants failed (`reason` first), terminates the rest and exits with status 1.
   [[noreturn]] void fail_now(const std::string& reason);
+  /// Reaps the processes that have ended; describes each that ended abnormally.
+  std::vector<std::string> reap_failures();
+  bool any_running() const;
   std::vector<Child> children_;
 };
 
