@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <sstream>
 
 #include "cosim/common/error.hpp"
@@ -98,6 +99,46 @@ class CholmodFactor {
   double rcond_ = 0.0;
 };
 
+// A sparse matrix stored by rows (compressed sparse rows, 32-bit column indices) for the products of every time
+// level: each row's dot products are a gather in ascending column order (the order of Eigen's column-wise scatter
+// of the same matrix, so that the sums are the same), with all right-hand-side columns done in one pass over
+// the matrix.
+struct RowCompressed {
+  std::vector<std::int64_t> row_start;  // n_rows + 1
+  std::vector<std::int32_t> column;
+  std::vector<double> value;
+
+  static RowCompressed from(const SparseMatrix& matrix) {
+    require(matrix.cols() <= std::numeric_limits<std::int32_t>::max(),
+            "condensed system: more than 2^31 columns in an interface operator factor");
+    const Eigen::SparseMatrix<double, Eigen::RowMajor, std::int64_t> by_rows = matrix;
+    RowCompressed out;
+    out.row_start.assign(by_rows.outerIndexPtr(), by_rows.outerIndexPtr() + by_rows.rows() + 1);
+    out.column.reserve(static_cast<std::size_t>(by_rows.nonZeros()));
+    for (std::int64_t k = 0; k < by_rows.nonZeros(); ++k) {
+      out.column.push_back(static_cast<std::int32_t>(by_rows.innerIndexPtr()[k]));
+    }
+    out.value.assign(by_rows.valuePtr(), by_rows.valuePtr() + by_rows.nonZeros());
+    return out;
+  }
+  [[nodiscard]] std::int64_t n_rows() const { return static_cast<std::int64_t>(row_start.size()) - 1; }
+
+  // For each row r: sums[c] = Σ_j M(r, j) x(j, c) for the `Columns` columns, then done(r, sums).
+  template <int Columns, class Input, class Done>
+  void multiply(const Input& x, const Done& done) const {
+    const std::int64_t rows = n_rows();
+    for (std::int64_t r = 0; r < rows; ++r) {
+      double sums[Columns] = {};
+      for (std::int64_t k = row_start[static_cast<std::size_t>(r)]; k < row_start[static_cast<std::size_t>(r) + 1]; ++k) {
+        const double entry = value[static_cast<std::size_t>(k)];
+        const std::int32_t j = column[static_cast<std::size_t>(k)];
+        for (int c = 0; c < Columns; ++c) sums[c] += entry * x(j, c);
+      }
+      done(r, sums);
+    }
+  }
+};
+
 SparseMatrix assemble(std::int64_t n_rows, std::int64_t n_cols, const std::vector<Triplet>& triplets,
                       const std::string& participant, const char* what) {
   std::vector<Eigen::Triplet<double, std::int64_t>> entries;
@@ -186,12 +227,13 @@ struct CondensedSystem::Impl {
   std::vector<double> a, d;
   SparseMatrix b;
   std::vector<double> solve_inverse_a;  // 1/a, per solved row
-  Eigen::VectorXd solve_a;              // a, per solved row
+  std::vector<double> solve_a;          // a, per solved row
   std::vector<double> solve_d;          // D at the solved size
-  SparseMatrix solve_b, solve_bt;       // B and Bᵀ at the solved size
-  Eigen::MatrixXd y, bu, first, residual;  // n × columns work arrays
-  Eigen::MatrixXd inner_work;              // n_inner × columns
-  std::vector<double> s, lambda;           // S and Λ, column-major n × columns
+  RowCompressed solve_b, solve_bt;      // B and Bᵀ at the solved size
+  // Work arrays: solved-size vectors are row-major n × columns (the components interleaved, as S and Λ come and
+  // go); inner-size vectors are column-major n_inner × columns (CHOLMOD's right-hand sides).
+  std::vector<double> y, first, residual;
+  std::vector<double> inner_work;
   std::unique_ptr<CholmodFactor> factor;
   std::int64_t n_solved = 0;  // rows per component block solved: n_rows, or n_rows / 2 when split
   int n_columns = 1;
@@ -281,12 +323,14 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
   impl.n_columns = split_components_ ? 2 : 1;
   const std::vector<double> solved_a = split_components_ ? every_other(a) : a;
   const std::vector<double> solved_d = split_components_ ? every_other(inner) : inner;
-  impl.solve_b = split_components_ ? half_block(factor) : factor;
-  impl.solve_bt = impl.solve_b.transpose();
+  const SparseMatrix solve_b = split_components_ ? half_block(factor) : factor;
+  const SparseMatrix solve_bt = solve_b.transpose();
+  impl.solve_b = RowCompressed::from(solve_b);
+  impl.solve_bt = RowCompressed::from(solve_bt);
   impl.solve_inverse_a.resize(solved_a.size());
   for (std::size_t k = 0; k < solved_a.size(); ++k) impl.solve_inverse_a[k] = 1.0 / solved_a[k];
   const Eigen::Map<const Eigen::VectorXd> inverse_a(impl.solve_inverse_a.data(), static_cast<std::int64_t>(solved_a.size()));
-  SparseMatrix k_matrix = SparseMatrix(impl.solve_bt * inverse_a.asDiagonal() * impl.solve_b);
+  SparseMatrix k_matrix = SparseMatrix(solve_bt * inverse_a.asDiagonal() * solve_b);
   SparseMatrix inverse_d(static_cast<std::int64_t>(solved_d.size()), static_cast<std::int64_t>(solved_d.size()));
   {
     std::vector<Eigen::Triplet<double, std::int64_t>> diagonal;
@@ -299,14 +343,12 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
   k_matrix.makeCompressed();
   n_nonzeros_ = split_components_ ? 2 * k_matrix.nonZeros() : k_matrix.nonZeros();
   impl.n_solved = static_cast<std::int64_t>(solved_a.size());
-  impl.solve_a = Eigen::Map<const Eigen::VectorXd>(solved_a.data(), impl.n_solved);
+  impl.solve_a = solved_a;
   impl.solve_d = solved_d;
-  for (Eigen::MatrixXd* work : {&impl.y, &impl.bu, &impl.first, &impl.residual}) {
-    work->resize(impl.n_solved, impl.n_columns);
+  for (std::vector<double>* work : {&impl.y, &impl.first, &impl.residual}) {
+    work->assign(static_cast<std::size_t>(impl.n_solved * impl.n_columns), 0.0);
   }
-  impl.inner_work.resize(static_cast<std::int64_t>(solved_d.size()), impl.n_columns);
-  impl.s.assign(static_cast<std::size_t>(impl.n_solved * impl.n_columns), 0.0);
-  impl.lambda.assign(impl.s.size(), 0.0);
+  impl.inner_work.assign(solved_d.size() * static_cast<std::size_t>(impl.n_columns), 0.0);
   impl.factor = std::make_unique<CholmodFactor>(k_matrix, impl.n_columns, [&](std::size_t minor) {
     std::ostringstream message;
     message << "condensed system: the inner matrix K = D^-1 + B^T A^-1 B of the interface operators of " << names
@@ -351,34 +393,51 @@ void CondensedSystem::solve(const double* rhs, double* solution) {
   // Λ = y − A⁻¹ B u with y = A⁻¹ S and K u = Bᵀ y (one column per component when split). The two terms nearly
   // cancel where the SEM's share of H dominates (near Γ1, where α1 is small), which costs digits (residual
   // ~1e-14 instead of the direct solve's 1e-16); one step of iterative refinement on the residual
-  // S − H Λ = S − A Λ − B (D Bᵀ Λ) restores them.
-  Eigen::Map<Eigen::MatrixXd> lambda(impl.lambda.data(), n, columns);
-  Eigen::Map<const Eigen::MatrixXd> s(impl.s.data(), n, columns);
-  for (int c = 0; c < columns; ++c) {
-    for (std::int64_t i = 0; i < n; ++i) impl.s[static_cast<std::size_t>(c * n + i)] = rhs[columns * i + c];
+  // S − H Λ = S − A Λ − B (D Bᵀ Λ) restores them. S and Λ are interleaved n × columns, as they come and go.
+  if (columns == 2) {
+    solve_woodbury<2>(impl, rhs, solution);
+  } else {
+    solve_woodbury<1>(impl, rhs, solution);
   }
-  const Eigen::Map<const Eigen::VectorXd> inverse_a(impl.solve_inverse_a.data(), n);
-  const Eigen::Map<const Eigen::VectorXd> d(impl.solve_d.data(), static_cast<std::int64_t>(impl.solve_d.size()));
+}
+
+template <int Columns>
+void CondensedSystem::solve_woodbury(Impl& impl, const double* s, double* lambda) {
   const std::int64_t n_inner = impl.factor->n_rows();
-  Eigen::Map<Eigen::MatrixXd> t(impl.factor->rhs(), n_inner, columns);
-  auto apply_inverse = [&](const auto& right, Eigen::MatrixXd& out) {
-    impl.y = inverse_a.asDiagonal() * right;
-    t.noalias() = impl.solve_bt * impl.y;
-    const Eigen::Map<const Eigen::MatrixXd> u(impl.factor->solve(), n_inner, columns);
-    impl.bu.noalias() = impl.solve_b * u;
-    out = impl.y - inverse_a.asDiagonal() * impl.bu;
+  const std::vector<double>& inverse_a = impl.solve_inverse_a;
+  // out = A⁻¹ right − A⁻¹ B K⁻¹ Bᵀ A⁻¹ right (the Woodbury form of H⁻¹ right).
+  auto apply_inverse = [&](const double* right, double* out) {
+    for (std::int64_t i = 0; i < impl.n_solved; ++i) {
+      for (int c = 0; c < Columns; ++c) impl.y[Columns * i + c] = inverse_a[i] * right[Columns * i + c];
+    }
+    double* t = impl.factor->rhs();
+    impl.solve_bt.multiply<Columns>([&](std::int32_t i, int c) { return impl.y[Columns * i + c]; },
+                                    [&](std::int64_t g, const double* sums) {
+                                      for (int c = 0; c < Columns; ++c) t[c * n_inner + g] = sums[c];
+                                    });
+    const double* u = impl.factor->solve();
+    impl.solve_b.multiply<Columns>([&](std::int32_t g, int c) { return u[c * n_inner + g]; },
+                                   [&](std::int64_t i, const double* sums) {
+                                     for (int c = 0; c < Columns; ++c) {
+                                       out[Columns * i + c] = impl.y[Columns * i + c] - inverse_a[i] * sums[c];
+                                     }
+                                   });
   };
-  apply_inverse(s, impl.first);
-  lambda = impl.first;
-  impl.inner_work.noalias() = impl.solve_bt * lambda;
-  impl.inner_work = d.asDiagonal() * impl.inner_work;
-  impl.residual.noalias() = impl.solve_b * impl.inner_work;
-  impl.residual = s - impl.solve_a.asDiagonal() * lambda - impl.residual;
-  apply_inverse(impl.residual, impl.first);
-  lambda += impl.first;
-  for (int c = 0; c < columns; ++c) {
-    for (std::int64_t i = 0; i < n; ++i) solution[columns * i + c] = lambda(i, c);
-  }
+  apply_inverse(s, lambda);
+  // The residual of the first solution: S − A Λ − B (D Bᵀ Λ).
+  impl.solve_bt.multiply<Columns>([&](std::int32_t i, int c) { return lambda[Columns * i + c]; },
+                                  [&](std::int64_t g, const double* sums) {
+                                    for (int c = 0; c < Columns; ++c) impl.inner_work[c * n_inner + g] = impl.solve_d[g] * sums[c];
+                                  });
+  impl.solve_b.multiply<Columns>([&](std::int32_t g, int c) { return impl.inner_work[c * n_inner + g]; },
+                                 [&](std::int64_t i, const double* sums) {
+                                   for (int c = 0; c < Columns; ++c) {
+                                     const std::int64_t k = Columns * i + c;
+                                     impl.residual[k] = (s[k] - impl.solve_a[i] * lambda[k]) - sums[c];
+                                   }
+                                 });
+  apply_inverse(impl.residual.data(), impl.first.data());
+  for (std::int64_t k = 0; k < Columns * impl.n_solved; ++k) lambda[k] += impl.first[k];
 }
 
 double CondensedSystem::relative_residual(const double* rhs, const double* solution) const {

@@ -53,8 +53,8 @@ class CondensedSystem {
   CondensedSystem(const CondensedSystem&) = delete;
   CondensedSystem& operator=(const CondensedSystem&) = delete;
 
-  /// Λ = H⁻¹ S. `rhs` and `solution` have n_rows() entries. Reuses CHOLMOD workspaces: no allocation after
-  /// the first call.
+  /// Λ = H⁻¹ S. `rhs` and `solution` have n_rows() entries and do not overlap. Reuses CHOLMOD workspaces: no
+  /// allocation after the first call.
   void solve(const double* rhs, double* solution);
 
   [[nodiscard]] std::int64_t n_rows() const { return n_rows_; }
@@ -76,6 +76,8 @@ class CondensedSystem {
 
  private:
   struct Impl;
+  template <int Columns>
+  static void solve_woodbury(Impl& impl, const double* s, double* lambda);
   std::unique_ptr<Impl> impl_;
   std::int64_t n_rows_ = 0;
   std::int64_t n_nonzeros_ = 0;
