@@ -74,14 +74,18 @@ std::string executable_directory() {
   return error ? std::string(".") : self.parent_path().string();
 }
 
-// OpenMP threads per participant: the participants compute at the same time (each step they all predict and
-// compute their free accelerations, then exchange), so they share the cores. `requested` > 0 is the user's
-// choice; 0 means OMP_NUM_THREADS if the user set it (returns 0: leave it alone), else cores / participants.
-int participant_threads(int requested, std::size_t n_participants) {
+// OpenMP threads per participant. `requested` > 0 is the user's choice; 0 means OMP_NUM_THREADS if the user set
+// it (returns 0: leave it alone), else every core for every participant: they do not compute at the same time
+// so much as in turn (the SEM's sweep, then the coupler's solve while the SEM waits, the DEM's share being small),
+// so each may use the whole machine while the others wait, and a waiting participant's threads sleep
+// (OMP_WAIT_POLICY=passive, set for the participants' processes) instead of spinning on cores the others need.
+// Splitting the cores evenly instead gave the SEM, which holds nearly all the work, half of them (docs/COUPLING.md,
+// "Threads", has the measurements). The rule depends on the machine only, never on timings: the DEM's round-off
+// depends on its thread count, and a run must be reproducible.
+int participant_threads(int requested) {
   if (requested > 0) return requested;
   if (std::getenv("OMP_NUM_THREADS") != nullptr) return 0;
-  const unsigned cores = std::max(1U, std::thread::hardware_concurrency());
-  return static_cast<int>(std::max<std::size_t>(1, cores / std::max<std::size_t>(1, n_participants)));
+  return static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
 }
 
 CouplerSettings settings_of(const cosim::CouplingConfig& coupling) {
@@ -107,6 +111,7 @@ CouplerResult run_multi_process(const cosim::CouplingConfig& coupling, const Cou
                                 std::map<std::string, std::string> substitutions, int threads) {
   const cosim::Logger logger("coupler");
   if (threads > 0) ::setenv("OMP_NUM_THREADS", std::to_string(threads).c_str(), 1);
+  ::setenv("OMP_WAIT_POLICY", "passive", 0);  // the user's own setting wins
   const std::string url =
       coupling.url == "auto" ? cosim::transport::default_url("run-" + std::to_string(::getpid())) : coupling.url;
   const cosim::transport::EndpointOptions options = cosim::coupler_endpoint_options(coupling);
@@ -177,7 +182,7 @@ int run(const std::string& config_file, const std::string& output_directory, boo
     }
   }
   install_stop_handlers();
-  const int threads = participant_threads(requested_threads, coupling.participants.size());
+  const int threads = participant_threads(requested_threads);
   logger.info(threads > 0 ? "OpenMP threads per participant: " + std::to_string(threads)
                           : std::string("OpenMP threads per participant: OMP_NUM_THREADS=") + std::getenv("OMP_NUM_THREADS"));
   const CouplerResult result = single_process
@@ -222,9 +227,10 @@ int main(int argc, char** argv) {
     run_command->add_flag("-q,--quiet", quiet, "print warnings and errors only");
     int threads = 0;
     run_command->add_option("--threads", threads,
-                            "OpenMP threads of each participant (0: OMP_NUM_THREADS if set, else the cores divided\n"
-                            "among the participants, which compute at the same time); a participant's own\n"
-                            "--threads wins")
+                            "OpenMP threads of each participant (0: OMP_NUM_THREADS if set, else all the cores\n"
+                            "for each: the participants mostly compute in turn, and a waiting participant's\n"
+                            "threads sleep: OMP_WAIT_POLICY=passive unless set); a participant's own --threads\n"
+                            "wins")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     std::string restart_directory;
