@@ -66,6 +66,33 @@ if(COSIM_OPENMP)
   target_compile_definitions(cosim_options INTERFACE COSIM_HAVE_OPENMP=1)
 endif()
 
+# ---- the libraries and their dependency direction (kept: checked below at configure time) ----
+#   cosim::common   configuration, materials, sources, integrator, output, analytic solutions   (no project dependency)
+#   cosim::runtime  the coupling runtime: protocol, transports, session, the solvers' time loop  -> common
+#   cosim::sem, cosim::dem   the solvers (their kernels include common only; their participants -> runtime)
+#   cosim::coupler  the condensed system and the coupler's loop                                  -> runtime
+# A solver never includes the other solver or the coupler; the coupler's library includes no solver (only its
+# single-process application links both solvers).
+function(cosim_check_includes folder)
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cpp ${PROJECT_SOURCE_DIR}/${folder}/*.hpp)
+  foreach(source IN LISTS sources)
+    foreach(forbidden IN LISTS ARGN)
+      file(STRINGS ${source} hits REGEX "#include \"cosim/${forbidden}/")
+      if(hits)
+        message(FATAL_ERROR "${source} includes cosim/${forbidden}/, against the dependency direction stated in "
+                            "the top-level CMakeLists.txt: ${hits}")
+      endif()
+    endforeach()
+  endforeach()
+endfunction()
+cosim_check_includes(common/include runtime sem dem coupler)
+cosim_check_includes(common/src runtime sem dem coupler)
+cosim_check_includes(common/runtime sem dem coupler)
+cosim_check_includes(sem_solver dem coupler)
+cosim_check_includes(dem_solver sem coupler)
+cosim_check_includes(coupler/src sem dem)
+cosim_check_includes(coupler/include sem dem)
+
 add_subdirectory(common)
 add_subdirectory(sem_solver)
 add_subdirectory(dem_solver)

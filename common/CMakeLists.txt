@@ -1,5 +1,9 @@
-# cosim::common: configuration, material, sources, receivers, errors, logging, HDF5/CSV output,
-# Lamb's analytic solution. Everything the solvers and the coupler share.
+# Two libraries (the dependency direction is stated in the top-level CMakeLists.txt):
+#
+# cosim::common (cosim_common): what the solvers and the coupler share that is not transport: configuration
+#   parsing and errors with file:line, materials, sources, the partition of unity, the central-difference
+#   integrator, logging, HDF5/CSV/XDMF output and checkpoint archives, Lamb's and the line source's analytic
+#   solutions, the sparse-operator format of the interface operators. Depends on nothing of this project.
 file(GLOB COSIM_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(cosim_common ${COSIM_COMMON_SOURCES})
 add_library(cosim::common ALIAS cosim_common)
@@ -7,12 +11,23 @@ target_include_directories(cosim_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(cosim_common
   PUBLIC cosim::options Eigen3::Eigen tomlplusplus::tomlplusplus
   PRIVATE hdf5::hdf5_cpp hdf5::hdf5 CLI11::CLI11)
+
+# cosim::runtime (cosim_coupling_runtime, namespace cosim::runtime and its cosim::protocol, cosim::transport): the
+#   coupling runtime every participant and the coupler run on: the wire protocol (messages, schema), the
+#   transports (ZeroMQ, in-process, CurveZMQ keys), the handshake and session, the [coupling] configuration, and
+#   the one time loop of every solver with the participant's side of the exchange and its checkpoints.
+#   Depends on cosim::common; cosim::common never includes it.
+file(GLOB COSIM_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/src/*.cpp)
+add_library(cosim_coupling_runtime ${COSIM_RUNTIME_SOURCES})
+add_library(cosim::runtime ALIAS cosim_coupling_runtime)
+target_include_directories(cosim_coupling_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include)
+target_link_libraries(cosim_coupling_runtime PUBLIC cosim::common PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
 # The wire format and the transports are implementation details: only protocol.cpp and the transport
 # sources include msgpack.hpp / zmq.hpp, so both stay PRIVATE (physics code cannot include them).
 if(TARGET msgpackc-cxx)
-  target_link_libraries(cosim_common PRIVATE msgpackc-cxx cppzmq)
+  target_link_libraries(cosim_coupling_runtime PRIVATE msgpackc-cxx cppzmq)
 else()
-  target_link_libraries(cosim_common PRIVATE msgpack-cxx cppzmq)
+  target_link_libraries(cosim_coupling_runtime PRIVATE msgpack-cxx cppzmq)
 endif()
 
 add_executable(lamb_analytic app/lamb_analytic_main.cpp)

@@ -6,7 +6,7 @@ file(GLOB COSIM_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 add_library(cosim_dem ${COSIM_DEM_SOURCES})
 add_library(cosim::dem ALIAS cosim_dem)
 target_include_directories(cosim_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(cosim_dem PUBLIC cosim::common PRIVATE CGAL::CGAL hdf5::hdf5_cpp hdf5::hdf5)
+target_link_libraries(cosim_dem PUBLIC cosim::runtime PRIVATE CGAL::CGAL hdf5::hdf5_cpp hdf5::hdf5)
 
 add_executable(dem_solver app/dem_solver_main.cpp)
 target_link_libraries(dem_solver PRIVATE cosim::dem)

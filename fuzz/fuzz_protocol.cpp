@@ -1,4 +1,4 @@
-// libFuzzer target for the message decoder (common/src/protocol.cpp), the code that reads bytes from the network.
+// libFuzzer target for the message decoder (common/runtime/src/protocol.cpp), the code that reads bytes from the network.
 //
 // For any input: peek_header and decode either succeed or throw cosim::Error (ProtocolError); anything else (a
 // crash, a sanitizer report, another exception type, a hang) is a bug. A message that decodes must satisfy its
@@ -11,7 +11,7 @@
 #include <cstdlib>
 #include <variant>
 
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/protocol.hpp"
 
 namespace {
 

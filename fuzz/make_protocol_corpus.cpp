@@ -7,7 +7,7 @@
 #include <fstream>
 #include <string>
 
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/protocol.hpp"
 
 using namespace cosim::protocol;
 

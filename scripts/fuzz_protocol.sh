@@ -14,8 +14,8 @@ out=build-fuzz
 mkdir -p "$out/corpus" "$out/seed"
 clangxx=$(command -v clang++ || command -v clang++-14 || true)
 [ -n "$clangxx" ] || { echo "fuzz_protocol.sh: clang++ not found (apt-get install clang)" >&2; exit 1; }
-flags=(-std=c++17 -g -O1 -Icommon/include -DMSGPACK_DEFAULT_API_VERSION=3)
-sources=(common/src/protocol.cpp)
+flags=(-std=c++17 -g -O1 -Icommon/include -Icommon/runtime/include -DMSGPACK_DEFAULT_API_VERSION=3)
+sources=(common/runtime/src/protocol.cpp)
 "$clangxx" "${flags[@]}" -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
   "${sources[@]}" fuzz/fuzz_protocol.cpp -o "$out/fuzz_protocol"
 "$clangxx" "${flags[@]}" "${sources[@]}" fuzz/make_protocol_corpus.cpp -o "$out/make_protocol_corpus"

@@ -4,7 +4,7 @@ file(GLOB COSIM_SEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 add_library(cosim_sem ${COSIM_SEM_SOURCES})
 add_library(cosim::sem ALIAS cosim_sem)
 target_include_directories(cosim_sem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(cosim_sem PUBLIC cosim::common)
+target_link_libraries(cosim_sem PUBLIC cosim::runtime)
 
 add_executable(sem_solver app/sem_solver_main.cpp)
 target_link_libraries(sem_solver PRIVATE cosim::sem)

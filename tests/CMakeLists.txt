@@ -15,7 +15,7 @@ function(cosim_add_test_folder folder)
       message(FATAL_ERROR "${source}: a TEST_CASE name holds ';', which CTest cuts there (the test would not run): ${bad_names}")
     endif()
   endforeach()
-  set(target test_${folder})
+  string(REPLACE "/" "_" target test_${folder})
   add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp ${sources})
   target_link_libraries(${target} PRIVATE ${ARGN} Catch2::Catch2)
   target_compile_definitions(${target} PRIVATE
@@ -25,11 +25,12 @@ function(cosim_add_test_folder folder)
   catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
-# test_common also writes raw MessagePack (as a participant in another language would) to test the decoder.
+cosim_add_test_folder(common cosim::common)
+# test_common_runtime also writes raw MessagePack (as a participant in another language would) to test the decoder.
 if(TARGET msgpackc-cxx)
-  cosim_add_test_folder(common cosim::common msgpackc-cxx)
+  cosim_add_test_folder(common/runtime cosim::runtime msgpackc-cxx)
 else()
-  cosim_add_test_folder(common cosim::common msgpack-cxx)
+  cosim_add_test_folder(common/runtime cosim::runtime msgpack-cxx)
 endif()
 cosim_add_test_folder(sem_solver cosim::sem hdf5::hdf5_cpp hdf5::hdf5)
 # The assembled reference operator and the lattice's Rayleigh eigenproblem (Eigen, -march=native on AVX-512
@@ -49,7 +50,7 @@ add_dependencies(test_common lamb_analytic)
 
 # The coupler's tests start real processes: the coupler, sem_solver and a stand-in participant.
 add_executable(point_masses_participant coupler/point_masses_participant.cpp)
-target_link_libraries(point_masses_participant PRIVATE cosim::common CLI11::CLI11)
+target_link_libraries(point_masses_participant PRIVATE cosim::runtime CLI11::CLI11)
 # Its arithmetic is exactly what its source says (no a*b + c fused into one FMA, which -march=native allows), so
 # that the same model in another language (tests/coupler/point_masses_participant.py) can give the same bits.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -34,11 +34,11 @@
 #include <vector>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
-#include "cosim/common/curve_keys.hpp"
+#include "cosim/runtime/coupling_config.hpp"
+#include "cosim/runtime/curve_keys.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/coupler/process_group.hpp"
 #include "single_process.hpp"

@@ -17,7 +17,7 @@
 
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/dem/dem_cli.hpp"
 #include "cosim/sem/sem_cli.hpp"
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "cosim/common/coupling_config.hpp"
+#include "cosim/runtime/coupling_config.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 
 namespace cosim::coupler {

@@ -20,9 +20,9 @@
 #include <thread>
 #include <vector>
 
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace {
 

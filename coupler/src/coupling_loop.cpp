@@ -11,8 +11,8 @@
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
 #include "cosim/coupler/condensed_system.hpp"
 
 namespace cosim::coupler {

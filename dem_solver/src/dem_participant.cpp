@@ -5,10 +5,10 @@
 #include <limits>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
+#include "cosim/runtime/coupling_config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/dem/dem_run.hpp"
 
 namespace cosim::dem {
@@ -246,7 +246,7 @@ protocol::InterfacePoints DemParticipant::interface_points() const {
   return points;
 }
 
-coupling::InterfaceMaterial DemParticipant::interface_material() const {
+runtime::InterfaceMaterial DemParticipant::interface_material() const {
   const std::size_t n = interface_particles_.size();
   const Material& m = config_.material;
   return {std::vector<double>(n, m.density), std::vector<double>(n, m.lambda), std::vector<double>(n, m.mu),

@@ -10,9 +10,9 @@
 #endif
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
+#include "cosim/runtime/coupling_config.hpp"
 #include "cosim/common/log.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/dem/dem_participant.hpp"
 #include "cosim/dem/snapshot.hpp"
 
@@ -163,13 +163,13 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
   }
   const auto loop_start = std::chrono::steady_clock::now();
   if (coupled) {
-    const auto loop = coupling::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
+    const auto loop = runtime::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
                                                 *participant, options.output_directory);
     result.time_step = loop.time_step;
     result.n_steps = static_cast<long>(loop.last_level);
   } else {
     participant->set_time_step(result.time_step);
-    coupling::run_time_loop(*participant, nullptr, result.n_steps, 0, result.time_step);
+    runtime::run_time_loop(*participant, nullptr, result.n_steps, 0, result.time_step);
   }
   const auto end = std::chrono::steady_clock::now();
   result.step_seconds = std::chrono::duration<double>(end - loop_start).count();

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <utility>
 
-#include "cosim/common/coupling_config.hpp"
+#include "cosim/runtime/coupling_config.hpp"
 
 namespace cosim::sem {
 

@@ -43,7 +43,7 @@ std::vector<std::uint8_t> SemParticipant::coverage(const protocol::CoverageQuery
   return model_.covers(query.x_m, query.z_m);
 }
 
-coupling::InterfaceMaterial SemParticipant::interface_material() const {
+runtime::InterfaceMaterial SemParticipant::interface_material() const {
   const std::size_t n = model_.n_interface_rows() / 2;
   const Material& m = config_.material;
   return {std::vector<double>(n, m.density), std::vector<double>(n, m.lambda), std::vector<double>(n, m.mu),

@@ -12,9 +12,9 @@
 #endif
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
+#include "cosim/runtime/coupling_config.hpp"
 #include "cosim/common/log.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/sem/sem_participant.hpp"
 
 namespace cosim::sem {
@@ -99,13 +99,13 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
     participant.set_snapshots(snapshots.get(), config.snapshots.every);
   }
   if (coupled) {
-    const auto loop = coupling::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
+    const auto loop = runtime::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
                                                 participant, options.output_directory);
     result.time_step = loop.time_step;
     result.n_steps = static_cast<long>(loop.last_level);
   } else {
     participant.set_time_step(result.time_step);
-    coupling::run_time_loop(participant, nullptr, result.n_steps, 0, result.time_step);
+    runtime::run_time_loop(participant, nullptr, result.n_steps, 0, result.time_step);
   }
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   result.seismograms = participant.seismograms();

@@ -7,7 +7,6 @@
 #include <string>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/partition_of_unity.hpp"
 

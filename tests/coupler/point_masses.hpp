@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "cosim/common/coupled_participant.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
 #include "cosim/common/ricker.hpp"
 
 namespace cosim::testing {
 
-class PointMasses final : public cosim::coupling::CoupledModel {
+class PointMasses final : public cosim::runtime::CoupledModel {
  public:
   PointMasses(std::vector<double> x, std::vector<double> z, double mass) : x_(std::move(x)), z_(std::move(z)), mass_(mass) {}
   cosim::protocol::Role role() const override { return cosim::protocol::Role::point_owner; }

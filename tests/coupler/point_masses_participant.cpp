@@ -15,9 +15,9 @@
 #include <cstdio>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/coupling_config.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "point_masses.hpp"
 
 namespace {
@@ -96,12 +96,12 @@ int main(int argc, char** argv) {
       send_bad_hello(*endpoint, name, coupling.config_hash, envelope_version);
       return 1;
     }
-    cosim::coupling::ParticipantOptions options;
+    cosim::runtime::ParticipantOptions options;
     options.name = name;
     options.config_hash = coupling.config_hash;
     options.setup_timeout = coupling.setup_timeout;
     options.step_timeout = coupling.step_timeout;
-    cosim::coupling::run_coupled_participant(*endpoint, masses, options);
+    cosim::runtime::run_coupled_participant(*endpoint, masses, options);
   } catch (const std::exception& error) {
     std::fprintf(stderr, "point_masses_participant: error: %s\n", error.what());
     return 1;

@@ -354,7 +354,7 @@ def read_configuration(config_file, name):
         raise ConfigError(f"{config_file}: {error}") from None
     coupling = root.get("coupling", {})
     settings = {"config_hash": config_hash(raw)}
-    # The C++ side: timeouts truncated to whole ms, heartbeats rounded (common/src/coupling_config.cpp).
+    # The C++ side: timeouts truncated to whole ms, heartbeats rounded (common/runtime/src/coupling_config.cpp).
     settings["setup_timeout_ms"] = int(1000.0 * coupling.get("setup_timeout", 60.0))
     settings["step_timeout_ms"] = int(1000.0 * coupling.get("step_timeout", 30.0))
     settings["heartbeat_interval_ms"] = math.floor(1000.0 * coupling.get("heartbeat_interval", 0.2) + 0.5)

@@ -12,8 +12,8 @@
 #include <thread>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupled_participant.hpp"
-#include "cosim/common/session.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
+#include "cosim/runtime/session.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/sem/sem_participant.hpp"
 #include "../support/in_process_coupling.hpp"
@@ -72,10 +72,10 @@ LoopRun run_loop(const std::string& url) {
   const auto sem_config_value = sem_config();
   cosim::sem::SemParticipant sem(sem_config_value, {});
   cosim::testing::PointMasses masses(x, z, 5.0e4);  // 50 t per metre of thickness each, ~ one SEM element's mass
-  cosim::coupling::ParticipantOptions sem_options;
+  cosim::runtime::ParticipantOptions sem_options;
   sem_options.name = "sem";
   sem_options.config_hash = hash;
-  cosim::coupling::ParticipantOptions masses_options;
+  cosim::runtime::ParticipantOptions masses_options;
   masses_options.name = "masses";
   masses_options.config_hash = hash;
   LoopRun run;

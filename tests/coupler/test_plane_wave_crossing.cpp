@@ -44,12 +44,12 @@
 #include <vector>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupled_participant.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
 #include "cosim/common/material.hpp"
 #include "cosim/common/partition_of_unity.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_participant.hpp"
@@ -235,7 +235,7 @@ struct Traces {
 
 // The SEM side of the coupled run: the SEM model started from the plane pulse instead of rest (what
 // SemParticipant does otherwise, without its source bookkeeping). Records every receiver every step.
-class PlaneWaveSem final : public cosim::coupling::CoupledModel {
+class PlaneWaveSem final : public cosim::runtime::CoupledModel {
  public:
   PlaneWaveSem(const cosim::sem::SemConfig& config, const cosim::PartitionOfUnity& pu, WaveType wave,
                const CrossingGeometry& geometry)

@@ -56,12 +56,12 @@
 
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupled_participant.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
 #include "cosim/common/material.hpp"
 #include "cosim/common/partition_of_unity.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/dem/calibration.hpp"
 #include "cosim/dem/dem_config.hpp"
@@ -608,7 +608,7 @@ std::vector<Point> line_points(const ObliqueGeometry& g) {
 
 // The SEM side of the coupled run: the SEM model started from the beam (what SemParticipant does otherwise,
 // without its source bookkeeping); records the measuring line every step.
-class BeamSem final : public cosim::coupling::CoupledModel {
+class BeamSem final : public cosim::runtime::CoupledModel {
  public:
   BeamSem(const cosim::sem::SemConfig& config, const cosim::PartitionOfUnity& pu, const ObliqueGeometry& geometry)
       : model_(config, cosim::sem::SemCouplingOptions{pu}),

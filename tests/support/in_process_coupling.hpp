@@ -10,15 +10,15 @@
 #include <thread>
 #include <vector>
 
-#include "cosim/common/coupled_participant.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
+#include "cosim/runtime/transport.hpp"
 #include "cosim/coupler/coupling_loop.hpp"
 
 namespace cosim::testing {
 
 struct InProcessParticipant {
-  cosim::coupling::CoupledModel& model;
-  cosim::coupling::ParticipantOptions options;  ///< options.name is the participant's name
+  cosim::runtime::CoupledModel& model;
+  cosim::runtime::ParticipantOptions options;  ///< options.name is the participant's name
 };
 
 inline cosim::coupler::CouplerResult run_in_process(const std::string& url,
@@ -32,7 +32,7 @@ inline cosim::coupler::CouplerResult run_in_process(const std::string& url,
     threads.emplace_back([&, p] {
       try {
         auto endpoint = cosim::transport::make_connected_endpoint(url, participants[p].options.name);
-        cosim::coupling::run_coupled_participant(*endpoint, participants[p].model, participants[p].options);
+        cosim::runtime::run_coupled_participant(*endpoint, participants[p].model, participants[p].options);
       } catch (...) {
         errors[p] = std::current_exception();
       }
@@ -55,10 +55,10 @@ inline cosim::coupler::CouplerResult run_in_process(const std::string& url,
 }
 
 /// Participant options with a name, a configuration hash and the two timeouts.
-inline cosim::coupling::ParticipantOptions participant_options(const std::string& name, const std::string& hash,
+inline cosim::runtime::ParticipantOptions participant_options(const std::string& name, const std::string& hash,
                                                                std::chrono::milliseconds setup_timeout,
                                                                std::chrono::milliseconds step_timeout) {
-  cosim::coupling::ParticipantOptions options;
+  cosim::runtime::ParticipantOptions options;
   options.name = name;
   options.config_hash = hash;
   options.setup_timeout = setup_timeout;

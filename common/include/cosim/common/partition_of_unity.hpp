@@ -101,4 +101,11 @@ struct PartitionOfUnity {
   void validate() const;
 };
 
+class ConfigTable;
+
+/// The patch and its bridging band from a configuration table ([coupling.overlap]: type "rectangle" with xmin, xmax,
+/// zmin, zmax, or "polygon" with [[vertices]]; free_surface; width; profile; minimum or value; multipliers),
+/// validated; errors name the file, line and key.
+PartitionOfUnity parse_overlap(ConfigTable table);
+
 }  // namespace cosim

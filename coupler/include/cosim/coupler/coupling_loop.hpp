@@ -18,7 +18,7 @@
 
 #include "cosim/common/checkpoint.hpp"
 #include "cosim/common/output.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace cosim::coupler {
 

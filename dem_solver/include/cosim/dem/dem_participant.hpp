@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "cosim/common/coupled_participant.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/common/partition_of_unity.hpp"
@@ -27,7 +27,7 @@
 
 namespace cosim::dem {
 
-class DemParticipant final : public coupling::CoupledModel {
+class DemParticipant final : public runtime::CoupledModel {
  public:
   /// Standalone: the packing of [packing], unweighted, no interface.
   explicit DemParticipant(const DemConfig& config);
@@ -42,7 +42,7 @@ class DemParticipant final : public coupling::CoupledModel {
   void set_coverage(const std::vector<std::uint8_t>& covered) override;
   [[nodiscard]] protocol::InterfacePoints interface_points() const override;
   /// The configuration's material at every interface particle ([dem.material]: what the link law is calibrated to).
-  [[nodiscard]] coupling::InterfaceMaterial interface_material() const override;
+  [[nodiscard]] runtime::InterfaceMaterial interface_material() const override;
   [[nodiscard]] InterfaceOperatorParts interface_operator() const override;
   [[nodiscard]] double stable_time_step() const override;
   void set_time_step(double time_step) override;

@@ -27,7 +27,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/problem_config.hpp"
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/protocol.hpp"
 #include "cosim/sem/gmsh_mesh.hpp"
 
 namespace cosim::sem {

@@ -34,7 +34,7 @@
 #include "cosim/common/checkpoint.hpp"
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/partition_of_unity.hpp"
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/protocol.hpp"
 #include "cosim/common/sparse_triplets.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/elastic_operator.hpp"

@@ -11,7 +11,7 @@
 #include <memory>
 #include <vector>
 
-#include "cosim/common/coupled_participant.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/sem/sem_model.hpp"
@@ -19,7 +19,7 @@
 
 namespace cosim::sem {
 
-class SemParticipant final : public coupling::CoupledModel {
+class SemParticipant final : public runtime::CoupledModel {
  public:
   SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling);
 
@@ -31,7 +31,7 @@ class SemParticipant final : public coupling::CoupledModel {
   /// Point receiver: 1 where the (holed) mesh contains the point (SemModel::covers).
   [[nodiscard]] std::vector<std::uint8_t> coverage(const protocol::CoverageQuery& query) const override;
   /// The configuration's material at every interface point ([sem.material]).
-  [[nodiscard]] coupling::InterfaceMaterial interface_material() const override;
+  [[nodiscard]] runtime::InterfaceMaterial interface_material() const override;
   /// Point receiver: H1 as its factors C1 and 1/M (SemModel::interface_operator_factors); point owner: the
   /// explicit H2 = diag(1/m).
   [[nodiscard]] InterfaceOperatorParts interface_operator() const override;

@@ -13,9 +13,9 @@
 #include <string>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
-#include "cosim/common/curve_keys.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/coupling_config.hpp"
+#include "cosim/runtime/curve_keys.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace {
 

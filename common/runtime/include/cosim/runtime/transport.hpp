@@ -31,7 +31,7 @@
 #include <utility>
 #include <vector>
 
-#include "cosim/common/bytes.hpp"
+#include "cosim/runtime/bytes.hpp"
 #include "cosim/common/error.hpp"
 
 namespace cosim::transport {

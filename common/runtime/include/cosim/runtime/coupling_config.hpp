@@ -57,7 +57,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/partition_of_unity.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace cosim {
 
@@ -105,7 +105,6 @@ CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document)
 /// A participant's command line with every "{key}" replaced by values.at(key) (bin, config, url, output, name).
 /// Placeholders with no value are left as they are.
 std::string expand_command(std::string command, const std::map<std::string, std::string>& values);
-PartitionOfUnity parse_overlap(ConfigTable table);
 
 /// The coupler's transport options: heartbeats, and with mode "curve" its key pair (from coupler_secret_key,
 /// checked against coupler_public_key) and one authorized key per participant (authorized_keys/<name>.public).

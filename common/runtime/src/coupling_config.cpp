@@ -1,12 +1,12 @@
-#include "cosim/common/coupling_config.hpp"
+#include "cosim/runtime/coupling_config.hpp"
 
 #include <cmath>
 #include <filesystem>
 
-#include "cosim/common/curve_keys.hpp"
+#include "cosim/runtime/curve_keys.hpp"
 #include "cosim/common/problem_config.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
 
 namespace cosim {
 
@@ -71,43 +71,6 @@ transport::EndpointOptions heartbeat_options(const CouplingConfig& coupling) {
 }
 
 }  // namespace
-
-PartitionOfUnity parse_overlap(ConfigTable table) {
-  if (table.has("top_on_free_surface")) {
-    throw table.error("top_on_free_surface", "replaced by free_surface = [\"top\"] (the list of the patch's sides "
-                                             "that lie on the free surface; none when absent)");
-  }
-  const std::string type = table.choice_or("type", "rectangle", {"rectangle", "polygon"});
-  PartitionOfUnity pu;
-  if (type == "rectangle") {
-    const auto [xmin, xmax, zmin, zmax] = parse_box(table);
-    pu = PartitionOfUnity::rectangle(
-        xmin, xmax, zmin, zmax, table.string_array_or("free_surface", {}, {"bottom", "right", "top", "left"}));
-  } else {
-    const std::vector<std::array<double, 2>> vertices = parse_vertices(table);
-    const auto sides = table.integer_array_or("free_surface", {}, 0, static_cast<std::int64_t>(vertices.size()) - 1);
-    pu = PartitionOfUnity::polygon(vertices, std::vector<int>(sides.begin(), sides.end()));
-  }
-  pu.overlap_width = table.number("width", Range::positive(), "m");
-  pu.origin = table.location_of() + " [coupling.overlap]";
-  const std::string profile = table.choice_or("profile", "linear_ramp", {"linear_ramp", "constant"});
-  pu.profile = profile == "constant" ? WeightProfile::constant : WeightProfile::linear_ramp;
-  if (pu.profile == WeightProfile::constant) {
-    pu.constant_value = table.number_or("value", 0.5, Range::open(0.0, 1.0));
-  } else {
-    pu.minimum = table.number_or("minimum", 0.05, Range::open(0.0, 0.5));
-  }
-  const std::string multipliers = table.choice_or("multipliers", "edges", {"edges", "band"});
-  pu.multipliers = multipliers == "band" ? MultiplierPlacement::band : MultiplierPlacement::edges;
-  try {
-    pu.validate();
-  } catch (const Error& error) {
-    const bool about_width = std::string(error.what()).find("overlap width") != std::string::npos;
-    throw table.error(about_width ? "width" : (type == "polygon" ? "vertices" : ""), error.what());
-  }
-  table.finish();
-  return pu;
-}
 
 CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document) {
   CouplingConfig config;

@@ -1,5 +1,5 @@
 // Encoding, decoding and validation of the coupling messages (MessagePack; layout in docs/PROTOCOL.md).
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/protocol.hpp"
 
 #include <algorithm>
 #include <cmath>

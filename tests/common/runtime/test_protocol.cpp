@@ -13,8 +13,8 @@
 #include <variant>
 #include <vector>
 
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
 
 using namespace cosim::protocol;
 using cosim::Bytes;

@@ -14,8 +14,8 @@
 #include <string_view>
 #include <vector>
 
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace cosim::protocol {
 

@@ -25,12 +25,12 @@
 #include <vector>
 
 #include "cosim/common/checkpoint.hpp"
-#include "cosim/common/coupling_config.hpp"
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/coupling_config.hpp"
+#include "cosim/runtime/protocol.hpp"
 #include "cosim/common/sparse_triplets.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 
-namespace cosim::coupling {
+namespace cosim::runtime {
 
 /// What a model is at its interface points, for the coupler's check that both models describe the same medium
 /// there: density (kg/m³) and Lamé parameters (Pa) per point, and where they come from ("file:line [key]").
@@ -173,4 +173,4 @@ ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::str
                                   const std::string& name, const std::string& url, CoupledModel& model,
                                   const std::string& output_directory);
 
-}  // namespace cosim::coupling
+}  // namespace cosim::runtime

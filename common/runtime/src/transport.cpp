@@ -1,11 +1,11 @@
 // The transport-independent part of Endpoint (timeouts, per-peer receive, expected disconnections) and the
 // URL factories.
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 
 #include <algorithm>
 #include <cstdlib>
 
-#include "cosim/common/protocol.hpp"
+#include "cosim/runtime/protocol.hpp"
 #include "transport_impl.hpp"
 
 namespace cosim::transport {

@@ -1,4 +1,4 @@
-#include "cosim/common/coupled_participant.hpp"
+#include "cosim/runtime/coupled_participant.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -7,10 +7,10 @@
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
 #include "cosim/common/output.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
 
-namespace cosim::coupling {
+namespace cosim::runtime {
 
 protocol::InterfacePoints CoupledModel::interface_points() const {
   throw Error("this model does not own interface points (it is a point receiver)");
@@ -293,4 +293,4 @@ ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::str
   return run_coupled_participant(*endpoint, model, options);
 }
 
-}  // namespace cosim::coupling
+}  // namespace cosim::runtime

@@ -1,5 +1,5 @@
 // Handshake between the coupler and its participants; configuration hash.
-#include "cosim/common/session.hpp"
+#include "cosim/runtime/session.hpp"
 
 #include <unistd.h>
 

@@ -33,7 +33,7 @@
 #include <variant>
 #include <vector>
 
-#include "cosim/common/bytes.hpp"
+#include "cosim/runtime/bytes.hpp"
 #include "cosim/common/error.hpp"
 
 namespace cosim::protocol {

@@ -1,5 +1,5 @@
 #pragma once
-// The byte buffer that crosses a transport: one encoded protocol message (see cosim/common/protocol.hpp).
+// The byte buffer that crosses a transport: one encoded protocol message (see cosim/runtime/protocol.hpp).
 
 #include <cstdint>
 #include <vector>

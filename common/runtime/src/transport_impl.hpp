@@ -4,7 +4,7 @@
 #include <memory>
 #include <string>
 
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace cosim::transport::detail {
 

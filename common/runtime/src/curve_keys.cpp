@@ -1,4 +1,4 @@
-#include "cosim/common/curve_keys.hpp"
+#include "cosim/runtime/curve_keys.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/transport.hpp"
 
 namespace cosim {
 

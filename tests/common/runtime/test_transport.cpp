@@ -25,10 +25,10 @@
 #include <vector>
 
 #include "cosim/common/config.hpp"
-#include "cosim/common/coupling_config.hpp"
-#include "cosim/common/protocol.hpp"
-#include "cosim/common/session.hpp"
-#include "cosim/common/transport.hpp"
+#include "cosim/runtime/coupling_config.hpp"
+#include "cosim/runtime/protocol.hpp"
+#include "cosim/runtime/session.hpp"
+#include "cosim/runtime/transport.hpp"
 
 using namespace std::chrono_literals;
 using namespace cosim::protocol;
