@@ -21,7 +21,7 @@ using namespace cosim::protocol;
 
 template <class T>
 void check_step_message(const T& message, const cosim::Bytes& bytes) {
-  const T again = decode_step<T>(bytes, "fuzz", message.step, message.values.size());
+  const T again = decode_level<T>(bytes, "fuzz", message.level, message.values.size());
   if (again.values != message.values && !message.values.empty()) fail();
 }
 

@@ -75,22 +75,22 @@ int main(int argc, char** argv) {
     write(dir, "run_settings_restart", settings);
 
     FreeAcceleration g;
-    g.step = 17;
+    g.level = 17;
     g.time_s = 17 * 3.1e-4;
     g.values = {0.5, -0.25, 1e-12, -3.0};
     write(dir, "free_acceleration", g);
-    g.step = 0;
+    g.level = 0;
     g.values.assign(64, 1.0);
     write(dir, "free_acceleration_64", g);
 
     Multipliers lambda;
-    lambda.step = 17;
+    lambda.level = 17;
     lambda.time_s = g.time_s;
     lambda.values = {1e3, -2e3, 0.0, 4.5};
     write(dir, "multipliers", lambda);
 
     EnergyReport report;
-    report.step = 20;
+    report.level = 20;
     report.time_s = 20 * 3.1e-4;
     report.energies_J_per_m = {{"kinetic", 1.5}, {"strain", 0.75}, {"source_work", 2.5}, {"multiplier_work", 0.0}};
     report.interface_displacement_m = {1e-7, -2e-7, 3e-7, 0.0};

@@ -36,7 +36,7 @@ void participant_side(const std::string& url, std::int64_t rows, int exchanges, 
   FreeAcceleration g;
   g.values.assign(static_cast<std::size_t>(rows), 1.0);
   for (int round = 0; round < (repeats + 1) * exchanges; ++round) {
-    g.step = round;
+    g.level = round;
     cosim::protocol::send_message(*endpoint, "coupler", g);
     (void)cosim::protocol::receive_message<Multipliers>(*endpoint, "coupler", kTimeout, "in the benchmark");
   }
@@ -53,7 +53,7 @@ std::vector<double> coupler_side(cosim::transport::Endpoint& endpoint, std::int6
     const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < exchanges; ++k) {
       const auto g = cosim::protocol::receive_message<FreeAcceleration>(endpoint, "bench", kTimeout, "in the benchmark");
-      lambda.step = g.step;
+      lambda.level = g.level;
       cosim::protocol::send_message(endpoint, "bench", lambda);
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

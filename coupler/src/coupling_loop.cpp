@@ -234,7 +234,7 @@ class CouplingRun {
     for (std::size_t p = 0; p < participants_.size(); ++p) {
       const Bytes bytes = endpoint_.receive_from(participants_[p], settings_.step_timeout);
       result_.timings.waiting_s += seconds_since_mark();
-      free_accelerations_[p] = protocol::decode_step<protocol::FreeAcceleration>(bytes, participants_[p], level,
+      free_accelerations_[p] = protocol::decode_level<protocol::FreeAcceleration>(bytes, participants_[p], level,
                                                                                 static_cast<std::size_t>(n_rows_));
       result_.timings.decoding_s += seconds_since_mark();
     }
@@ -256,7 +256,7 @@ class CouplingRun {
 
   void broadcast_multipliers(std::int64_t level, const std::optional<protocol::Checkpoint>& checkpoint) {
     protocol::Multipliers message;
-    message.step = level;
+    message.level = level;
     message.time_s = free_accelerations_.back().time_s;
     message.values = multipliers_;
     for (const std::string& name : participants_) {
@@ -272,9 +272,9 @@ class CouplingRun {
     std::map<std::string, protocol::EnergyReport> reports;
     for (const std::string& name : participants_) {
       auto report = protocol::receive_message<protocol::EnergyReport>(endpoint_, name, settings_.step_timeout,
-                                                                      "after step " + std::to_string(level));
-      if (report.step != level) {
-        throw protocol::ProtocolError("EnergyReport from '" + name + "' is for step " + std::to_string(report.step) +
+                                                                      "after time level " + std::to_string(level));
+      if (report.level != level) {
+        throw protocol::ProtocolError("EnergyReport from '" + name + "' is for time level " + std::to_string(report.level) +
                                       ", expected " + std::to_string(level));
       }
       if (static_cast<std::int64_t>(report.interface_displacement_m.size()) != n_rows_) {
@@ -314,7 +314,7 @@ class CouplingRun {
     result_.max_drift = std::max(result_.max_drift, drift);
     row.insert(row.end(), {mechanical, balance, drift});
     if (row.size() != columns_.size()) {
-      throw protocol::ProtocolError("EnergyReport at step " + std::to_string(level) +
+      throw protocol::ProtocolError("EnergyReport at time level " + std::to_string(level) +
                                     " names other energies than the first report did");
     }
     result_.energy.append(row);
@@ -340,25 +340,25 @@ class CouplingRun {
   void commit_checkpoint(const protocol::Checkpoint& checkpoint) {
     for (const std::string& name : participants_) {
       const auto written = protocol::receive_message<protocol::CheckpointWritten>(
-          endpoint_, name, settings_.setup_timeout, "after the checkpoint of level " + std::to_string(checkpoint.step));
-      if (written.step != checkpoint.step) {
+          endpoint_, name, settings_.setup_timeout, "after the checkpoint of level " + std::to_string(checkpoint.level));
+      if (written.level != checkpoint.level) {
         throw protocol::ProtocolError("CheckpointWritten from '" + name + "' is for level " +
-                                      std::to_string(written.step) + ", expected " + std::to_string(checkpoint.step));
+                                      std::to_string(written.level) + ", expected " + std::to_string(checkpoint.level));
       }
     }
     make_directory(settings_.checkpoint_directory);
     StateArchive archive;
     archive.put_text("config_hash", settings_.config_hash);
-    archive.put_integer("level", checkpoint.step);
+    archive.put_integer("level", checkpoint.level);
     archive.put("time_step", result_.time_step);
     archive.put_integer("n_steps", result_.n_steps);
     archive.put_table("energy", result_.energy);
     archive.put("max_drift", result_.max_drift);
     archive.put("max_relative_residual", result_.max_relative_residual);
     archive.write_atomically(coupler_checkpoint_file(settings_.checkpoint_directory));
-    result_.last_checkpoint = checkpoint.step;
+    result_.last_checkpoint = checkpoint.level;
     last_checkpoint_time_ = Clock::now();
-    logger_.info("checkpoint of time level " + std::to_string(checkpoint.step) + " committed (" +
+    logger_.info("checkpoint of time level " + std::to_string(checkpoint.level) + " committed (" +
                  coupler_checkpoint_file(settings_.checkpoint_directory) + ")");
   }
 

@@ -38,7 +38,7 @@ except ImportError as missing:
     sys.exit(f"{PROGRAM}: error: {missing}: this participant needs Python >= 3.11 (tomllib) with Debian's "
              f"python3-zmq and python3-msgpack (scripts/install_deps.sh); run it with /usr/bin/python3")
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 HELLO, INTERFACE_POINTS, INTERFACE_OPERATOR, FREE_ACCELERATION, MULTIPLIERS, ENERGY_REPORT, ABORT, GOODBYE, \
     RUN_SETTINGS, CHECKPOINT, CHECKPOINT_WRITTEN, COVERAGE_QUERY, COVERAGE = range(1, 14)
 TYPE_NAMES = {HELLO: "Hello", INTERFACE_POINTS: "InterfacePoints", INTERFACE_OPERATOR: "InterfaceOperator",
@@ -48,8 +48,8 @@ TYPE_NAMES = {HELLO: "Hello", INTERFACE_POINTS: "InterfacePoints", INTERFACE_OPE
 # Each message's fields (PROTOCOL.md section 4): every one present, no other.
 FIELDS = {HELLO: {"participant", "role", "schema_version", "config_hash", "process_id"},
           RUN_SETTINGS: {"time_step", "n_steps", "energy_every", "start_level"},
-          MULTIPLIERS: {"step", "time", "n_values", "values"},
-          CHECKPOINT: {"step", "stop"},
+          MULTIPLIERS: {"level", "time", "n_values", "values"},
+          CHECKPOINT: {"level", "stop"},
           COVERAGE: {"n_points", "covered"},
           ABORT: {"reason"}}
 
@@ -424,18 +424,19 @@ def run(connection, model, name, settings):
     model.set_time_step(dt)
 
     def exchange(level):
-        connection.send(FREE_ACCELERATION, {"step": level, "time": level * dt, "n_values": n,
+        connection.send(FREE_ACCELERATION, {"level": level, "time": level * dt, "n_values": n,
                                             "values": f64_blob(model.interface_acceleration())})
-        tag, body = connection.receive(step_ms, f"for step {level}")
+        tag, body = connection.receive(step_ms, f"for level {level}")
         if tag == CHECKPOINT:
-            raise CouplingError(f"the coupler asks for a checkpoint of level {body['step']}, but this participant "
+            raise CouplingError(f"the coupler asks for a checkpoint of level {body['level']}, but this participant "
                                 f"({PROGRAM}) cannot write checkpoints: run without [coupling] checkpoint_every "
                                 f"and checkpoint_minutes, and do not interrupt the run")
         if tag != MULTIPLIERS:
-            raise CouplingError(f"expected Multipliers for step {level} from 'coupler', got {type_name(tag)}")
-        step = integer(body, "step", MULTIPLIERS)
-        if step != level:
-            raise CouplingError(f"protocol error: Multipliers: step {step} arrived while step {level} was expected")
+            raise CouplingError(f"expected Multipliers for level {level} from 'coupler', got {type_name(tag)}")
+        received = integer(body, "level", MULTIPLIERS)
+        if received != level:
+            raise CouplingError(f"protocol error: Multipliers: level {received} arrived while level {level} was "
+                                f"expected")
         if integer(body, "n_values", MULTIPLIERS) != n:
             raise CouplingError(f"protocol error: Multipliers from 'coupler' has n_values = {body['n_values']}, "
                                 f"expected {n}")
@@ -444,7 +445,7 @@ def run(connection, model, name, settings):
 
     def finish_level(level):
         if energy_every > 0 and (level == 0 or level % energy_every == 0 or level == n_steps):
-            connection.send(ENERGY_REPORT, {"step": level, "time": level * dt, "energies": model.energies(),
+            connection.send(ENERGY_REPORT, {"level": level, "time": level * dt, "energies": model.energies(),
                                             "n_values": n,
                                             "interface_displacement": f64_blob(model.interface_displacement())})
 

@@ -181,7 +181,7 @@ void ParticipantSession::start() {
 
 void ParticipantSession::send_energy(std::int64_t level) {
   protocol::EnergyReport report;
-  report.step = level;
+  report.level = level;
   report.time_s = static_cast<double>(level) * settings_.time_step_s;
   report.energies_J_per_m = model_.energies();
   report.interface_displacement_m.resize(n_rows_);
@@ -192,7 +192,7 @@ void ParticipantSession::send_energy(std::int64_t level) {
 void ParticipantSession::exchange(std::int64_t level) {
   const std::string coupler = "coupler";
   protocol::FreeAcceleration free_acceleration;
-  free_acceleration.step = level;
+  free_acceleration.level = level;
   free_acceleration.time_s = static_cast<double>(level) * settings_.time_step_s;
   free_acceleration.values.resize(n_rows_);
   model_.interface_acceleration(free_acceleration.values.data());
@@ -202,13 +202,13 @@ void ParticipantSession::exchange(std::int64_t level) {
   checkpoint_.reset();
   if (protocol::peek_header(bytes, coupler).type_tag == static_cast<std::uint64_t>(protocol::MessageType::checkpoint)) {
     checkpoint_ = protocol::decode_as<protocol::Checkpoint>(bytes, coupler);
-    if (checkpoint_->step != level) {
-      throw protocol::ProtocolError("Checkpoint for level " + std::to_string(checkpoint_->step) + " from '" + coupler +
+    if (checkpoint_->level != level) {
+      throw protocol::ProtocolError("Checkpoint for level " + std::to_string(checkpoint_->level) + " from '" + coupler +
                                     "' arrived at level " + std::to_string(level));
     }
     bytes = endpoint_.receive_from(coupler, options_.step_timeout);
   }
-  const auto multipliers = protocol::decode_step<protocol::Multipliers>(bytes, coupler, level, n_rows_);
+  const auto multipliers = protocol::decode_level<protocol::Multipliers>(bytes, coupler, level, n_rows_);
   model_.apply_interface_multipliers(multipliers.values.data());
 }
 

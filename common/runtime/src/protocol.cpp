@@ -51,9 +51,9 @@ void check_finite(const std::vector<double>& values, const char* field, std::str
   }
 }
 
-void check_step_vector(std::int64_t step, double time_s, const std::vector<double>& values, const char* field,
+void check_level_vector(std::int64_t level, double time_s, const std::vector<double>& values, const char* field,
                        bool allow_empty, std::string_view type_name, std::string_view sender) {
-  if (step < 0) fail(type_name, sender, "step = " + std::to_string(step) + " is negative");
+  if (level < 0) fail(type_name, sender, "level = " + std::to_string(level) + " is negative");
   if (!std::isfinite(time_s)) fail(type_name, sender, "time_s = " + format_double(time_s) + " is not finite");
   if (values.empty() && !allow_empty) fail(type_name, sender, std::string(field) + " is empty");
   if (values.size() % 2 != 0) {
@@ -236,26 +236,26 @@ void encode_body(Encoder& e, const RunSettings& m) {
 }
 void encode_body(Encoder& e, const Checkpoint& m) {
   e.header(Checkpoint::kType, 2);
-  e.field("step", m.step);
+  e.field("level", m.level);
   e.field("stop", std::int64_t{m.stop ? 1 : 0});
 }
 void encode_body(Encoder& e, const CheckpointWritten& m) {
   e.header(CheckpointWritten::kType, 1);
-  e.field("step", m.step);
+  e.field("level", m.level);
 }
-template <class StepMessage>
-void encode_step_body(Encoder& e, const StepMessage& m) {
-  e.header(StepMessage::kType, 4);
-  e.field("step", m.step);
+template <class LevelMessage>
+void encode_level_body(Encoder& e, const LevelMessage& m) {
+  e.header(LevelMessage::kType, 4);
+  e.field("level", m.level);
   e.field("time", m.time_s);
   e.field("n_values", count_of(m.values.size()));
   e.blob("values", m.values);
 }
-void encode_body(Encoder& e, const FreeAcceleration& m) { encode_step_body(e, m); }
-void encode_body(Encoder& e, const Multipliers& m) { encode_step_body(e, m); }
+void encode_body(Encoder& e, const FreeAcceleration& m) { encode_level_body(e, m); }
+void encode_body(Encoder& e, const Multipliers& m) { encode_level_body(e, m); }
 void encode_body(Encoder& e, const EnergyReport& m) {
   e.header(EnergyReport::kType, 5);
-  e.field("step", m.step);
+  e.field("level", m.level);
   e.field("time", m.time_s);
   e.energies("energies", m.energies_J_per_m);
   e.field("n_values", count_of(m.interface_displacement_m.size()));
@@ -575,26 +575,26 @@ Message decode_body(MessageType type, Body& b) {
     }
     case MessageType::checkpoint: {
       Checkpoint m;
-      m.step = b.integer("step");
+      m.level = b.integer("level");
       const std::int64_t stop = b.integer("stop");
       if (stop != 0 && stop != 1) b.error("stop = " + std::to_string(stop) + " must be 0 or 1");
       m.stop = stop == 1;
       return m;
     }
     case MessageType::checkpoint_written:
-      return CheckpointWritten{b.integer("step")};
+      return CheckpointWritten{b.integer("level")};
     case MessageType::free_acceleration:
     case MessageType::multipliers: {
-      const std::int64_t step = b.integer("step");
+      const std::int64_t level = b.integer("level");
       const double time_s = b.real("time");
       const std::int64_t n = b.count("n_values");
       std::vector<double> values = b.blob<double>("values", n, "n_values");
-      if (type == MessageType::free_acceleration) return FreeAcceleration{step, time_s, std::move(values)};
-      return Multipliers{step, time_s, std::move(values)};
+      if (type == MessageType::free_acceleration) return FreeAcceleration{level, time_s, std::move(values)};
+      return Multipliers{level, time_s, std::move(values)};
     }
     case MessageType::energy_report: {
       EnergyReport m;
-      m.step = b.integer("step");
+      m.level = b.integer("level");
       m.time_s = b.real("time");
       m.energies_J_per_m = b.energies("energies");
       const std::int64_t n = b.count("n_values");
@@ -825,24 +825,24 @@ void RunSettings::validate(std::string_view sender) const {
 }
 
 void Checkpoint::validate(std::string_view sender) const {
-  if (step < 1) fail(to_string(kType), sender, "step = " + std::to_string(step) + " must be >= 1");
+  if (level < 1) fail(to_string(kType), sender, "level = " + std::to_string(level) + " must be >= 1");
 }
 
 void CheckpointWritten::validate(std::string_view sender) const {
-  if (step < 1) fail(to_string(kType), sender, "step = " + std::to_string(step) + " must be >= 1");
+  if (level < 1) fail(to_string(kType), sender, "level = " + std::to_string(level) + " must be >= 1");
 }
 
 void FreeAcceleration::validate(std::string_view sender) const {
-  check_step_vector(step, time_s, values, "values", false, to_string(kType), sender);
+  check_level_vector(level, time_s, values, "values", false, to_string(kType), sender);
 }
 
 void Multipliers::validate(std::string_view sender) const {
-  check_step_vector(step, time_s, values, "values", false, to_string(kType), sender);
+  check_level_vector(level, time_s, values, "values", false, to_string(kType), sender);
 }
 
 void EnergyReport::validate(std::string_view sender) const {
   const std::string type_name = to_string(kType);
-  check_step_vector(step, time_s, interface_displacement_m, "interface_displacement_m", true, type_name, sender);
+  check_level_vector(level, time_s, interface_displacement_m, "interface_displacement_m", true, type_name, sender);
   for (const auto& [name, value] : energies_J_per_m) {
     if (!is_valid_name(name)) fail(type_name, sender, "energy name '" + name + "' must be 1 to 64 of [A-Za-z0-9_.-]");
     if (!std::isfinite(value)) {
@@ -907,18 +907,18 @@ T decode_as(const Bytes& bytes, std::string_view sender, std::string_view contex
 }
 
 template <class T>
-T decode_step(const Bytes& bytes, std::string_view sender, std::int64_t expected_step, std::size_t expected_n_rows) {
+T decode_level(const Bytes& bytes, std::string_view sender, std::int64_t expected_level, std::size_t expected_n_rows) {
   static_assert(std::is_same_v<T, FreeAcceleration> || std::is_same_v<T, Multipliers>);
-  T message = decode_as<T>(bytes, sender, "for step " + std::to_string(expected_step));
+  T message = decode_as<T>(bytes, sender, "for level " + std::to_string(expected_level));
   const std::string type_name = to_string(T::kType);
-  if (message.step != expected_step) {
+  if (message.level != expected_level) {
     fail(type_name, sender,
-         "step " + std::to_string(message.step) + " arrived while step " + std::to_string(expected_step) +
+         "level " + std::to_string(message.level) + " arrived while level " + std::to_string(expected_level) +
              " was expected (the two sides are out of step)");
   }
   if (message.values.size() != expected_n_rows) {
     fail(type_name, sender,
-         "step " + std::to_string(message.step) + ": " + std::to_string(message.values.size()) +
+         "level " + std::to_string(message.level) + ": " + std::to_string(message.values.size()) +
              " values, expected n_rows = " + std::to_string(expected_n_rows) + " (2 x n_points)");
   }
   return message;
@@ -937,7 +937,7 @@ template Checkpoint decode_as<Checkpoint>(const Bytes&, std::string_view, std::s
 template CheckpointWritten decode_as<CheckpointWritten>(const Bytes&, std::string_view, std::string_view);
 template CoverageQuery decode_as<CoverageQuery>(const Bytes&, std::string_view, std::string_view);
 template Coverage decode_as<Coverage>(const Bytes&, std::string_view, std::string_view);
-template FreeAcceleration decode_step<FreeAcceleration>(const Bytes&, std::string_view, std::int64_t, std::size_t);
-template Multipliers decode_step<Multipliers>(const Bytes&, std::string_view, std::int64_t, std::size_t);
+template FreeAcceleration decode_level<FreeAcceleration>(const Bytes&, std::string_view, std::int64_t, std::size_t);
+template Multipliers decode_level<Multipliers>(const Bytes&, std::string_view, std::int64_t, std::size_t);
 
 }  // namespace cosim::protocol

@@ -135,7 +135,7 @@ const std::uint64_t kPointsTag = 2;
 const std::uint64_t kHelloTag = 1;
 
 Fields valid_acceleration() {
-  return {{"step", std::int64_t{12}}, {"time", 0.5}, {"n_values", std::int64_t{4}}, {"values", doubles({1, 2, 3, 4})}};
+  return {{"level", std::int64_t{12}}, {"time", 0.5}, {"n_values", std::int64_t{4}}, {"values", doubles({1, 2, 3, 4})}};
 }
 
 Fields valid_operator() {
@@ -246,26 +246,26 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
   }
   SECTION("Checkpoint and CheckpointWritten") {
     const auto request = decode_as<Checkpoint>(encode(Checkpoint{250, true}), "coupler");
-    CHECK(request.step == 250);
+    CHECK(request.level == 250);
     CHECK(request.stop);
     CHECK_FALSE(decode_as<Checkpoint>(encode(Checkpoint{3, false})).stop);
-    CHECK(decode_as<CheckpointWritten>(encode(CheckpointWritten{250}), "dem").step == 250);
+    CHECK(decode_as<CheckpointWritten>(encode(CheckpointWritten{250}), "dem").level == 250);
   }
   SECTION("FreeAcceleration and Multipliers") {
     const FreeAcceleration g{123456789012, 0.1 + 0.2, values};
-    const auto g_out = decode_step<FreeAcceleration>(encode(g), "sem", 123456789012, 2000);
-    CHECK(g_out.step == g.step);
+    const auto g_out = decode_level<FreeAcceleration>(encode(g), "sem", 123456789012, 2000);
+    CHECK(g_out.level == g.level);
     CHECK(same_bits(g_out.time_s, g.time_s));
     CHECK(same_bits(g_out.values, values));
     const Multipliers lambda{7, -3.5e-9, values};
-    const auto l_out = decode_step<Multipliers>(encode(lambda), "coupler", 7, 2000);
-    CHECK(l_out.step == 7);
+    const auto l_out = decode_level<Multipliers>(encode(lambda), "coupler", 7, 2000);
+    CHECK(l_out.level == 7);
     CHECK(same_bits(l_out.time_s, lambda.time_s));
     CHECK(same_bits(l_out.values, values));
   }
   SECTION("EnergyReport") {
     EnergyReport in;
-    in.step = 99;
+    in.level = 99;
     in.time_s = 1.5;
     in.energies_J_per_m = {{"kinetic", 1.0 / 3.0},
                            {"strain", -0.0},
@@ -274,7 +274,7 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
                            {"multiplier_work", -7.25}};
     in.interface_displacement_m = values;
     const auto out = decode_as<EnergyReport>(encode(in));
-    CHECK(out.step == 99);
+    CHECK(out.level == 99);
     REQUIRE(out.energies_J_per_m.size() == 5);
     for (const auto& [name, value] : in.energies_J_per_m) CHECK(same_bits(out.energies_J_per_m.at(name), value));
     CHECK(same_bits(out.interface_displacement_m, values));
@@ -289,9 +289,9 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
 }
 
 TEST_CASE("the envelope has the layout documented in docs/PROTOCOL.md", "[unit][protocol]") {
-  // [ "cosim", 3, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 3 (the schema version), fixint 8, fixmap(0).
+  // [ "cosim", 4, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 4 (the schema version), fixint 8, fixmap(0).
   const Bytes goodbye = encode(Goodbye{});
-  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x03, 0x08, 0x80};
+  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x04, 0x08, 0x80};
   CHECK(goodbye == expected);
   const Header header = peek_header(encode(Multipliers{3, 0.0, {1.0, 2.0}}));
   CHECK(header.schema_version == kSchemaVersion);
@@ -317,8 +317,8 @@ TEST_CASE("a message written by another implementation is accepted", "[unit][pro
   const Bytes bytes = craft(kFreeAccelerationTag, {{"values", doubles({0.5, -0.5})},
                                                    {"n_values", std::int64_t{2}},
                                                    {"time", std::int64_t{0}},
-                                                   {"step", std::int64_t{0}}});
-  const auto g = decode_step<FreeAcceleration>(bytes, "julia_dem", 0, 2);
+                                                   {"level", std::int64_t{0}}});
+  const auto g = decode_level<FreeAcceleration>(bytes, "julia_dem", 0, 2);
   CHECK(g.time_s == 0.0);
   CHECK(g.values == std::vector<double>{0.5, -0.5});
 }
@@ -359,7 +359,7 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     text = decode_error(craft(kOperatorTag, with(valid_operator(), "values", doubles({1e-3, inf}))));
     CHECK(contains(text, "values[1] = inf"));
   }
-  SECTION("indices out of range, negative diagonal, negative step") {
+  SECTION("indices out of range, negative diagonal, negative level") {
     auto text = decode_error(craft(kOperatorTag, with(valid_operator(), "cols", int64s({0, 4}))));
     CHECK(contains(text, "entry 1 (row 1, col 4) is outside [0, n_rows = 4)"));
     text = decode_error(craft(kOperatorTag, with(valid_operator(), "rows", int64s({-1, 1}))));
@@ -373,8 +373,8 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
                                           "values", doubles({-1e-3, 2e-3})),
                                      "n_entries", std::int64_t{2})))
             .n_entries() == 2);
-    text = decode_error(craft(kFreeAccelerationTag, with(valid_acceleration(), "step", std::int64_t{-1})));
-    CHECK(contains(text, "step = -1 is negative"));
+    text = decode_error(craft(kFreeAccelerationTag, with(valid_acceleration(), "level", std::int64_t{-1})));
+    CHECK(contains(text, "level = -1 is negative"));
   }
   SECTION("time step and run settings") {
     const Fields settings = {{"time_step", 1e-5},
@@ -387,11 +387,11 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     CHECK(contains(decode_error(craft(9, with(settings, "energy_every", std::int64_t{-2}))), "energy_every = -2"));
     CHECK(contains(decode_error(craft(9, with(settings, "start_level", std::int64_t{100}))),
                    "start_level = 100 must be >= 0 and < n_steps = 100"));
-    CHECK(contains(decode_error(craft(10, {{"step", std::int64_t{0}}, {"stop", std::int64_t{0}}})),
-                   "Checkpoint from 'sem': step = 0 must be >= 1"));
-    CHECK(contains(decode_error(craft(10, {{"step", std::int64_t{5}}, {"stop", std::int64_t{2}}})),
+    CHECK(contains(decode_error(craft(10, {{"level", std::int64_t{0}}, {"stop", std::int64_t{0}}})),
+                   "Checkpoint from 'sem': level = 0 must be >= 1"));
+    CHECK(contains(decode_error(craft(10, {{"level", std::int64_t{5}}, {"stop", std::int64_t{2}}})),
                    "stop = 2 must be 0 or 1"));
-    CHECK(contains(decode_error(craft(11, {{"step", std::int64_t{-1}}})), "CheckpointWritten from 'sem'"));
+    CHECK(contains(decode_error(craft(11, {{"level", std::int64_t{-1}}})), "CheckpointWritten from 'sem'"));
     auto text = decode_error(craft(kOperatorTag, with(valid_operator(), "stable_dt", -1e-5)));
     CHECK(contains(text, "stable_dt_s = -1.0000000000000001e-05 s must be finite and > 0"));
     text = decode_error(craft(kOperatorTag, with(valid_operator(), "stable_dt", 0.0)));
@@ -409,19 +409,19 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     CHECK(contains(text, "type tag 99"));
     CHECK(contains(text, "unknown type tag"));
     const Bytes lambda = encode(Multipliers{12, 0.5, {1.0, 2.0}});
-    REQUIRE_THROWS_WITH(decode_as<FreeAcceleration>(lambda, "coupler", "for step 12"),
-                        "protocol error: expected FreeAcceleration for step 12 from 'coupler', got Multipliers");
-    REQUIRE_THROWS_WITH(decode_step<FreeAcceleration>(lambda, "coupler", 12, 2),
-                        "protocol error: expected FreeAcceleration for step 12 from 'coupler', got Multipliers");
+    REQUIRE_THROWS_WITH(decode_as<FreeAcceleration>(lambda, "coupler", "for level 12"),
+                        "protocol error: expected FreeAcceleration for level 12 from 'coupler', got Multipliers");
+    REQUIRE_THROWS_WITH(decode_level<FreeAcceleration>(lambda, "coupler", 12, 2),
+                        "protocol error: expected FreeAcceleration for level 12 from 'coupler', got Multipliers");
     const Bytes g = encode(FreeAcceleration{11, 0.5, {1.0, 2.0}});
-    REQUIRE_THROWS_WITH(decode_step<FreeAcceleration>(g, "sem", 12, 2),
-                        Catch::Contains("step 11 arrived while step 12 was expected"));
-    REQUIRE_THROWS_WITH(decode_step<FreeAcceleration>(g, "sem", 11, 4),
+    REQUIRE_THROWS_WITH(decode_level<FreeAcceleration>(g, "sem", 12, 2),
+                        Catch::Contains("level 11 arrived while level 12 was expected"));
+    REQUIRE_THROWS_WITH(decode_level<FreeAcceleration>(g, "sem", 11, 4),
                         Catch::Contains("2 values, expected n_rows = 4"));
   }
   SECTION("an Abort where data was expected carries the peer's reason") {
     try {
-      (void)decode_step<Multipliers>(encode(Abort{"H is not positive definite"}), "coupler", 3, 2);
+      (void)decode_level<Multipliers>(encode(Abort{"H is not positive definite"}), "coupler", 3, 2);
       FAIL("no exception");
     } catch (const PeerAborted& error) {
       CHECK(error.sender() == "coupler");
@@ -447,10 +447,10 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     CHECK(contains(decode_error(craft(kFreeAccelerationTag, with(valid_acceleration(), "tiem", 0.5))),
                    "unknown field 'tiem'"));
     Fields twice = valid_acceleration();
-    twice.emplace_back("step", std::int64_t{12});
-    CHECK(contains(decode_error(craft(kFreeAccelerationTag, twice)), "duplicate field 'step'"));
-    CHECK(contains(decode_error(craft(kFreeAccelerationTag, with(valid_acceleration(), "step", std::string("12")))),
-                   "field 'step' is a str, expected an integer"));
+    twice.emplace_back("level", std::int64_t{12});
+    CHECK(contains(decode_error(craft(kFreeAccelerationTag, twice)), "duplicate field 'level'"));
+    CHECK(contains(decode_error(craft(kFreeAccelerationTag, with(valid_acceleration(), "level", std::string("12")))),
+                   "field 'level' is a str, expected an integer"));
     CHECK(contains(decode_error(craft(kFreeAccelerationTag, with(valid_acceleration(), "values", std::string("x")))),
                    "field 'values' is a str, expected a bin blob"));
   }
@@ -550,7 +550,7 @@ TEST_CASE("cost of encoding and decoding 2000 doubles", "[unit][protocol]") {
     const auto t0 = std::chrono::steady_clock::now();
     const Bytes bytes = encode(g);
     const auto t1 = std::chrono::steady_clock::now();
-    const auto back = decode_step<FreeAcceleration>(bytes, "sem", 1, 2000);
+    const auto back = decode_level<FreeAcceleration>(bytes, "sem", 1, 2000);
     const auto t2 = std::chrono::steady_clock::now();
     REQUIRE(back.values.size() == 2000);
     size = bytes.size();

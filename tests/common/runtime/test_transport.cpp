@@ -315,7 +315,7 @@ void contract_exchange(Kind kind) {
       const double time_s = 1e-5 * static_cast<double>(step);
       const auto start = std::chrono::steady_clock::now();
       send_message(*endpoint, "coupler", FreeAcceleration{step, time_s, payload(name, step, kRows)});
-      const auto lambda = decode_step<Multipliers>(endpoint->receive_from("coupler", 5s), "coupler", step, kRows);
+      const auto lambda = decode_level<Multipliers>(endpoint->receive_from("coupler", 5s), "coupler", step, kRows);
       times.push_back(1e6 * seconds_since(start));
       if (!same_bits(lambda.values, multipliers_for(step, kRows)) || lambda.time_s != time_s) ++mismatches;
     }
@@ -343,8 +343,8 @@ void contract_exchange(Kind kind) {
   for (const std::string name : {"sem", "dem"}) send_message(*coupler, name, RunSettings{1e-5, kSteps, 0});
   int coupler_mismatches = 0;
   for (std::int64_t step = 0; step < kSteps; ++step) {
-    const auto g1 = decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", step, kRows);
-    const auto g2 = decode_step<FreeAcceleration>(coupler->receive_from("dem", 5s), "dem", step, kRows);
+    const auto g1 = decode_level<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", step, kRows);
+    const auto g2 = decode_level<FreeAcceleration>(coupler->receive_from("dem", 5s), "dem", step, kRows);
     if (!same_bits(g1.values, payload("sem", step, kRows)) || !same_bits(g2.values, payload("dem", step, kRows))) {
       ++coupler_mismatches;
     }
@@ -463,7 +463,7 @@ void contract_timeout(Kind kind) {
   const Release release_on_exit{release};  // destroyed before the participants are joined
   (void)accept_participants(*coupler, kExpected, kHash, 5s);
 
-  (void)decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", 0, kRows);
+  (void)decode_level<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", 0, kRows);
   const auto start = std::chrono::steady_clock::now();
   std::string text;
   try {
@@ -506,7 +506,7 @@ void contract_lost_peers(Kind kind) {
     (void)accept_participants(*coupler, kExpected, kHash, 5s);
     sem.join();
     // The message sent before leaving still arrives ...
-    const auto g = decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", 0, kRows);
+    const auto g = decode_level<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", 0, kRows);
     CHECK(same_bits(g.values, payload("sem", 0, kRows)));
     // ... then the loss, long before the 5 s timeout.
     const auto start = std::chrono::steady_clock::now();
@@ -645,7 +645,7 @@ TEST_CASE("transport contract: round trip of one 2000-double exchange", "[integr
       const std::vector<double> g = payload("sem", step, kRows);
       const auto start = std::chrono::steady_clock::now();
       send_message(*endpoint, "coupler", FreeAcceleration{step, 0.0, g});
-      const auto lambda = decode_step<Multipliers>(endpoint->receive_from("coupler", 5s), "coupler", step, kRows);
+      const auto lambda = decode_level<Multipliers>(endpoint->receive_from("coupler", 5s), "coupler", step, kRows);
       times.push_back(1e6 * seconds_since(start));
       if (!same_bits(lambda.values, g)) ++mismatches;
     }
@@ -654,8 +654,8 @@ TEST_CASE("transport contract: round trip of one 2000-double exchange", "[integr
   });
   (void)accept_participants(*coupler, {{"sem", Role::point_receiver}}, kHash, 5s);
   for (std::int64_t step = 0; step < n_rounds; ++step) {
-    auto g = decode_step<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", step, kRows);
-    send_message(*coupler, "sem", Multipliers{g.step, g.time_s, std::move(g.values)});
+    auto g = decode_level<FreeAcceleration>(coupler->receive_from("sem", 5s), "sem", step, kRows);
+    send_message(*coupler, "sem", Multipliers{g.level, g.time_s, std::move(g.values)});
   }
   (void)receive_message<Goodbye>(*coupler, "sem", 5s);
   CHECK(sem.error_text() == "");

@@ -9,7 +9,7 @@
 //             InterfaceOperator (H_i, its stable time step and its material at the points; the coupler refuses
 //             materials that differ); coupler -> participant  RunSettings (the common time step and the number
 //             of steps).
-//   each step participant -> coupler  FreeAcceleration g_i = C_i ã_i; coupler -> participant  Multipliers Λ
+//   each time level participant -> coupler  FreeAcceleration g_i = C_i ã_i; coupler -> participant  Multipliers Λ
 //             with (H_1 + H_2) Λ = g_1 + g_2; optionally participant -> coupler  EnergyReport.
 //   end       participant -> coupler  Goodbye; either side, at any time, on an error  Abort.
 //
@@ -42,8 +42,10 @@ namespace cosim::protocol {
 /// The envelope layout [magic, version, type, body] itself never changes, so every version can read the
 /// version of every other and refuse it with a clear message.
 /// 2: checkpoints (Checkpoint, CheckpointWritten, start_level); 3: CoverageQuery, Coverage, and in
-/// InterfaceOperator the material at the interface points and the factored part B diag(d) Bᵀ.
-inline constexpr std::int64_t kSchemaVersion = 3;
+/// InterfaceOperator the material at the interface points and the factored part B diag(d) Bᵀ; 4: the time level
+/// a message belongs to is the field `level` (was `step`) in FreeAcceleration, Multipliers, EnergyReport,
+/// Checkpoint and CheckpointWritten (a step advances from one level to the next).
+inline constexpr std::int64_t kSchemaVersion = 4;
 
 /// First element of every envelope.
 inline constexpr std::string_view kMagic = "cosim";
@@ -207,7 +209,7 @@ struct RunSettings {
 /// g_i = C_i ã_i: the sender's interface acceleration predicted without interface force, for one step.
 struct FreeAcceleration {
   static constexpr MessageType kType = MessageType::free_acceleration;
-  std::int64_t step = 0;       ///< Time level k, >= 0 (t = k dt; 0: the initial acceleration, k >= 1: the step to k dt).
+  std::int64_t level = 0;      ///< Time level k, >= 0 (t = k dt; 0: the initial acceleration, k >= 1: after the step to k dt).
   double time_s = 0.0;         ///< Time at which the accelerations apply, s. Finite.
   std::vector<double> values;  ///< g_i, m/s², length n_rows. Finite.
 
@@ -219,7 +221,7 @@ struct FreeAcceleration {
 /// C_1 Ü_1 + C_2 Ü_2 = 0 with Ü_i = ã_i − M_i⁻¹ C_iᵀ Λ).
 struct Multipliers {
   static constexpr MessageType kType = MessageType::multipliers;
-  std::int64_t step = 0;       ///< Time level, equal to the FreeAcceleration's it answers.
+  std::int64_t level = 0;      ///< Time level, equal to the FreeAcceleration's it answers.
   double time_s = 0.0;         ///< Same time as the FreeAcceleration messages, s.
   std::vector<double> values;  ///< Λ, interface force per unit thickness, N/m, length n_rows. Finite.
 
@@ -230,7 +232,7 @@ struct Multipliers {
 /// interface drift check (C_1 U_1 + C_2 U_2 should stay at round-off).
 struct EnergyReport {
   static constexpr MessageType kType = MessageType::energy_report;
-  std::int64_t step = 0;  ///< Time level at which the energies are evaluated, >= 0.
+  std::int64_t level = 0;  ///< Time level at which the energies are evaluated, >= 0.
   double time_s = 0.0;    ///< Time of the evaluation, s. Finite.
   /// Named energies per unit thickness, J/m, e.g. "kinetic", "strain", "source_work", "absorbed",
   /// "multiplier_work". Names are non-empty [A-Za-z0-9_.-]; values finite.
@@ -249,22 +251,22 @@ struct Abort {
   void validate(std::string_view sender = {}) const;
 };
 
-/// Sent by the coupler just before the Multipliers of time level `step`: once the participant has finished that
-/// level (corrected, and sent its EnergyReport if one is due), it writes a checkpoint of level `step` and
+/// Sent by the coupler just before the Multipliers of time level `level`: once the participant has finished that
+/// level (corrected, and sent its EnergyReport if one is due), it writes a checkpoint of level `level` and
 /// answers CheckpointWritten. With `stop`, it then says Goodbye and ends (SIGINT/SIGTERM to the coupler).
 struct Checkpoint {
   static constexpr MessageType kType = MessageType::checkpoint;
-  std::int64_t step = 0;  ///< Time level of the checkpoint, >= 1.
+  std::int64_t level = 0;  ///< Time level of the checkpoint, >= 1.
   bool stop = false;      ///< End the run after writing it.
 
   void validate(std::string_view sender = {}) const;
 };
 
-/// The participant's answer to Checkpoint: its checkpoint of level `step` is complete on disk (renamed into
+/// The participant's answer to Checkpoint: its checkpoint of level `level` is complete on disk (renamed into
 /// place), so the coupler may commit its own.
 struct CheckpointWritten {
   static constexpr MessageType kType = MessageType::checkpoint_written;
-  std::int64_t step = 0;  ///< >= 1, the Checkpoint's.
+  std::int64_t level = 0;  ///< >= 1, the Checkpoint's.
 
   void validate(std::string_view sender = {}) const;
 };
@@ -298,15 +300,15 @@ Bytes encode(const Message& message);
 /// MessagePack type, a blob whose length disagrees with its count, or a failed validate().
 Message decode(const Bytes& bytes, std::string_view sender = {});
 
-/// Decodes a message that must be of type T. `context` completes the error text, e.g. "for step 12":
-/// "expected FreeAcceleration for step 12 from 'sem', got Multipliers". An Abort where T was expected
+/// Decodes a message that must be of type T. `context` completes the error text, e.g. "for level 12":
+/// "expected FreeAcceleration for level 12 from 'sem', got Multipliers". An Abort where T was expected
 /// throws PeerAborted carrying the peer's reason (unless T is Abort).
 template <class T>
 T decode_as(const Bytes& bytes, std::string_view sender = {}, std::string_view context = {});
 
-/// decode_as<T> for the per-step messages (FreeAcceleration, Multipliers), plus: the step must equal
-/// `expected_step` and the length must equal `expected_n_rows`.
+/// decode_as<T> for the messages of every time level (FreeAcceleration, Multipliers), plus: the level must equal
+/// `expected_level` and the length must equal `expected_n_rows`.
 template <class T>
-T decode_step(const Bytes& bytes, std::string_view sender, std::int64_t expected_step, std::size_t expected_n_rows);
+T decode_level(const Bytes& bytes, std::string_view sender, std::int64_t expected_level, std::size_t expected_n_rows);
 
 }  // namespace cosim::protocol
