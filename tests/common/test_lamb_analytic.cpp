@@ -12,6 +12,7 @@
 #include "cosim/common/error.hpp"
 #include "cosim/common/lamb_analytic.hpp"
 #include "cosim/common/ricker.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -224,6 +225,15 @@ TEST_CASE("Lamb: Cagniard-de Hoop and frequency-wavenumber solutions agree, arri
     // The requirement is 1e-3. Both evaluations are converged far beyond that (quadrature/trapezoidal errors
     // are exponentially small; measured ~1e-11), so 1e-3 leaves a wide margin and still catches any error
     // in a sign, a factor, a branch or a Rayleigh-pole treatment (those give O(1) differences).
+    const std::string where = "x = " + std::to_string(static_cast<int>(x)) + " m";
+    cosim::testing::record_result("analytic.lamb.x" + std::to_string(static_cast<int>(x)) + ".cdh_vs_fk.ux", ex,
+                                  cosim::testing::below(1e-3), cosim::testing::Unit::fraction,
+                                  "Lamb's solution at " + where + ": ux, Cagniard-de Hoop against frequency-wavenumber, "
+                                  "relative L2", cosim::testing::Shown::round_off);
+    cosim::testing::record_result("analytic.lamb.x" + std::to_string(static_cast<int>(x)) + ".cdh_vs_fk.uz", ez,
+                                  cosim::testing::below(1e-3), cosim::testing::Unit::fraction,
+                                  "Lamb's solution at " + where + ": uz, Cagniard-de Hoop against frequency-wavenumber, "
+                                  "relative L2", cosim::testing::Shown::round_off);
     CHECK(ex < 1e-3);
     CHECK(ez < 1e-3);
 

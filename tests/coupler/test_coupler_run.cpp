@@ -19,9 +19,19 @@
 #include <vector>
 
 #include "cosim/common/output.hpp"
+#include "../support/results_record.hpp"
 #include "../support/run_program.hpp"
 
 namespace {
+
+// Records a number of these runs for docs/RESULTS.md: a count of values that differ between two runs (shown as it
+// is) or, in metres, an interface drift (at round-off: shown as meeting its bound).
+void record_run_number(const std::string& key, double value, const cosim::testing::Target& target,
+                       const std::string& description, cosim::testing::Unit unit = cosim::testing::Unit::count) {
+  cosim::testing::record_result(key, value, target, unit, description,
+                                unit == cosim::testing::Unit::count ? cosim::testing::Shown::value
+                                                                    : cosim::testing::Shown::round_off);
+}
 
 struct RunOutcome {
   int exit_code = -1;
@@ -108,6 +118,9 @@ TEST_CASE("coupler run: SEM and a stand-in participant as separate processes", "
     last = line;
   }
   std::printf("max interface drift over the run %.3e m\n", max_drift);
+  record_run_number("coupling_run.sem_point_masses.drift", max_drift, cosim::testing::below(1e-17),
+                           "`coupler run`, SEM + point masses as processes: max interface drift (m)",
+                           cosim::testing::Unit::metre);
   CHECK(max_drift < 1e-17);  // displacements ~1e-8 m: round-off
   std::ifstream seismograms(run.directory + "/out/sem/receivers/r150.csv");
   CHECK(seismograms.good());
@@ -318,6 +331,10 @@ TEST_CASE("coupler run --single-process: the same numbers as the multi-process r
   const RecordComparison c = compare_runs(multi, single);
   std::printf("single vs multi-process: max |difference| %.3e m of max |u| %.3e m; %zu of the values differ at all "
               "(seismograms and energy record)\n", c.max_difference, c.max_displacement, c.differing_values);
+  record_run_number("coupling_run.single_vs_multi_process.differing_values",
+                           static_cast<double>(c.differing_values), cosim::testing::equal_to(0.0),
+                           "tiny coupled Lamb, `--single-process` against processes: values not bit for bit equal "
+                           "(seismograms, energy records)");
   CHECK(c.max_displacement > 0.0);
   CHECK(c.max_difference <= 1e-12 * c.max_displacement);  // the issue's bound; the aim, met today, is bit for bit:
   CHECK(c.differing_values == 0);
@@ -464,6 +481,9 @@ TEST_CASE("coupler run --restart: a run killed mid-run resumes bit for bit", "[i
   const std::size_t differing = count_differences(reference, killed);
   std::printf("restarted vs uninterrupted run: %zu values differ (seismograms of both models and the energy record)\n",
               differing);
+  record_run_number("coupling_run.restart_after_kill.differing_values", static_cast<double>(differing),
+                           cosim::testing::equal_to(0.0),
+                           "tiny coupled Lamb killed mid-run and resumed: values that differ from the uninterrupted run");
   CHECK(differing == 0);
   // The field snapshots (ParaView): a valid XDMF time series, the same as the uninterrupted run's.
   for (const char* model : {"sem", "dem"}) {
@@ -516,6 +536,10 @@ TEST_CASE("coupler run: SIGTERM checkpoints and stops, --restart finishes bit fo
   REQUIRE(WEXITSTATUS(status) == 0);
   const std::size_t differing = count_differences(reference, stopped);
   std::printf("stopped by SIGTERM and resumed vs uninterrupted run: %zu values differ\n", differing);
+  record_run_number("coupling_run.restart_after_sigterm.differing_values", static_cast<double>(differing),
+                           cosim::testing::equal_to(0.0),
+                           "tiny coupled Lamb stopped by SIGTERM and resumed: values that differ from the uninterrupted "
+                           "run");
   CHECK(differing == 0);
   for (const char* model : {"sem", "dem"}) {
     const std::string file = "/out/" + std::string(model) + "/snapshots.xdmf";
@@ -541,6 +565,9 @@ TEST_CASE("coupler run: checkpoints by wall-clock time, and checkpointing change
               commits, checkpointed.seconds, differing);
   CHECK(commits >= 1);
   CHECK(std::ifstream(checkpointed.directory + "/out/checkpoint/coupler.h5").good());
+  record_run_number("coupling_run.checkpointing.differing_values", static_cast<double>(differing),
+                           cosim::testing::equal_to(0.0),
+                           "tiny coupled Lamb with checkpoints by the clock: values that differ from the run without");
   CHECK(differing == 0);
   // Resuming a run that committed no checkpoint is a clear error.
   const std::string log = plain.directory + "/no_checkpoint.log";
@@ -630,6 +657,9 @@ TEST_CASE("coupler run: the point masses in Python, written from docs/PROTOCOL.m
   }
   std::printf("Python vs C++ point masses: %zu of %zu values differ (seismogram, SEM and coupler energy records); "
               "max relative difference %.3e\n", differing, n_values, max_relative);
+  record_run_number("coupling_run.python_point_masses.differing_values", static_cast<double>(differing),
+                           cosim::testing::equal_to(0.0),
+                           "SEM + the Python point masses against the C++ ones: values not bit for bit equal");
   CHECK(differing == 0);
   CHECK(max_relative <= 1e-12);  // what a difference of one rounding somewhere would give; implied by the above
 

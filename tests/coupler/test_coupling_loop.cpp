@@ -17,6 +17,7 @@
 #include "cosim/coupler/coupling_loop.hpp"
 #include "cosim/sem/sem_participant.hpp"
 #include "../support/in_process_coupling.hpp"
+#include "../support/results_record.hpp"
 #include "point_masses.hpp"
 
 namespace {
@@ -108,6 +109,18 @@ TEST_CASE("coupling loop: drift at round-off, energy balanced, transports agree 
               static_cast<long long>(result.n_steps), result.time_step, static_cast<long long>(result.n_interface_rows),
               result.max_drift, max_u, worst_balance / max_source, worst_interface_work / max_source,
               result.max_relative_residual);
+  {
+    using namespace cosim::testing;
+    const std::string what = "SEM + point masses (in-process)";
+    record_result("coupling_loop.drift", result.max_drift, below(1e-11 * max_u), Unit::metre,
+                  what + ": max interface drift |C1 U1 + C2 U2|", Shown::round_off);
+    record_result("coupling_loop.interface_work", worst_interface_work / max_source, below(1e-10), Unit::ratio,
+                  what + ": max |W_sem + W_masses| / max |source work| (the multipliers' net work)", Shown::round_off);
+    record_result("coupling_loop.balance", worst_balance / max_source, below(5e-3), Unit::ratio,
+                  what + ": max |energy balance| / max |source work|");
+    record_result("coupling_loop.condensed_residual", result.max_relative_residual, below(1e-12), Unit::ratio,
+                  what + ": max relative residual of the condensed system H Lambda = g", Shown::round_off);
+  }
   // Accelerations agree exactly at every step, so displacements agree to round-off (DESIGN §3, item 5).
   CHECK(result.max_drift < 1e-11 * max_u);  // measured 5e-13 relative
   // The multipliers do no net work when the interface moves as one (exact up to the drift).

@@ -16,13 +16,25 @@
 
 namespace {
 
+using cosim::testing::at_most;
+using cosim::testing::below;
 using cosim::testing::report_target;
+
+// The table's name of a configuration: "lamb_coupled_small_seed.toml" -> "small_seed".
+std::string case_key(const std::string& config_name) {
+  const std::string stem = config_name.substr(0, config_name.size() - std::string(".toml").size());
+  const std::string prefix = "lamb_coupled_";
+  return stem.rfind(prefix, 0) == 0 ? stem.substr(prefix.size()) : stem;
+}
 
 // Runs `coupler run` on configs/<config_name> (the CI box) and checks the coupled SEM's misfits at x1000 against
 // `mono_bound` (vs the monolithic SEM) and `exact_bound` (vs Lamb): the issue's 2 % and 3 %, or a regression bound.
 void check_coupled_lamb(const std::string& config_name, double mono_bound = 0.02, double exact_bound = 0.03) {
   const auto score = cosim::testing::run_coupled_lamb(config_name, "lamb_sem_small.toml",
                                                       {{"sem", "x250"}, {"sem", "x1000"}});
+  const std::string key = "coupled_lamb." + case_key(config_name);
+  cosim::testing::record_drift(key, config_name, score, below(1e-15));
+  cosim::testing::record_balance(key, config_name, score, below(2e-3));
   CHECK(score.max_drift_m < 1e-15);     // displacements ~2e-6 m: measured 1.2e-18 (round-off)
   CHECK(score.balance_ratio < 2e-3);    // O(dt²) of the trapezoidal work sums: measured 1.4e-4
   // x250, before the patch: what differs from the monolithic run is the wave reflected by the coupling zone.
@@ -32,6 +44,8 @@ void check_coupled_lamb(const std::string& config_name, double mono_bound = 0.02
   report_target("vs monolithic ux", m.vs_mono_ux, 0.02);
   report_target("vs Lamb uz", m.vs_exact_uz, 0.03);
   report_target("vs Lamb ux", m.vs_exact_ux, 0.03);
+  cosim::testing::record_misfits_vs_monolithic(key, config_name, m, mono_bound);
+  cosim::testing::record_misfits_vs_lamb(key, config_name, m, exact_bound);
   CHECK(m.vs_mono_uz <= mono_bound);
   CHECK(m.vs_mono_ux <= mono_bound);
   CHECK(m.vs_exact_uz <= exact_bound);
@@ -72,6 +86,9 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
                                                        {"sem", "x1500"}});
   std::printf("reference problem: drift %.3e m of max |u| %.3e m; balance %.3e of the source work\n",
               score.max_drift_m, score.max_receiver_displacement_m, score.balance_ratio);
+  const std::string key = "coupled_lamb.reference", what = "lamb_coupled.toml";
+  cosim::testing::record_drift(key, what, score, at_most(1e-10 * score.max_receiver_displacement_m));
+  cosim::testing::record_balance(key, what, score, at_most(1e-3));
   CHECK(score.max_drift_m <= 1e-10 * score.max_receiver_displacement_m);  // measured ~1e-18 m of ~1e-5 m
   CHECK(score.balance_ratio <= 1e-3);                                     // measured 1.4e-4
   for (const char* name : {"x1000", "x1500"}) {
@@ -90,6 +107,9 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   // x1500, 0.69 / 0.71 % against Lamb at x1000. (The seed's scheme, constant ½ and multipliers on Γ: 0.73 / 0.94,
   // 0.57 / 0.60 and 1.15 / 1.24 %; before the lattice's free-surface mass correction, docs/DEM.md, 3.37 / 3.33,
   // 3.36 / 3.34 and 3.81 / 3.76 %.)
+  cosim::testing::record_misfits_vs_monolithic(key, what, x1000, 0.02);
+  cosim::testing::record_misfits_vs_monolithic(key, what, x1500, 0.02);
+  cosim::testing::record_misfits_vs_lamb(key, what, x1000, 0.03);
   CHECK(x1000.vs_mono_uz <= 0.02);
   CHECK(x1000.vs_mono_ux <= 0.02);
   CHECK(x1500.vs_mono_uz <= 0.02);
@@ -98,6 +118,7 @@ TEST_CASE("coupled DEM-SEM Lamb: the reference problem of the README main job (v
   CHECK(x1000.vs_exact_ux <= 0.03);
   const auto& x250 = score.at("x250");
   // The coupling zone's reflection, before the patch: 0.24 / 0.23 % (the seed's scheme 1.76 / 1.76 %).
+  cosim::testing::record_misfits_vs_monolithic(key, what, x250, 0.005);
   CHECK(x250.vs_mono_uz <= 0.005);
   CHECK(x250.vs_mono_ux <= 0.005);
 }
@@ -131,6 +152,14 @@ TEST_CASE("coupled DEM-SEM Lamb: stable at 0.95 of the participants' smallest st
                                                       "sem", file);
   std::printf("safety factor 0.95: max |u| %.3e m, balance %.3e, drift %.3e m\n", score.max_receiver_displacement_m,
               score.balance_ratio, score.max_drift_m);
+  const std::string record_key = "coupled_lamb.small_dt095", what = "lamb_coupled_small.toml at safety factor 0.95";
+  cosim::testing::record_drift(record_key, what, score, below(1e-15));
+  cosim::testing::record_balance(record_key, what, score, below(2e-3));
+  cosim::testing::record_result(record_key + ".max_displacement", score.max_receiver_displacement_m, below(2.5e-6),
+                                cosim::testing::Unit::metre, what + ": max |u| at x250 and x1000 (no growing mode)");
+  cosim::testing::record_result(record_key + ".x1000.vs_monolithic.uz", score.at("x1000").vs_mono_uz, below(0.02),
+                                cosim::testing::Unit::fraction,
+                                what + ": x1000 (sem) uz against the monolithic SEM, relative L2");
   CHECK(score.max_drift_m < 1e-15);
   CHECK(score.balance_ratio < 2e-3);                       // measured 5.8e-4, O(dt²) (at 0.44: 1.25e-4)
   CHECK(score.max_receiver_displacement_m < 2.5e-6);       // the wave's own peak, 2.04e-6 m at 0.44

@@ -16,7 +16,12 @@ using cosim::testing::report_target;
 // The issue's targets for a swapped run: drift and energy balance, and at x1000 2 % against the monolithic SEM
 // and 3 % against Lamb (printed, then asserted); at the reference size also 2 % against the monolithic SEM at
 // x1500, where the monolithic run's own Stacey edges cost it a few per cent against Lamb.
-void check_issue_targets(const cosim::testing::CoupledLambScore& score, bool with_x1500) {
+// Records what it asserts under `key` (docs/RESULTS.md), `what` naming the configuration.
+void check_issue_targets(const cosim::testing::CoupledLambScore& score, bool with_x1500, const std::string& key,
+                         const std::string& what) {
+  cosim::testing::record_drift(key, what, score,
+                               cosim::testing::at_most(1e-10 * score.max_receiver_displacement_m));
+  cosim::testing::record_balance(key, what, score, cosim::testing::at_most(1e-3));
   CHECK(score.max_drift_m <= 1e-10 * score.max_receiver_displacement_m);
   CHECK(score.balance_ratio <= 1e-3);
   const auto& m = score.at("x1000");
@@ -25,12 +30,15 @@ void check_issue_targets(const cosim::testing::CoupledLambScore& score, bool wit
   report_target("vs monolithic ux", m.vs_mono_ux, 0.02);
   report_target("vs Lamb uz", m.vs_exact_uz, 0.03);
   report_target("vs Lamb ux", m.vs_exact_ux, 0.03);
+  cosim::testing::record_misfits_vs_monolithic(key, what, m, 0.02);
+  cosim::testing::record_misfits_vs_lamb(key, what, m, 0.03);
   CHECK(m.vs_mono_uz <= 0.02);
   CHECK(m.vs_mono_ux <= 0.02);
   CHECK(m.vs_exact_uz <= 0.03);
   CHECK(m.vs_exact_ux <= 0.03);
   if (with_x1500) {
     const auto& x1500 = score.at("x1500");
+    cosim::testing::record_misfits_vs_monolithic(key, what, x1500, 0.02);
     CHECK(x1500.vs_mono_uz <= 0.02);
     CHECK(x1500.vs_mono_ux <= 0.02);
   }
@@ -47,7 +55,7 @@ TEST_CASE("swapping SEM + SEM (non-matching patch mesh owns the multipliers): La
   // with each SEM element integrating its own side's α on the band's edges: the issue's targets are met and
   // asserted. (With the per-GLL-point weight: 3.37 / 3.30 % and 3.01 / 2.95 %, regression bounds 4.0 / 3.6 %;
   // the difference is a +150 µs lag of the transmitted wave that the per-point weight adds.)
-  check_issue_targets(score, false);
+  check_issue_targets(score, false, "swapping.sem_sem_small", "lamb_coupled_sem_sem_small.toml");
 }
 
 TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][lamb][swap]") {
@@ -59,7 +67,7 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb CI-sized", "[integration][coupler][l
   // monolithic SEM and 0.75 / 0.72 % against Lamb: the targets are met. (Other realisations, seeds 1 and 7:
   // 1.36 and 1.69 %. With the calibrated, relaxed law in the tied band: 2.66 / 2.69 %, an early arrival of
   // 0.25 ms; with the seed's scheme, constant ½ and multipliers on Γ: 8.84 / 8.68 %, a delay of 0.8 ms.)
-  check_issue_targets(score, false);
+  check_issue_targets(score, false, "swapping.voronoi_small", "lamb_coupled_voronoi_small.toml");
 }
 
 TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -70,7 +78,7 @@ TEST_CASE("swapping SEM + SEM: Lamb reference size", "[integration][coupler][lam
   // Measured with the element-wise partition of unity (80.6 s for `coupler run`): x1000 1.74 / 1.78 % against the
   // monolithic SEM and 1.42 / 1.44 % against Lamb, x1500 1.73 / 1.77 % against the monolithic SEM: the targets are
   // met (with the former per-point weights: 3.18 / 3.22 % and 2.82 / 2.86 % at x1000).
-  check_issue_targets(score, true);
+  check_issue_targets(score, true, "swapping.sem_sem", "lamb_coupled_sem_sem.toml");
 }
 
 TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coupler][lamb][swap][slow]") {
@@ -82,5 +90,5 @@ TEST_CASE("swapping SEM + Voronoi DEM: Lamb reference size", "[integration][coup
   // for `coupler run`): x1000 0.48 / 0.50 % against the monolithic SEM and 0.59 / 0.64 % against Lamb, x1500
   // 0.43 / 0.48 % against the monolithic SEM: the targets are met. (The relaxed law in the band: 2.66 / 2.88 %;
   // the seed's scheme: 10.51 / 10.39 %.)
-  check_issue_targets(score, true);
+  check_issue_targets(score, true, "swapping.voronoi", "lamb_coupled_voronoi.toml");
 }

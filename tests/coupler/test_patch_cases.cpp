@@ -14,6 +14,8 @@
 //   build/bin/test_coupler "[patches][slow]" -s     (the fault at 1.25 m)
 #include <catch2/catch.hpp>
 
+#include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,7 @@ namespace {
 
 using cosim::testing::report_target;
 using cosim::testing::ScoredReceiver;
+using cosim::testing::at_most;
 
 struct Expected {
   std::string name;
@@ -38,6 +41,11 @@ void check_case(const std::string& config, const std::vector<ScoredReceiver>& re
                                                       config_file);
   std::printf("%s: drift %.3e m = %.2e max|u|; balance %.3e of the source work\n", config.c_str(), score.max_drift_m,
               score.max_drift_m / score.max_receiver_displacement_m, score.balance_ratio);
+  // Recorded for docs/RESULTS.md under patches.<the configuration file's stem>.
+  const std::string what = config_file.empty() ? config : std::filesystem::path(config_file).filename().string();
+  const std::string key = "patches." + std::filesystem::path(what).stem().string();
+  cosim::testing::record_drift(key, what, score, at_most(1e-10 * score.max_receiver_displacement_m));
+  cosim::testing::record_balance(key, what, score, at_most(1e-3));
   CHECK(score.max_drift_m <= 1e-10 * score.max_receiver_displacement_m);
   CHECK(score.balance_ratio <= 1e-3);
   for (const Expected& e : expected) {
@@ -45,6 +53,12 @@ void check_case(const std::string& config, const std::vector<ScoredReceiver>& re
     std::printf("%s against the monolithic SEM:\n", e.name.c_str());
     report_target("uz", m.vs_mono_uz, e.target);
     report_target("ux", m.vs_mono_ux, e.target);
+    char target_note[96] = "";
+    if (e.bound != e.target) {
+      std::snprintf(target_note, sizeof target_note, " (a regression bound: the issue's target is %g %%)",
+                    100.0 * e.target);
+    }
+    cosim::testing::record_misfits_vs_monolithic(key, what + target_note, m, e.bound);
     CHECK(m.vs_mono_uz <= e.bound);
     CHECK(m.vs_mono_ux <= e.bound);
   }
@@ -143,6 +157,9 @@ TEST_CASE("patch cases: a buried patch beneath the sinusoidal topography of a Gm
                                                       directory + "/topography.toml", directory + "/topography_sem.toml");
   std::printf("topography: drift %.3e m = %.2e max|u|; balance %.3e\n", score.max_drift_m,
               score.max_drift_m / score.max_receiver_displacement_m, score.balance_ratio);
+  const std::string key = "patches.topography", what = "patches/topography.toml";
+  cosim::testing::record_drift(key, what, score, at_most(1e-10 * score.max_receiver_displacement_m));
+  cosim::testing::record_balance(key, what, score, at_most(1e-3));
   CHECK(score.max_drift_m <= 1e-10 * score.max_receiver_displacement_m);
   CHECK(score.balance_ratio <= 1e-3);
   for (const auto& r : receivers) {
@@ -151,6 +168,7 @@ TEST_CASE("patch cases: a buried patch beneath the sinusoidal topography of a Gm
     std::printf("%s against the monolithic SEM:\n", r.name.c_str());
     report_target("uz", m.vs_mono_uz, target);
     report_target("ux", m.vs_mono_ux, target);
+    cosim::testing::record_misfits_vs_monolithic(key, what, m, target);
     CHECK(m.vs_mono_uz <= target);
     CHECK(m.vs_mono_ux <= target);
   }

@@ -56,6 +56,7 @@
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "../support/in_process_coupling.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -592,6 +593,29 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
                   100.0 * broadband_bound.at({scheme, wave, particles_per_wavelength}));
       std::printf("  asserted: worst monochromatic |R|^2 at >= 10 particles/λ = %.3f %% at %g (1 %%: %s)\n",
                   100.0 * worst_monochromatic, worst_at, worst_monochromatic <= 0.01 ? "met" : "MISSED");
+      {
+        using namespace cosim::testing;
+        const bool band = scheme.profile == WeightProfile::linear_ramp;  // kBandScheme, else kSeedScheme
+        const std::string key = std::string("plane_waves.normal.") + (band ? "band." : "seed.") +
+                                (wave == WaveType::p ? "p" : "s") + ".n" + number(particles_per_wavelength);
+        char what[160];
+        std::snprintf(what, sizeof what, "normal incidence, %s wave at %g particles/λ, %s", name_of(wave),
+                      particles_per_wavelength, name_of(scheme).c_str());
+        record_result(key + ".reflection_at_peak", monochromatic, at_most(0.01), Unit::fraction,
+                      std::string(what) + ": monochromatic |R|² at the pulse's peak wavelength");
+        record_result(key + ".worst_reflection_from_10", worst_monochromatic, at_most(0.01), Unit::fraction,
+                      std::string(what) + ": worst monochromatic |R|² at >= 10 particles/λ");
+        record_result(key + ".broadband_reflection", r.reflection,
+                      at_most(broadband_bound.at({scheme, wave, particles_per_wavelength})), Unit::fraction,
+                      std::string(what) + ": reflected / incident energy of the Ricker pulse");
+        record_result(key + ".drift", r.coupled.max_drift, below(1e-12 * kAmplitude), Unit::metre,
+                      std::string(what) + ": max interface drift", Shown::round_off);
+        record_result(key + ".reference_speed_error", std::abs(reference.check.speed_error), below(3e-3),
+                      Unit::fraction, std::string(what) + ": monolithic reference, |measured / exact speed - 1|");
+        record_result(key + ".reference_late_energy", reference.check.late_energy_ratio,
+                      below(particles_per_wavelength >= 20.0 ? 1e-6 : 2e-3), Unit::ratio,
+                      std::string(what) + ": monolithic reference, energy after the pulse / incident energy");
+      }
       // The reference is a plane wave at the receivers. Its speed: the centroid of v² moves at the group
       // velocity, c (1 + (ω dt)²/8) for central differences, which is what is measured at 20 particles/λ; at
       // 10 the SEM's own dispersion (20 m degree-4 elements, 2.5 per dominant λ) adds −0.24 %.

@@ -74,6 +74,7 @@
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "../support/in_process_coupling.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -1233,6 +1234,32 @@ void print_asserted(const char* packing, const CaseResult& c, double bound) {
   std::fflush(stdout);
 }
 
+// Records what check_case asserts for docs/RESULTS.md, under plane_waves.oblique.<packing>.<wave>.<angle>deg.
+void record_case(PackingKind packing, const CaseResult& c, double bound) {
+  using namespace cosim::testing;
+  char key[96], what[128];
+  std::snprintf(key, sizeof key, "plane_waves.oblique.%s.%s.%.0fdeg",
+                packing == PackingKind::lattice ? "lattice" : "voronoi", c.g.wave == WaveType::p ? "p" : "s",
+                c.g.angle * 180.0 / kPi);
+  std::snprintf(what, sizeof what, "%s, %s wave at %.0f°, pulse at %g particles/λ", name_of(packing),
+                name_of(c.g.wave), c.g.angle * 180.0 / kPi, c.g.wavelength / kLatticeSpacing);
+  const std::string prefix = key, description = what;
+  record_result(prefix + ".incident_energy_error", std::abs(c.into_dem.incident / c.initial_energy - 1.0), below(0.03),
+                Unit::fraction, description + ": reference, |incident flux through the line / the beam's energy - 1|");
+  record_result(prefix + ".arrival_error", std::abs(c.arrival_error), below(6e-3), Unit::fraction,
+                description + ": reference, |relative error of the incident flux's arrival|");
+  record_result(prefix + ".drift", std::max(c.wide.max_drift, c.narrow.max_drift), below(1e-11 * kAmplitude),
+                Unit::metre, description + ": max interface drift of both runs", Shown::round_off);
+  for (const auto& [direction, r] : {std::pair<std::string, const Reflection*>{"into_dem", &c.into_dem},
+                                     std::pair<std::string, const Reflection*>{"out_of_dem", &c.out_of_dem}}) {
+    const std::string arrow = direction == "into_dem" ? "SEM -> DEM" : "DEM -> SEM";
+    record_result(prefix + "." + direction + ".reflection_n10", spectral_at(*r, 10.0), at_most(bound), Unit::fraction,
+                  description + ", " + arrow + ": monochromatic |R|² at 10 particles/λ");
+    record_result(prefix + "." + direction + ".reflection_n20", spectral_at(*r, 20.0), at_most(bound), Unit::fraction,
+                  description + ", " + arrow + ": monochromatic |R|² at 20 particles/λ");
+  }
+}
+
 void check_case(const CaseResult& c, double bound) {
   CAPTURE(name_of(c.g.wave), c.g.angle * 180.0 / kPi, c.g.wavelength);
   // The reference is the beam: all of it crosses the line (its flux there against its energy: 0.1 % at 20
@@ -1267,6 +1294,7 @@ TEST_CASE("oblique plane waves crossing the overlap: |R|^2 at 10 and 20 particle
       const CaseResult c = run_case(wave, angle, 10.0 * kLatticeSpacing, PackingKind::lattice, default_sizing());
       print_case(PackingKind::lattice, c);
       print_asserted("lattice", c, kLatticeBound);
+      record_case(PackingKind::lattice, c, kLatticeBound);
       check_case(c, kLatticeBound);
     }
   }

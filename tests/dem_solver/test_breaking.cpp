@@ -10,6 +10,7 @@
 #include "cosim/dem/calibration.hpp"
 #include "cosim/dem/link_operator.hpp"
 #include "cosim/dem/packing.hpp"
+#include "../support/results_record.hpp"
 
 TEST_CASE("a bar in tension breaks at the load the critical strain predicts", "[integration][dem][breaking]") {
   const cosim::Material material = cosim::Material::from_young_poisson(2200.0, 18.8e9, 0.25);
@@ -66,6 +67,11 @@ TEST_CASE("a bar in tension breaks at the load the critical strain predicts", "[
               broken, last_intact_load, 100.0 * (last_intact_load / predicted - 1.0));
   REQUIRE(broken > 0);
   // The issue's 5 %; the 1 % load steps bound the error by 1 % here.
+  cosim::testing::record_result("dem.breaking.bar_failure_load_error", std::abs(load_at_break / predicted - 1.0),
+                                cosim::testing::below(0.05), cosim::testing::Unit::fraction,
+                                "bar in tension: |load at the first break / predicted failure load - 1| (a 1 % load "
+                                "step falls on the predicted load: round-off)",
+                                cosim::testing::Shown::round_off);
   CHECK(std::abs(load_at_break / predicted - 1.0) < 0.05);
   // ... and only then: nothing broke below the predicted load.
   CHECK(last_intact_load < predicted);

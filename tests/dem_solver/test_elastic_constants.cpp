@@ -11,6 +11,7 @@
 #include "cosim/dem/calibration.hpp"
 #include "cosim/dem/dem_model.hpp"
 #include "cosim/dem/packing.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -35,6 +36,19 @@ TEST_CASE("triangular lattice: effective E and nu are exact", "[integration][dem
               m.shear_modulus, relative(m.shear_modulus, kMaterial.mu));
   // The homogeneous state is an exact equilibrium of the lattice with these boundaries: only the conjugate
   // gradient tolerance (1e-11) remains. The issue asks for 0.5 %.
+  {
+    using namespace cosim::testing;
+    // At the solver's tolerance, not a discretisation error: shown as meeting the bound.
+    const auto record_error = [](const std::string& name, const std::string& what, double error) {
+      record_result("dem.elastic.lattice." + name + "_error", std::abs(error), below(0.005), Unit::fraction,
+                    "triangular lattice (40 a x 45 h): |" + what + " / target - 1|", Shown::round_off);
+    };
+    record_error("uniaxial_young_modulus", "E under uniaxial stress", relative(m.uniaxial_young_modulus, kMaterial.young_modulus));
+    record_error("uniaxial_poisson_ratio", "nu under uniaxial stress", relative(m.uniaxial_poisson_ratio, 0.25));
+    record_error("young_modulus", "kinematic E", relative(m.young_modulus, kMaterial.young_modulus));
+    record_error("poisson_ratio", "kinematic nu", relative(m.poisson_ratio, 0.25));
+    record_error("shear_modulus", "mu", relative(m.shear_modulus, kMaterial.mu));
+  }
   CHECK(std::abs(relative(m.uniaxial_young_modulus, kMaterial.young_modulus)) < 0.005);
   CHECK(std::abs(relative(m.uniaxial_poisson_ratio, 0.25)) < 0.005);
   CHECK(std::abs(relative(m.young_modulus, kMaterial.young_modulus)) < 0.005);
@@ -97,6 +111,12 @@ TEST_CASE("Voronoi packing: calibrated E and nu within 3 % on an independent sam
                 100.0 * relative(b.uniaxial_young_modulus, kMaterial.young_modulus),
                 100.0 * relative(b.uniaxial_poisson_ratio, 0.25));
     // The issue's target for the Voronoi packing (sample-to-sample scatter of the periodic measure: ~0.3 %).
+    const std::string key = "dem.elastic.voronoi_seed" + std::to_string(seed);
+    const std::string what = "calibrated Voronoi links, independent periodic sample (seed " + std::to_string(seed) + ")";
+    cosim::testing::record_result(key + ".young_modulus_error", std::abs(relative(m.young_modulus, kMaterial.young_modulus)),
+                                  cosim::testing::below(0.03), cosim::testing::Unit::fraction, what + ": |E / target - 1|");
+    cosim::testing::record_result(key + ".poisson_ratio_error", std::abs(relative(m.poisson_ratio, 0.25)),
+                                  cosim::testing::below(0.03), cosim::testing::Unit::fraction, what + ": |nu / target - 1|");
     CHECK(std::abs(relative(m.young_modulus, kMaterial.young_modulus)) < 0.03);
     CHECK(std::abs(relative(m.poisson_ratio, 0.25)) < 0.03);
     // The bounded sample's boundary layer (the irregular strips along its edges) takes more than its share of

@@ -9,6 +9,7 @@
 
 #include "cosim/dem/dem_model.hpp"
 #include "cosim/dem/packing.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -49,7 +50,8 @@ void initial_state(cosim::dem::DemModel& model, double amplitude, std::vector<do
   model.set_state(u, v, rotation ? *rotation : std::vector<double>{});
 }
 
-void check_conservation(cosim::dem::DemModel& model, const char* name, long n_steps) {
+// Records under dem.energy.<key> for docs/RESULTS.md what it asserts.
+void check_conservation(cosim::dem::DemModel& model, const char* name, long n_steps, const std::string& key) {
   const double h0 = shadow_energy(model);
   const double e0 = model.energy().total_mechanical();
   double worst_shadow = 0.0, worst_plain = 0.0;
@@ -68,6 +70,13 @@ void check_conservation(cosim::dem::DemModel& model, const char* name, long n_st
   std::printf("%s: %zu particles, %ld steps: shadow energy max relative change %.2e; kinetic + strain max relative "
               "oscillation %.2e, drift between first and last quarters %.2e\n",
               name, model.packing().n_particles(), n_steps, worst_shadow, worst_plain, drift);
+  cosim::testing::record_result("dem.energy." + key + ".shadow_energy_change", worst_shadow, cosim::testing::below(1e-10),
+                                cosim::testing::Unit::ratio,
+                                std::string(name) + ": max relative change of the shadow energy",
+                                cosim::testing::Shown::round_off);
+  cosim::testing::record_result("dem.energy." + key + ".mean_energy_drift", std::abs(drift), cosim::testing::below(1e-4),
+                                cosim::testing::Unit::ratio,
+                                std::string(name) + ": |relative drift of the mean energy|, first to last quarter");
   // Round-off of ~1e5 terms accumulated over the run: 1e-10 leaves a factor ~100 of margin.
   CHECK(worst_shadow < 1e-10);
   // The plain energy oscillates by O((ω dt)²) but does not drift: its quarter averages agree to 1e-4.
@@ -83,7 +92,7 @@ TEST_CASE("energy is conserved in a free, undamped lattice sample", "[integratio
                              cosim::dem::BreakingThresholds{}, std::nullopt, {});
   model.set_time_step(0.9 * model.time_step_limits().stability);
   initial_state(model, 1e-5);
-  check_conservation(model, "lattice, dt = 0.9 x stable", 3000);
+  check_conservation(model, "lattice, dt = 0.9 x stable", 3000, "lattice");
 }
 
 TEST_CASE("energy is conserved in a free, undamped Voronoi sample with rotations", "[integration][dem][energy]") {
@@ -97,7 +106,7 @@ TEST_CASE("energy is conserved in a free, undamped Voronoi sample with rotations
   model.set_time_step(0.9 * model.time_step_limits().stability);
   std::vector<double> rotation;
   initial_state(model, 1e-5, &rotation);
-  check_conservation(model, "Voronoi, dt = 0.9 x stable", 3000);
+  check_conservation(model, "Voronoi, dt = 0.9 x stable", 3000, "voronoi");
 }
 
 TEST_CASE("energy released by breaking links is accounted for, and breaking is deterministic",
@@ -147,6 +156,14 @@ TEST_CASE("energy released by breaking links is accounted for, and breaking is d
   // time-discretisation error at each break (the link's force vanishes between two steps; the shadow invariant
   // of central differences jumps), first order in dt: it must be a small fraction of the released energy and
   // shrink with dt.
+  cosim::testing::record_result("dem.energy.breaking.balance_dt050", coarse.balance_error,
+                                cosim::testing::below(0.1 * coarse.released / coarse.initial),
+                                cosim::testing::Unit::ratio,
+                                "breaking block, dt = 0.5 x stable: max relative change of kinetic + strain + released "
+                                "(bound: 0.1 x released / initial)");
+  cosim::testing::record_result("dem.energy.breaking.balance_dt025", fine.balance_error,
+                                cosim::testing::below(0.75 * coarse.balance_error), cosim::testing::Unit::ratio,
+                                "breaking block, dt = 0.25 x stable: the same (bound: 0.75 x the value at 0.5)");
   CHECK(coarse.balance_error < 0.1 * coarse.released / coarse.initial);
   CHECK(fine.balance_error < 0.75 * coarse.balance_error);
   // Deterministic: the same input gives the same breaks, link by link and step by step.
@@ -190,5 +207,9 @@ TEST_CASE("Voronoi links fail in shear and their energy is accounted for", "[int
               model.n_broken(), p.n_links(), e.released, initial, 100.0 * e.released / initial, worst);
   CHECK(model.n_broken() > 10);
   // As for the tensile block: the remaining error is first order in dt and a small fraction of the release.
+  cosim::testing::record_result("dem.energy.shear_breaking.balance", worst, cosim::testing::below(0.1 * e.released / initial),
+                                cosim::testing::Unit::ratio,
+                                "sheared Voronoi block: max relative change of kinetic + strain + released (bound: 0.1 x "
+                                "released / initial)");
   CHECK(worst < 0.1 * e.released / initial);
 }

@@ -23,6 +23,7 @@
 #include "cosim/dem/dem_run.hpp"
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_run.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -160,12 +161,32 @@ Comparison compare(double xs, double zs, double spacing, const char* label) {
   return c;
 }
 
+// Records for docs/RESULTS.md, under dem.explosive.<key>.<azimuth>, the misfits a test asserts: the DEM against the
+// SEM with `dem_bound`, the SEM against the exact solution with `sem_bound` (if > 0), and the DEM's energy balance.
+void record(const Comparison& c, const std::string& key, const std::string& what, double dem_bound, double sem_bound) {
+  using namespace cosim::testing;
+  for (std::size_t i = 0; i < c.dem_vs_sem.size(); ++i) {
+    const std::string receiver = key + "." + kAzimuths[i].name;
+    char where[64];
+    std::snprintf(where, sizeof where, "r = %g m, azimuth %g°", kDistance, kAzimuths[i].degrees);
+    record_result(receiver + ".dem_vs_sem", c.dem_vs_sem[i], below(dem_bound), Unit::fraction,
+                  what + ", " + where + ": DEM u_r against the SEM's, relative L2");
+    if (sem_bound > 0.0) {
+      record_result(receiver + ".sem_vs_exact", c.sem_vs_exact[i], below(sem_bound), Unit::fraction,
+                    what + ", " + where + ": SEM u_r against the exact solution, relative L2");
+    }
+  }
+  record_result(key + ".dem_balance", c.dem_balance, below(2e-3), Unit::ratio,
+                what + ": DEM max |E_k + E_s - W_src| / max W_src");
+}
+
 }  // namespace
 
 TEST_CASE("DEM explosive source against the SEM of the same problem (17.7 particles per wavelength)",
           "[integration][dem][source][explosive]") {
   SECTION("source on a lattice particle (the six triangles around it)") {
     const Comparison c = compare(0.0, 0.0, 5.0, "explosion on a particle");
+    record(c, "dem.explosive.on_particle", "explosion on a lattice particle, 5 m", 0.03, 0.005);
     for (std::size_t i = 0; i < c.dem_vs_sem.size(); ++i) {
       CHECK(c.dem_vs_sem[i] < 0.03);
       CHECK(c.sem_vs_exact[i] < 0.005);
@@ -174,6 +195,7 @@ TEST_CASE("DEM explosive source against the SEM of the same problem (17.7 partic
   }
   SECTION("source inside a triangle") {
     const Comparison c = compare(1.3, 0.9, 5.0, "explosion inside a triangle");
+    record(c, "dem.explosive.in_triangle", "explosion inside a lattice triangle, 5 m", 0.05, 0.0);
     for (std::size_t i = 0; i < c.dem_vs_sem.size(); ++i) CHECK(c.dem_vs_sem[i] < 0.05);
     CHECK(c.dem_balance < 2e-3);
   }
@@ -195,6 +217,10 @@ TEST_CASE("DEM energy balance: the explosive source closes it as the point force
   std::printf("DEM box of 800 m, dt = %.4g s: max |E_k + E_s - W_src| / max W_src: point force %.3e (W_src %.4e J/m), "
               "explosion %.3e (W_src %.4e J/m)\n", dt, balance[0], work[0], balance[1], work[1]);
   // The same O(dt²) error of the trapezoidal work sum and of the plain energy of central differences.
+  cosim::testing::record_result("dem.explosive.closed_box.balance", balance[1],
+                                cosim::testing::below(std::max(2e-3, 3.0 * balance[0])), cosim::testing::Unit::ratio,
+                                "explosion in a closed 800 m DEM box: max |E_k + E_s - W_src| / max W_src (bound: "
+                                "max(2e-3, 3 x the point force's))");
   CHECK(balance[1] < std::max(2e-3, 3.0 * balance[0]));
 }
 
@@ -202,5 +228,11 @@ TEST_CASE("DEM explosive source against the SEM at half the spacing (35 particle
           "[slow][dem][source][explosive]") {
   // The lattice's dispersion error falls as a²: a quarter of the 5 m misfits is expected.
   const Comparison c = compare(0.0, 0.0, 2.5, "explosion on a particle, a = 2.5 m");
+  for (std::size_t i = 0; i < c.dem_vs_sem.size(); ++i) {
+    cosim::testing::record_result(std::string("dem.explosive.on_particle_2_5m.") + kAzimuths[i].name + ".dem_vs_sem",
+                                  c.dem_vs_sem[i], cosim::testing::below(0.01), cosim::testing::Unit::fraction,
+                                  std::string("explosion on a lattice particle, 2.5 m, azimuth ") + kAzimuths[i].name +
+                                      ": DEM u_r against the SEM's, relative L2");
+  }
   for (std::size_t i = 0; i < c.dem_vs_sem.size(); ++i) CHECK(c.dem_vs_sem[i] < 0.01);
 }

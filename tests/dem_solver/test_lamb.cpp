@@ -17,6 +17,7 @@
 #include "cosim/common/config.hpp"
 #include "cosim/common/lamb_analytic.hpp"
 #include "cosim/dem/dem_run.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -68,6 +69,19 @@ void report_target(double misfit, double target, const char* component) {
               misfit <= target ? "met" : "MISSED", 100.0 * misfit);
 }
 
+// Records a receiver's misfits for docs/RESULTS.md (dem.lamb.<case>.<receiver>.vs_lamb.uz / ux), with the bounds
+// the test asserts.
+void record_misfits(const std::string& case_key, const std::string& what, const std::string& receiver,
+                    const Misfits& m, const cosim::testing::Target& uz_target,
+                    const cosim::testing::Target& ux_target) {
+  using cosim::testing::record_result;
+  const std::string key = "dem.lamb." + case_key + "." + receiver + ".vs_lamb";
+  record_result(key + ".uz", m.uz, uz_target, cosim::testing::Unit::fraction,
+                what + ": " + receiver + " uz against Lamb's solution, relative L2");
+  record_result(key + ".ux", m.ux, ux_target, cosim::testing::Unit::fraction,
+                what + ": " + receiver + " ux against Lamb's solution, relative L2");
+}
+
 cosim::dem::DemConfig load(const std::string& name) {
   return cosim::dem::load_dem_config(std::string(COSIM_SOURCE_DIR) + "/configs/" + name);
 }
@@ -80,6 +94,8 @@ TEST_CASE("DEM lattice against Lamb's analytic solution at x500 and x1000", "[in
   // with the free-surface row's mass correction (without it, surface_mass_correction = 0: 3.12 / 3.88 and
   // 5.56 / 5.93 %, a Rayleigh wave 0.5 ms early at x1000; docs/DEM.md).
   for (const char* name : {"x500", "x1000"}) {
+    record_misfits("lattice", "lamb_dem.toml (lattice 5 m)", name, misfits[name], cosim::testing::at_most(0.05),
+                   cosim::testing::at_most(0.05));
     CHECK(misfits[name].uz <= 0.05);
     CHECK(misfits[name].ux <= 0.05);
   }
@@ -92,6 +108,8 @@ TEST_CASE("DEM lattice without the free-surface mass correction: the early Rayle
   // The half-cell surface row alone: 5.56 / 5.93 % at x1000 (the lattice's +0.05 % Rayleigh phase error at the
   // source's 117 m wavelength, test_rayleigh_dispersion.cpp). Asserted to stay above 4 %: this is the error
   // the correction exists for, and what the test above would measure without it.
+  record_misfits("lattice_no_surface_correction", "lamb_dem.toml without the surface mass correction", "x1000",
+                 misfits["x1000"], cosim::testing::at_least(0.04), cosim::testing::at_least(0.04));
   CHECK(misfits["x1000"].uz >= 0.04);
   CHECK(misfits["x1000"].ux >= 0.04);
 }
@@ -100,6 +118,10 @@ TEST_CASE("DEM lattice at 2.5 m against Lamb's analytic solution", "[integration
   auto text_config = load("lamb_dem.toml");
   text_config.packing.spacing = 2.5;
   auto misfits = lamb_misfits(text_config, "lattice 2.5 m");
+  for (const char* name : {"x500", "x1000"}) {
+    record_misfits("lattice_2_5m", "lamb_dem.toml at 2.5 m", name, misfits[name], cosim::testing::at_most(0.05),
+                   cosim::testing::at_most(0.05));
+  }
   CHECK(misfits["x500"].uz <= 0.05);
   CHECK(misfits["x500"].ux <= 0.05);
   CHECK(misfits["x1000"].uz <= 0.05);
@@ -117,6 +139,9 @@ TEST_CASE("DEM Voronoi packing with perturbation 0.25 against Lamb's analytic so
   auto misfits = lamb_misfits(config, "Voronoi 5 m, perturbation 0.25 (small box)");
   report_target(misfits["x500"].uz, 0.10, "uz");
   report_target(misfits["x500"].ux, 0.10, "ux");
+  record_misfits("voronoi_small_perturbation_0_25",
+                 "lamb_dem_voronoi_small.toml, perturbation 0.25 (regression bounds: the target is 10 %)", "x500",
+                 misfits["x500"], cosim::testing::at_most(0.125), cosim::testing::at_most(0.20));
   CHECK(misfits["x500"].uz <= 0.125);
   CHECK(misfits["x500"].ux <= 0.20);
 }
@@ -128,6 +153,8 @@ TEST_CASE("DEM Voronoi packing against Lamb's analytic solution at x500 and x100
   // this packing missed Lamb by 24-56 %: a bulk 1 % too stiff in shear and a rotational branch at ~60 Hz.)
   auto misfits = lamb_misfits(load("lamb_dem_voronoi.toml"), "Voronoi 5 m, perturbation 0.10");
   for (const char* name : {"x500", "x1000"}) {
+    record_misfits("voronoi", "lamb_dem_voronoi.toml (perturbation 0.10)", name, misfits[name],
+                   cosim::testing::at_most(0.10), cosim::testing::at_most(0.10));
     CHECK(misfits[name].uz <= 0.10);
     CHECK(misfits[name].ux <= 0.10);
   }
@@ -143,6 +170,9 @@ TEST_CASE("DEM Voronoi packing with perturbation 0.25 against Lamb's analytic so
   for (const char* name : {"x500", "x1000"}) {
     report_target(misfits[name].uz, 0.10, "uz");
     report_target(misfits[name].ux, 0.10, "ux");
+    record_misfits("voronoi_perturbation_0_25",
+                   "lamb_dem_voronoi.toml, perturbation 0.25 (regression bounds: the target is 10 %)", name,
+                   misfits[name], cosim::testing::at_most(0.15), cosim::testing::at_most(0.15));
     CHECK(misfits[name].uz <= 0.15);
     CHECK(misfits[name].ux <= 0.15);
   }

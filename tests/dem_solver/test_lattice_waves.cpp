@@ -15,6 +15,7 @@
 
 #include "cosim/dem/dem_model.hpp"
 #include "cosim/dem/packing.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -90,6 +91,12 @@ TEST_CASE("lattice P and S plane-wave speeds at 20 particles per wavelength", "[
               courant, cp, kMaterial.p_wave_speed, 100.0 * (cp / kMaterial.p_wave_speed - 1.0), cs, kMaterial.s_wave_speed,
               100.0 * (cs / kMaterial.s_wave_speed - 1.0));
   // The issue's target. The analytic lattice dispersion predicts −0.37 % (P) and −0.10 % (S) at qa = 2π/20.
+  cosim::testing::record_result("dem.lattice_waves.p_speed_error", std::abs(cp / kMaterial.p_wave_speed - 1.0),
+                                cosim::testing::below(0.01), cosim::testing::Unit::fraction,
+                                "lattice plane P wave at 20 particles per wavelength: |speed / vp - 1|");
+  cosim::testing::record_result("dem.lattice_waves.s_speed_error", std::abs(cs / kMaterial.s_wave_speed - 1.0),
+                                cosim::testing::below(0.01), cosim::testing::Unit::fraction,
+                                "lattice plane S wave at 20 particles per wavelength: |speed / vs - 1|");
   CHECK(std::abs(cp / kMaterial.p_wave_speed - 1.0) < 0.01);
   CHECK(std::abs(cs / kMaterial.s_wave_speed - 1.0) < 0.01);
 }
@@ -110,5 +117,8 @@ TEST_CASE("lattice dispersion curve against the analytic dispersion relation", "
   std::printf("largest relative difference between measured and analytic lattice frequencies: %.2e\n", worst);
   // The zero-crossing estimate over ~6 periods is exact for a pure mode up to the linear interpolation of the
   // crossings (error ~ (ω dt)² / 12 per crossing, partly cancelling): 1e-3 bounds it with a wide margin.
+  cosim::testing::record_result("dem.lattice_waves.dispersion_error", worst, cosim::testing::below(1e-3),
+                                cosim::testing::Unit::fraction,
+                                "lattice P and S modes, qa up to pi: worst |measured / analytic lattice frequency - 1|");
   CHECK(worst < 1e-3);
 }

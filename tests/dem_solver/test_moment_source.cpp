@@ -20,6 +20,7 @@
 #include "cosim/dem/dem_run.hpp"
 #include "cosim/dem/packing.hpp"
 #include "cosim/dem/triangulation.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -216,6 +217,9 @@ TEST_CASE("DEM explosive source: a run continued from a checkpoint is bit for bi
   std::printf("DEM restart at step %ld of %ld: %zu of %zu displacements differ; source work %.17g vs %.17g J/m\n",
               n_first, n_first + n_second, n_different, u_reference.size(), reference.energy().source_work,
               second.energy().source_work);
+  cosim::testing::record_result("dem.explosive.restart.differing_displacements", static_cast<double>(n_different),
+                                cosim::testing::equal_to(0.0), cosim::testing::Unit::count,
+                                "DEM run continued from a checkpoint: displacements that differ from the uninterrupted run");
   CHECK(n_different == 0);
   CHECK(second.energy().source_work == reference.energy().source_work);
   CHECK(reference.energy().source_work > 0.0);

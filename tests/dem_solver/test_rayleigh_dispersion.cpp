@@ -22,6 +22,7 @@
 #include "cosim/common/lamb_analytic.hpp"
 #include "cosim/dem/geometry.hpp"
 #include "cosim/dem/packing.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -133,6 +134,25 @@ TEST_CASE("Triangular lattice: Rayleigh dispersion of the free surface and its m
   for (const double e : corrected) std::printf(" %+7.4f", 100.0 * e);
   std::printf("\n");
 
+  {
+    using namespace cosim::testing;
+    const std::string what = "5 m lattice, Rayleigh phase velocity";
+    const auto ppw = [](std::size_t i) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%g", kParticlesPerWavelength[i]);
+      return std::string(text);
+    };
+    const std::size_t longest_index = kParticlesPerWavelength.size() - 1;
+    record_result("dem.rayleigh.plain.n" + ppw(longest_index), std::abs(plain.back()), at_most(1e-4),
+                  Unit::fraction, what + ", half-cell surface row, " + ppw(longest_index) +
+                                      " particles/λ: |c / c_R - 1| (the long-wave limit)");
+    record_result("dem.rayleigh.plain.n" + ppw(0), plain.front(), within(1.72e-3, 0.05e-3), Unit::fraction,
+                  what + ", half-cell surface row, " + ppw(0) + " particles/λ: c / c_R - 1");
+    record_result("dem.rayleigh.plain.n" + ppw(5), plain[5], within(0.66e-3, 0.03e-3), Unit::fraction,
+                  what + ", half-cell surface row, " + ppw(5) + " particles/λ: c / c_R - 1");
+    record_result("dem.rayleigh.corrected.worst", max_abs(corrected), at_most(0.23e-3), Unit::fraction,
+                  what + ", surface mass correction: worst |c / c_R - 1| over >= " + ppw(0) + " particles/λ");
+  }
   // The long-wave limit is the continuum's c_R (consistency of the lattice and of this analysis) ...
   CHECK(std::abs(plain.back()) <= 1e-4);
   // ... and the half-cell surface row is fast by a second-order amount: +0.17 % at 10 particles per wavelength,

@@ -25,6 +25,7 @@
 #include "cosim/sem/elastic_operator.hpp"
 #include "cosim/sem/gll.hpp"
 #include "cosim/sem/mesh.hpp"
+#include "../support/results_record.hpp"
 
 using namespace cosim::sem;
 
@@ -186,8 +187,19 @@ TEST_CASE("Lame mode: spectral convergence in N at fixed h (distorted 4x4 mesh)"
   }
   for (int n = 2; n <= 8; ++n) {
     // Floor: time/round-off error ~1e-11; above it every +1 in N must gain at least a factor 5.
-    if (err[n - 1] > 1e-10) CHECK(err[n - 2] / err[n - 1] >= 5.0);
+    if (err[n - 1] > 1e-10) {
+      cosim::testing::record_result("sem.lame_mode.spectral.n" + std::to_string(n) + ".error_ratio",
+                                    err[n - 2] / err[n - 1], cosim::testing::at_least(5.0), cosim::testing::Unit::ratio,
+                                    "Lamé mode, 4x4 distorted mesh: L2 error at degree " + std::to_string(n - 1) +
+                                        " / at degree " + std::to_string(n));
+      CHECK(err[n - 2] / err[n - 1] >= 5.0);
+    }
   }
+  cosim::testing::record_result("sem.lame_mode.spectral.n8.error", err.back(), cosim::testing::below(1e-6),
+                                cosim::testing::Unit::fraction,
+                                "Lamé mode, 4x4 distorted mesh, degree 8: relative L2 error after one period (at "
+                                "the time step's and round-off's floor)",
+                                cosim::testing::Shown::round_off);
   CHECK(err.back() < 1e-6);
 }
 
@@ -205,6 +217,12 @@ TEST_CASE("Lame mode: algebraic convergence O(h^(N+1)) at fixed N", "[integratio
       std::printf("\n");
       const double order = std::log2(err[err.size() - 2] / err.back());
       // L2 theory for Q_N elements: order N+1; allow 0.3 for pre-asymptotic effects.
+      cosim::testing::record_result(
+          std::string("sem.lame_mode.h_convergence.") + (distorted ? "distorted" : "rectangles") + ".n" +
+              std::to_string(n) + ".order",
+          order, cosim::testing::at_least(n + 1 - 0.3), cosim::testing::Unit::ratio,
+          std::string("Lamé mode, ") + (distorted ? "distorted" : "rectangular") + " elements of degree " +
+              std::to_string(n) + ": convergence order in h (last two levels)");
       CHECK(order >= n + 1 - 0.3);
     }
   }
@@ -237,6 +255,13 @@ TEST_CASE("Only a traction-free mode is consistent with the free-boundary operat
     const double rl = rel_residual(u, kOmega), rs = rel_residual(s, w_shear);
     std::printf("consistency N=3, h=L/%d: Lame residual %.3e, shear-mode residual %.3e\n", nel, rl, rs);
     if (prev_lame > 0.0) {
+      const std::string level = "h=L/" + std::to_string(nel);
+      cosim::testing::record_result("sem.consistency.n3.L" + std::to_string(nel) + ".lame_residual_ratio",
+                                    prev_lame / rl, cosim::testing::above(4.0), cosim::testing::Unit::ratio,
+                                    "degree 3, " + level + ": Lamé mode's residual at h*2 / at h (converges)");
+      cosim::testing::record_result("sem.consistency.n3.L" + std::to_string(nel) + ".shear_residual_ratio",
+                                    prev_shear / rs, cosim::testing::below(1.0), cosim::testing::Unit::ratio,
+                                    "degree 3, " + level + ": shear mode's residual at h*2 / at h (does not converge)");
       CHECK(prev_lame / rl > 4.0);   // converges (observed ~ h^4 here)
       CHECK(prev_shear / rs < 1.0);  // does not converge (grows like h^-1/2: boundary tractions)
     }

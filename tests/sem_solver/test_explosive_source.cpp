@@ -19,6 +19,7 @@
 #include "cosim/common/line_source_analytic.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "cosim/sem/sem_run.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -152,6 +153,26 @@ struct Bounds {
   double transverse = 0.0;
 };
 
+// Records what check() asserts for docs/RESULTS.md under `key`; `what` names the case.
+void record(const FullSpaceResult& r, const Bounds& bounds, const std::string& key, const std::string& what) {
+  using namespace cosim::testing;
+  for (const ReceiverResult& rr : r.receivers) {
+    char receiver[64], where[64];
+    std::snprintf(receiver, sizeof receiver, ".r%.0f_az%g", rr.spec.distance, rr.spec.azimuth);
+    std::snprintf(where, sizeof where, "r = %g m, azimuth %g°", rr.spec.distance, rr.spec.azimuth);
+    record_result(key + receiver + ".radial_misfit", rr.radial_misfit, below(bounds.misfit), Unit::fraction,
+                  what + ", " + where + ": u_r against the exact solution, relative L2");
+    // On a symmetry line of the mesh the transverse motion is round-off (1e-15 of u_r), not the mesh's error.
+    record_result(key + receiver + ".transverse", rr.transverse_content, below(bounds.transverse), Unit::fraction,
+                  what + ", " + where + ": transverse (S) content, relative L2 (exact: 0)",
+                  rr.transverse_content < 1e-9 ? Shown::round_off : Shown::value);
+  }
+  record_result(key + ".balance", r.balance, below(2e-3), Unit::ratio,
+                what + ": max |E_k + E_s + W_abs - W_src| / max W_src");
+  record_result(key + ".balance_vs_final_work", r.balance * r.max_work / r.final_work, below(5e-3), Unit::ratio,
+                what + ": max |E_k + E_s + W_abs - W_src| / final W_src");
+}
+
 void check(const FullSpaceResult& r, const Bounds& bounds) {
   for (const ReceiverResult& rr : r.receivers) {
     CHECK(rr.radial_misfit < bounds.misfit);
@@ -173,6 +194,7 @@ TEST_CASE("SEM explosive line source against the exact full-space solution", "[i
     const FullSpaceCase c = ci_case(70.0);
     const FullSpaceResult r = run_full_space(c);
     print("full space, 70 m", c, r);
+    record(r, {0.025, 0.10}, "sem.explosive.h70", "explosive line source, 70 m elements (5 points per wavelength)");
     check(r, {0.025, 0.10});
   }
   SECTION("10 GLL points per minimum wavelength, inside an element and on a vertex") {
@@ -181,6 +203,9 @@ TEST_CASE("SEM explosive line source against the exact full-space solution", "[i
       if (on_vertex) c.source_offset_x = c.source_offset_z = 0.0;
       const FullSpaceResult r = run_full_space(c);
       print(on_vertex ? "full space, 35 m, source on a vertex" : "full space, 35 m", c, r);
+      record(r, {0.01, 0.015}, on_vertex ? "sem.explosive.h35_vertex" : "sem.explosive.h35",
+             on_vertex ? "explosive line source on a vertex, 35 m elements (10 points per wavelength)"
+                       : "explosive line source, 35 m elements (10 points per wavelength)");
       check(r, {0.01, 0.015});
     }
   }
@@ -192,6 +217,9 @@ TEST_CASE("SEM explosive line source, 20 points per wavelength", "[slow][sem][so
     if (on_vertex) c.source_offset_x = c.source_offset_z = 0.0;
     const FullSpaceResult r = run_full_space(c);
     print(on_vertex ? "full space, 17.5 m, source on a vertex" : "full space, 17.5 m", c, r);
+    record(r, {0.005, 0.005}, on_vertex ? "sem.explosive.h17_5_vertex" : "sem.explosive.h17_5",
+           on_vertex ? "explosive line source on a vertex, 17.5 m elements (20 points per wavelength)"
+                     : "explosive line source, 17.5 m elements (20 points per wavelength)");
     check(r, {0.005, 0.005});
   }
 }
@@ -226,6 +254,9 @@ TEST_CASE("SEM explosive source: a run continued from a checkpoint is bit for bi
   const auto e_restarted = second.energy();
   std::printf("restart at step %ld of %ld: %zu of %zu displacements differ; source work %.17g vs %.17g J/m\n", n_first,
               n_first + n_second, n_different, u_reference.size(), e_reference.source_work, e_restarted.source_work);
+  cosim::testing::record_result("sem.explosive.restart.differing_displacements", static_cast<double>(n_different),
+                                cosim::testing::equal_to(0.0), cosim::testing::Unit::count,
+                                "SEM run continued from a checkpoint: displacements that differ from the uninterrupted run");
   CHECK(n_different == 0);
   CHECK(e_restarted.source_work == e_reference.source_work);
   CHECK(e_restarted.absorbed == e_reference.absorbed);

@@ -19,6 +19,7 @@
 #include "cosim/sem/gmsh_mesh.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "cosim/sem/sem_run.hpp"
+#include "../support/results_record.hpp"
 
 namespace fs = std::filesystem;
 
@@ -169,6 +170,10 @@ TEST_CASE("Gmsh topography (order 2): the example mesh, ASCII and binary, and it
     CHECK(peak > 0.0);
   }
   // Same bound as the structured absorbing box (test_sem_model.cpp): O(dt²) of the trapezoidal work sums.
+  cosim::testing::record_result("sem.energy.gmsh_topography.balance", worst / max_work, cosim::testing::below(2e-3),
+                                cosim::testing::Unit::ratio,
+                                "Gmsh topography mesh (order 2) with Stacey edges: max |E_k + E_s + W_abs - W_src| / "
+                                "max W_src");
   CHECK(worst / max_work < 2e-3);
   CHECK(absorbed.back() > 0.5 * max_work);
 }
@@ -211,6 +216,10 @@ TEST_CASE("Gmsh topography (order 2), closed and free: the discrete energy is co
               max_change / reference);
   CHECK(reference > 0.0);
   // As in the structured closed box (6.7e-15 there): round-off of ~600 steps.
+  cosim::testing::record_result("sem.energy.gmsh_topography_closed.shadow_energy_change", max_change / reference,
+                                cosim::testing::below(1e-10), cosim::testing::Unit::ratio,
+                                "Gmsh topography mesh (order 2), closed and free: max relative change of the shadow "
+                                "energy", cosim::testing::Shown::round_off);
   CHECK(max_change / reference < 1e-10);
 }
 

@@ -9,6 +9,7 @@
 
 #include "cosim/common/lamb_analytic.hpp"
 #include "cosim/sem/sem_run.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -41,6 +42,12 @@ TEST_CASE("SEM reproduces Lamb's analytic solution at x500 and x1000", "[integra
                 100.0 * misfit_uz, 100.0 * misfit_ux);
     // At this resolution the spatial error is tiny and the central-difference phase error dominates
     // (~dt², 0.5 % at x1000 at Courant 0.3): the issue's 1 % target holds with a factor two of margin.
+    using namespace cosim::testing;
+    const std::string key = "sem.lamb_small." + seismogram.name;
+    record_result(key + ".vs_lamb.uz", misfit_uz, below(0.01), Unit::fraction,
+                  "lamb_sem_small.toml: " + seismogram.name + " uz against Lamb's solution, relative L2");
+    record_result(key + ".vs_lamb.ux", misfit_ux, below(0.01), Unit::fraction,
+                  "lamb_sem_small.toml: " + seismogram.name + " ux against Lamb's solution, relative L2");
     CHECK(misfit_uz < 0.01);
     CHECK(misfit_ux < 0.01);
   }

@@ -17,6 +17,7 @@
 #include "cosim/common/config.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "cosim/sem/sem_run.hpp"
+#include "../support/results_record.hpp"
 
 namespace {
 
@@ -99,6 +100,19 @@ courant_number = 0.5
               n_steps - quiet_from, shadow_reference, work);
   std::printf("  shadow energy max relative change %.3e, plain energy oscillation %.3e, drift of the mean %.3e\n",
               shadow_relative, plain_oscillation, drift);
+  {
+    using namespace cosim::testing;
+    const std::string what = "closed free box, no damping";
+    record_result("sem.energy.closed_box.shadow_energy_change", shadow_relative, below(1e-10), Unit::ratio,
+                  what + ": max relative change of the shadow (time-staggered) energy", Shown::round_off);
+    record_result("sem.energy.closed_box.plain_energy_oscillation", plain_oscillation, below(1e-2), Unit::ratio,
+                  what + ": relative oscillation of kinetic + strain energy");
+    record_result("sem.energy.closed_box.mean_energy_drift", drift, below(1e-4), Unit::ratio,
+                  what + ": relative drift of the mean energy, first to last quarter");
+    record_result("sem.energy.closed_box.energy_vs_source_work",
+                  std::abs(model.energy().total_mechanical() - work) / work, below(1e-2), Unit::ratio,
+                  what + ": |energy - source work| / source work");
+  }
   // Round-off: ~1e4 steps of sums over ~1e4 dofs, each ~1e-16 relative.
   CHECK(shadow_relative < 1e-10);
   // The plain energy oscillates by O((ω dt)²) around the shadow energy but must not drift.
@@ -151,6 +165,12 @@ energy_every = 1
               "max |E_k + E_s + W_abs - W_src| / W_src = %.3e\n",
               work.back(), absorbed.back(), remaining, worst / max_work);
   // The balance holds to O(dt²) of the trapezoidal work sums (Courant 0.3): a few 1e-4 at most.
+  cosim::testing::record_result("sem.energy.absorbing_box.balance", worst / max_work, cosim::testing::below(2e-3),
+                                cosim::testing::Unit::ratio,
+                                "box with Stacey edges and a source: max |E_k + E_s + W_abs - W_src| / max W_src");
+  cosim::testing::record_result("sem.energy.absorbing_box.energy_left", remaining, cosim::testing::below(0.05),
+                                cosim::testing::Unit::ratio,
+                                "box with Stacey edges and a source: energy left at t = 1.2 s / max W_src");
   CHECK(worst / max_work < 2e-3);
   // By t = 1.2 s the waves have had ~0.9 s to reach edges 500 m away: most energy has left.
   CHECK(remaining < 0.05);
@@ -207,6 +227,12 @@ dt = "auto"
   // v⁺; the explicit −C v* form gave 8e-5 here, from its half-step lag. The bound 1e-6 (0.1 % in
   // amplitude) leaves a factor 45 for platform differences and still fails that explicit form; a broken
   // edge (free, or with a wrong sign) reflects ~100 %.
+  cosim::testing::record_result("sem.stacey.normal_incidence.reflected_energy", reflected, cosim::testing::below(1e-6),
+                                cosim::testing::Unit::ratio,
+                                "plane P pulse at normal incidence on a Stacey edge: reflected / incident energy");
+  cosim::testing::record_result("sem.stacey.normal_incidence.absorbed_energy", e.absorbed / incident,
+                                cosim::testing::within(1.0, 1e-3), cosim::testing::Unit::ratio,
+                                "plane P pulse at normal incidence on a Stacey edge: absorbed / incident energy");
   CHECK(reflected < 1e-6);
   CHECK(e.absorbed / incident == Approx(1.0).margin(1e-3));
 }

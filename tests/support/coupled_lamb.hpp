@@ -2,7 +2,8 @@
 // Test support: run a coupled Lamb configuration with `coupler run` (separate processes, as a user would) and
 // score it: the interface drift and the global energy balance from DIR/energy.csv, and the relative L2 misfits
 // of the coupled seismograms against the monolithic SEM of the same mesh and against Lamb's exact solution.
-// Shared by the coupled Lamb tests (tests/coupler/test_lamb_coupled.cpp, test_lamb_swapping.cpp).
+// Shared by the coupled Lamb tests (tests/coupler/test_lamb_coupled.cpp, test_lamb_swapping.cpp,
+// test_patch_cases.cpp), which record what they assert for docs/RESULTS.md with the record_* helpers below.
 
 #include <sys/wait.h>
 
@@ -21,6 +22,7 @@
 #include "cosim/common/lamb_analytic.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/sem/sem_run.hpp"
+#include "results_record.hpp"
 
 namespace cosim::testing {
 
@@ -191,6 +193,38 @@ inline CoupledLambScore run_coupled_lamb(const std::string& config_name, const s
     std::printf("\n");
   }
   return score;
+}
+
+/// Records the max interface drift |C1 U1 + C2 U2| (round-off: the table shows that it meets `target`, in m).
+inline void record_drift(const std::string& key_prefix, const std::string& what, const CoupledLambScore& score,
+                         const Target& target) {
+  record_result(key_prefix + ".drift", score.max_drift_m, target, Unit::metre,
+                what + ": max interface drift |C1 U1 + C2 U2|", Shown::round_off);
+}
+
+/// Records the max |energy balance| of both models over the max |source work|.
+inline void record_balance(const std::string& key_prefix, const std::string& what, const CoupledLambScore& score,
+                           const Target& target) {
+  record_result(key_prefix + ".balance", score.balance_ratio, target, Unit::ratio,
+                what + ": max |energy balance| / max |source work|");
+}
+
+/// Records a receiver's relative L2 misfits (uz and ux) against the monolithic SEM, each with `bound` (<=).
+inline void record_misfits_vs_monolithic(const std::string& key_prefix, const std::string& what,
+                                         const ReceiverMisfits& m, double bound) {
+  record_result(key_prefix + "." + m.name + ".vs_monolithic.uz", m.vs_mono_uz, at_most(bound), Unit::fraction,
+                what + ": " + m.name + " (" + m.participant + ") uz against the monolithic SEM, relative L2");
+  record_result(key_prefix + "." + m.name + ".vs_monolithic.ux", m.vs_mono_ux, at_most(bound), Unit::fraction,
+                what + ": " + m.name + " (" + m.participant + ") ux against the monolithic SEM, relative L2");
+}
+
+/// Records a surface receiver's relative L2 misfits (uz and ux) against Lamb's exact solution, with `bound` (<=).
+inline void record_misfits_vs_lamb(const std::string& key_prefix, const std::string& what, const ReceiverMisfits& m,
+                                   double bound) {
+  record_result(key_prefix + "." + m.name + ".vs_lamb.uz", m.vs_exact_uz, at_most(bound), Unit::fraction,
+                what + ": " + m.name + " (" + m.participant + ") uz against Lamb's solution, relative L2");
+  record_result(key_prefix + "." + m.name + ".vs_lamb.ux", m.vs_exact_ux, at_most(bound), Unit::fraction,
+                what + ": " + m.name + " (" + m.participant + ") ux against Lamb's solution, relative L2");
 }
 
 }  // namespace cosim::testing
