@@ -62,3 +62,8 @@ set(COSIM_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Python (>= 3.11, with zmq
 target_compile_definitions(test_coupler PRIVATE COSIM_TEST_PYTHON="${COSIM_TEST_PYTHON}")
 add_dependencies(test_dem_solver dem_solver dem_calibrate)
 add_dependencies(test_coupler dem_solver)
+
+# The generated results table (docs/RESULTS.md, scripts/make_results.py): its --check mode on records written by
+# the test itself (a tampered value, a missing record, no records, a key recorded twice must fail it).
+add_test(NAME "make_results.py --check: fails on a changed value, a missing or duplicated record, no records"
+         COMMAND ${COSIM_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_make_results.py)
