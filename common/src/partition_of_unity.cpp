@@ -287,7 +287,10 @@ PartitionOfUnity parse_overlap(ConfigTable table) {
   } else {
     pu.minimum = table.number_or("minimum", 0.05, Range::open(0.0, 0.5));
   }
-  const std::string multipliers = table.choice_or("multipliers", "edges", {"edges", "band"});
+  // "band" by default: with the default ramp, multipliers on Γ only reflect 10-60 % of the energy (the ramp grades
+  // each model's impedance across an untied band), tied over the band 20-200x less (docs/COUPLING.md). A point
+  // owner that cannot be tied over the band (a SEM, or a Voronoi DEM with ν > 1/4) refuses it with the fix.
+  const std::string multipliers = table.choice_or("multipliers", "band", {"edges", "band"});
   pu.multipliers = multipliers == "band" ? MultiplierPlacement::band : MultiplierPlacement::edges;
   try {
     pu.validate();

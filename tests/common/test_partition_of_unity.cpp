@@ -140,7 +140,7 @@ TEST_CASE("partition of unity: bad geometry is refused", "[unit][coupling]") {
 
 TEST_CASE("partition of unity: [coupling.overlap] keys, file, line and fix", "[unit][coupling][config]") {
   const std::string rectangle = "[coupling.overlap]\nxmin = 0.0\nxmax = 100.0\nzmin = -100.0\nzmax = 0.0\nwidth = 20.0\n";
-  CHECK(parse(rectangle).multipliers == cosim::MultiplierPlacement::edges);  // the seed's and DESIGN's default
+  CHECK(parse(rectangle).multipliers == cosim::MultiplierPlacement::band);  // the default: tied over the band
   CHECK(parse(rectangle + "multipliers = \"band\"\n").multipliers == cosim::MultiplierPlacement::band);
   CHECK_THAT(message_of(rectangle + "multipliers = \"everywhere\"\n"),
              Catch::Contains("overlap.toml:7") && Catch::Contains("multipliers") && Catch::Contains("band"));

@@ -48,6 +48,7 @@ struct PartitionOfUnity {
   WeightProfile profile = WeightProfile::linear_ramp;
   double constant_value = 0.5;  ///< α1 in the band for the constant profile, in (0, 1)
   double minimum = 0.05;        ///< α_min for the ramp, in (0, 0.5)
+  /// Built in code: edges unless set; read from [coupling.overlap] (parse_overlap): band unless set.
   MultiplierPlacement multipliers = MultiplierPlacement::edges;
   /// Where it was read ("file:line:column [coupling.overlap]"), for messages; empty when built in code.
   std::string origin;
