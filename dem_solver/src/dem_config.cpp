@@ -3,6 +3,9 @@
 #include <cmath>
 #include <limits>
 
+#include "cosim/common/error.hpp"
+#include "cosim/dem/fracture.hpp"
+
 namespace cosim::dem {
 
 namespace {
@@ -94,12 +97,28 @@ PackingConfig parse_packing(ConfigTable table, bool standalone) {
   return packing;
 }
 
-BreakingThresholds parse_breaking(std::optional<ConfigTable> table, PackingType type) {
+BreakingThresholds parse_breaking(std::optional<ConfigTable> table, const PackingConfig& packing,
+                                  const Material& material) {
   BreakingThresholds breaking;
   if (!table) return breaking;
-  breaking.normal_strain = table->number("normal_strain", Range::positive());
-  if (type == PackingType::voronoi) {
-    breaking.shear_strain = table->number_or("shear_strain", std::numeric_limits<double>::infinity(), Range::positive());
+  const std::string law = table->choice_or("law", "brittle", {"brittle", "linear_softening"});
+  if (law == "brittle") {
+    breaking.normal_strain = table->number("normal_strain", Range::positive());
+    if (packing.type == PackingType::voronoi) {
+      breaking.shear_strain = table->number_or("shear_strain", std::numeric_limits<double>::infinity(), Range::positive());
+    }
+  } else {
+    if (packing.type != PackingType::triangular_lattice) {
+      throw table->error("law", "linear softening needs central links, the triangular lattice's; the Voronoi "
+                                "packing fails by law = \"brittle\" (normal_strain, shear_strain)");
+    }
+    const double strength = table->number("tensile_strength", Range::positive(), "Pa");
+    const double energy = table->number("fracture_energy", Range::positive(), "J/m^2");
+    try {
+      breaking = lattice_linear_softening(strength, energy, packing.spacing, material);
+    } catch (const Error& error) {
+      throw table->error("fracture_energy", error.what());
+    }
   }
   table->finish();
   return breaking;
@@ -118,7 +137,7 @@ DemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.material_origin =
       root.table("material").location_of() + " [" + (root.path().empty() ? "" : root.path() + ".") + "material]";
   config.packing = parse_packing(root.table("packing"), standalone);
-  config.breaking = parse_breaking(root.optional_table("breaking"), config.packing.type);
+  config.breaking = parse_breaking(root.optional_table("breaking"), config.packing, config.material);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
   if (standalone) config.time = parse_time(root.table("time"));

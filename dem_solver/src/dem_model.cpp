@@ -307,8 +307,8 @@ void DemModel::compute_free_acceleration() {
   const BreakTally tally = operator_.apply(integrator_->displacement().data(),
                                            rotations_ ? rotations_->displacement().data() : nullptr, force_.data(),
                                            moment_.data(), true);
+  released_ += tally.released_energy;  // softening links dissipate before (and without) breaking
   if (tally.n_broken > 0) {
-    released_ += tally.released_energy;
     for (const std::size_t l : operator_.collect_new_breaks()) {
       BreakEvent event;
       event.link = l;
@@ -443,6 +443,7 @@ void DemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put(prefix + ".moment", moment_);
   const auto& states = operator_.state();
   archive.put_integers(prefix + ".link_state", std::vector<std::int64_t>(states.begin(), states.end()));
+  if (operator_.softening()) archive.put(prefix + ".link_max_opening", operator_.max_opening());
   std::vector<std::int64_t> break_integers;
   std::vector<double> break_reals;
   for (const BreakEvent& event : break_events_) {
@@ -481,7 +482,9 @@ void DemModel::load_state(const StateArchive& archive, const std::string& prefix
     require(states[l] >= 0 && states[l] <= 255, archive.source() + ": link state out of range");
     link_states[l] = static_cast<std::uint8_t>(states[l]);
   }
-  operator_.set_states(link_states);
+  operator_.set_states(link_states, operator_.softening()
+                                        ? archive.doubles(prefix + ".link_max_opening", link_states.size())
+                                        : std::vector<double>{});
   const auto& break_integers = archive.integers(prefix + ".break_events.integers");
   const auto& break_reals = archive.doubles(prefix + ".break_events.reals");
   require(break_integers.size() % 4 == 0 && break_reals.size() / 3 == break_integers.size() / 4 &&

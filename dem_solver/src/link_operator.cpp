@@ -61,6 +61,22 @@ LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thr
     kn_ = packing.normal_stiffness;
     if (has_rotations_) ks_ = packing.shear_stiffness;
   }
+  if (softening()) {
+    require(!has_rotations_, "link softening: central links only (the triangular lattice); the Voronoi packing's "
+                             "normal and shear links fail by the brittle thresholds ([breaking] normal_strain, "
+                             "shear_strain)");
+    require(thresholds.peak_force > 0.0 && std::isfinite(thresholds.peak_force),
+            "link softening: the peak force must be finite and > 0");
+    max_opening_.resize(n);
+    for (std::size_t l = 0; l < n; ++l) {
+      max_opening_[l] = thresholds.peak_force / packing.normal_stiffness[l];
+      require(max_opening_[l] < thresholds.final_opening,
+              "link softening: link " + std::to_string(l) + " reaches its peak force at an opening of " +
+                  std::to_string(max_opening_[l]) + " m, beyond the final opening " +
+                  std::to_string(thresholds.final_opening) + " m (snap-back: the packing is too coarse for the "
+                  "fracture energy)");
+    }
+  }
   state_.assign(n, kIntact);
   partition(0);
 }
@@ -84,6 +100,12 @@ LinkArrays LinkOperator::view() const {
   v.normal_strain = thresholds_.normal_strain;
   v.shear_strain = thresholds_.shear_strain;
   v.state = const_cast<std::uint8_t*>(state_.data());
+  if (softening()) {
+    v.initial_kn = packing_->normal_stiffness.data();
+    v.max_opening = const_cast<double*>(max_opening_.data());
+    v.peak_force = thresholds_.peak_force;
+    v.final_opening = thresholds_.final_opening;
+  }
   return v;
 }
 
@@ -151,6 +173,8 @@ BreakTally LinkOperator::accumulate(const double* u, const double* theta, double
                                     bool breaking) const {
   const LinkArrays links = view();
   const bool rotations = has_rotations_;
+  const bool softening = links.initial_kn != nullptr && links.max_opening != nullptr;
+  require(softening == thresholds_.softening(), "LinkOperator: a softening law without its link arrays");
   const int n_threads = n_threads_;
   auto run_chunk = [&](int t) {
     const auto ut = static_cast<std::size_t>(t);
@@ -168,7 +192,13 @@ BreakTally LinkOperator::accumulate(const double* u, const double* theta, double
       tallies_[ut] = breaking ? accumulate_normal_shear<true>(links, l0, l1, u, theta, force, moment, p1, hf.data(), hm.data())
                               : accumulate_normal_shear<false>(links, l0, l1, u, theta, force, moment, p1, hf.data(), hm.data());
     } else {
-      if (n_threads == 1) {  // every second particle is inside the single block: no halo test
+      if (softening && n_threads == 1) {
+        tallies_[ut] = breaking ? accumulate_central<true, false, true>(links, l0, l1, u, force, p1, nullptr)
+                                : accumulate_central<false, false, true>(links, l0, l1, u, force, p1, nullptr);
+      } else if (softening) {
+        tallies_[ut] = breaking ? accumulate_central<true, true, true>(links, l0, l1, u, force, p1, hf.data())
+                                : accumulate_central<false, true, true>(links, l0, l1, u, force, p1, hf.data());
+      } else if (n_threads == 1) {  // every second particle is inside the single block: no halo test
         tallies_[ut] = breaking ? accumulate_central<true, false>(links, l0, l1, u, force, p1, nullptr)
                                 : accumulate_central<false, false>(links, l0, l1, u, force, p1, nullptr);
       } else {
@@ -284,9 +314,12 @@ std::vector<std::size_t> LinkOperator::collect_new_breaks() {
   return links;
 }
 
-void LinkOperator::set_states(const std::vector<std::uint8_t>& states) {
+void LinkOperator::set_states(const std::vector<std::uint8_t>& states, const std::vector<double>& max_opening) {
   require(states.size() == state_.size(), "link states: " + std::to_string(states.size()) + " given for " +
                                               std::to_string(state_.size()) + " links");
+  require(max_opening.size() == (softening() ? state_.size() : 0),
+          "link states: " + std::to_string(max_opening.size()) + " largest openings given for " +
+              std::to_string(softening() ? state_.size() : 0) + " softening links");
   n_broken_ = 0;
   for (std::size_t l = 0; l < states.size(); ++l) {
     require(states[l] == kIntact || states[l] == kNewlyBroken || states[l] == kBroken,
@@ -303,11 +336,34 @@ void LinkOperator::set_states(const std::vector<std::uint8_t>& states) {
       kn_[l] = packing_->normal_stiffness[l];
       if (has_rotations_) ks_[l] = packing_->shear_stiffness[l];
     }
+    if (softening()) {
+      // The stiffness the kernel gave the link when it last opened further (link_kernels.hpp, soften_link).
+      const double f0 = thresholds_.peak_force;
+      const double df = thresholds_.final_opening;
+      const double d0 = f0 / packing_->normal_stiffness[l];
+      const double reached = max_opening[l];
+      require(reached >= d0 && reached <= df, "link states: link " + std::to_string(l) + " has a largest opening of " +
+                                                  std::to_string(reached) + " m, outside [δ0, δf]");
+      max_opening_[l] = reached;
+      if (states[l] == kIntact && reached > d0) kn_[l] = f0 * (df - reached) / ((df - d0) * reached);
+    }
   }
 }
 
+double LinkOperator::dissipated_energy() const {
+  if (!softening()) return 0.0;
+  const double f0 = thresholds_.peak_force;
+  const double df = thresholds_.final_opening;
+  double energy = 0.0;
+  for (std::size_t l = 0; l < n_links_; ++l) {
+    const double d0 = f0 / packing_->normal_stiffness[l];
+    energy += f0 * df * (max_opening_[l] - d0) / (2.0 * (df - d0));
+  }
+  return energy;
+}
+
 std::size_t LinkOperator::memory_bytes() const {
-  std::size_t bytes = (kn_.capacity() + ks_.capacity()) * sizeof(double) + state_.capacity() +
+  std::size_t bytes = (kn_.capacity() + ks_.capacity() + max_opening_.capacity()) * sizeof(double) + state_.capacity() +
                       (particle_begin_.capacity() + halo_size_.capacity()) * sizeof(std::int32_t) +
                       link_begin_.capacity() * sizeof(std::size_t) + tallies_.capacity() * sizeof(BreakTally);
   for (const auto& h : halo_force_) bytes += h.capacity() * sizeof(double);

@@ -30,8 +30,11 @@
 //                                   # tests on a bounded square (biased low on μ by its boundary layer)
 //
 //   [breaking]                      # optional; without it links never break
-//   normal_strain = 1.0e-3          # critical tensile strain δn / l, > 0
-//   shear_strain = 3.0e-3           # critical shear strain |δs| / l, > 0 (normal-shear law; optional)
+//   law = "brittle"                 # "brittle" (default) or "linear_softening"
+//   normal_strain = 1.0e-3          # brittle: critical tensile strain δn / l, > 0
+//   shear_strain = 3.0e-3           # brittle: critical shear strain |δs| / l, > 0 (normal-shear law; optional)
+//   tensile_strength = 5.0e6        # linear_softening: σt, Pa, > 0 (triangular lattice only; fracture.hpp)
+//   fracture_energy = 100.0         # linear_softening: Gc, J/m², > 0: dissipated per unit crack length
 //
 //   [snapshots]                     # optional: particle snapshots (HDF5 + XDMF) every this many steps
 //   every = 200

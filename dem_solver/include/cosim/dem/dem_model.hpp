@@ -44,7 +44,7 @@ namespace cosim::dem {
 struct DemEnergy {
   double kinetic = 0.0;      ///< ½ vᵀ M v + ½ ωᵀ I ω
   double strain = 0.0;       ///< ½ Σ kn δn² + ks δs² over intact links
-  double released = 0.0;     ///< strain energy of the links when they broke
+  double released = 0.0;     ///< dissipated by failing links: brittle, their strain energy when they broke; softening, Σ D(δm)
   double source_work = 0.0;  ///< ∫ F·v dt of the source (trapezoidal rule in the force on the displacement increments)
   [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
   [[nodiscard]] double balance() const { return kinetic + strain + released - source_work; }

@@ -13,6 +13,14 @@
 // kNewlyBroken (a link that is not intact is never checked again), and its strain energy at that instant is
 // returned as released.
 //
+// Linear softening (central links, LinkArrays::max_opening set): a link carries kn δn up to the peak force F0 at
+// the onset opening δ0 = F0 / kn0, then a force falling linearly to zero at the final opening δf, unloading and
+// reloading along the secant to the origin (damage): with the largest opening δm reached so far,
+//   kn = F0 (δf − δm) / ((δf − δ0) δm)   for δ0 < δm < δf,   kn = 0 (broken) once δm ≥ δf;
+// in compression (δn < 0) the undamaged kn0 acts, broken or not (the faces of a crack in contact). The energy
+// dissipated by a link, D(δm) = F0 δf (δm − δ0) / (2 (δf − δ0)), the area under the force–opening envelope up
+// to δm minus the energy the secant can give back, is returned as released as δm grows: ½ F0 δf once broken.
+//
 // Accumulation without atomics: the caller gives each thread a contiguous block of particles
 // [.., own_end) and the links whose first particle is in it (links are sorted by first particle). A link's
 // second particle j ≥ own_end belongs to the next block: its contribution goes to `halo` at j − own_end, and
@@ -40,12 +48,35 @@ struct LinkArrays {
   double normal_strain = std::numeric_limits<double>::infinity();  ///< critical elongation / l (+∞: unbreakable)
   double shear_strain = std::numeric_limits<double>::infinity();   ///< critical |shear displacement| / l
   std::uint8_t* state = nullptr;         ///< LinkState (breaking only)
+  // Linear softening (central law only; all null/zero for brittle breaking):
+  const double* initial_kn = nullptr;    ///< kn0, the undamaged stiffness, Pa
+  double* max_opening = nullptr;         ///< δm, the largest opening so far, m (initially δ0 = F0 / kn0)
+  double peak_force = 0.0;               ///< F0, N/m
+  double final_opening = 0.0;            ///< δf, m
 };
 
 struct BreakTally {
   double released_energy = 0.0;  ///< J/m
   std::int64_t n_broken = 0;
 };
+
+/// Linear softening of link l at an opening dn beyond its largest so far (see the top of this file): updates δm,
+/// kn and the state; adds the dissipated energy to the tally.
+inline void soften_link(const LinkArrays& links, std::size_t l, double dn, BreakTally& tally) {
+  const double f0 = links.peak_force;
+  const double df = links.final_opening;
+  const double d0 = f0 / links.initial_kn[l];
+  const double reached = dn < df ? dn : df;
+  tally.released_energy += f0 * df * (reached - links.max_opening[l]) / (2.0 * (df - d0));
+  links.max_opening[l] = reached;
+  if (reached >= df) {
+    links.kn[l] = 0.0;
+    links.state[l] = kNewlyBroken;
+    ++tally.n_broken;
+  } else {
+    links.kn[l] = f0 * (df - reached) / ((df - d0) * reached);
+  }
+}
 
 #if defined(__GNUC__) || defined(__clang__)
 #define COSIM_RESTRICT __restrict__
@@ -55,8 +86,9 @@ struct BreakTally {
 
 /// Central springs: adds the internal forces of links [begin, end) to `force` (2 per particle, interleaved)
 /// or, for second particles ≥ own_end, to `halo` (kHalo; without it every second particle must be < own_end).
-/// With kBreakable, checks δn against the critical elongation.
-template <bool kBreakable, bool kHalo>
+/// With kBreakable, checks δn against the critical elongation, or (kSoftening) softens the links opened past
+/// their largest opening; kSoftening also gives compressed links their undamaged stiffness.
+template <bool kBreakable, bool kHalo, bool kSoftening = false>
 inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin, std::size_t end,
                                      const double* COSIM_RESTRICT u, double* COSIM_RESTRICT force,
                                      std::int32_t own_end, double* COSIM_RESTRICT halo) {
@@ -66,11 +98,14 @@ inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin,
   const double* COSIM_RESTRICT nx = links.nx;
   const double* COSIM_RESTRICT nz = links.nz;
   double* COSIM_RESTRICT kn = links.kn;
+  // kSoftening: LinkOperator::accumulate has checked that the view holds initial_kn and max_opening.
   for (std::size_t l = begin; l < end; ++l) {
     const std::int32_t i = first[l];
     const std::int32_t j = second[l];
     const double dn = (u[2 * j] - u[2 * i]) * nx[l] + (u[2 * j + 1] - u[2 * i + 1]) * nz[l];
-    if constexpr (kBreakable) {
+    if constexpr (kBreakable && kSoftening) {
+      if (links.state[l] == kIntact && dn > links.max_opening[l]) soften_link(links, l, dn, tally);
+    } else if constexpr (kBreakable) {
       if (links.state[l] == kIntact && dn > links.normal_strain * links.length[l]) {
         tally.released_energy += 0.5 * kn[l] * dn * dn;
         ++tally.n_broken;
@@ -78,7 +113,11 @@ inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin,
         links.state[l] = kNewlyBroken;
       }
     }
-    const double f = kn[l] * dn;
+    double stiffness = kn[l];
+    if constexpr (kSoftening) {
+      if (dn < 0.0) stiffness = links.initial_kn[l];
+    }
+    const double f = stiffness * dn;
     const double fx = f * nx[l];
     const double fz = f * nz[l];
     force[2 * i] += fx;
@@ -154,7 +193,7 @@ inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std
     const double dux = u[2 * j] - u[2 * i];
     const double duz = u[2 * j + 1] - u[2 * i + 1];
     const double dn = dux * links.nx[l] + duz * links.nz[l];
-    energy += links.kn[l] * dn * dn;
+    energy += (links.initial_kn != nullptr && dn < 0.0 ? links.initial_kn[l] : links.kn[l]) * dn * dn;
     if (theta != nullptr) {
       const double ds = -dux * links.nz[l] + duz * links.nx[l] - 0.5 * links.length[l] * (theta[i] + theta[j]);
       energy += links.ks[l] * ds * ds;

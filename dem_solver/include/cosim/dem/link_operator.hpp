@@ -18,12 +18,18 @@
 
 namespace cosim::dem {
 
+/// How links fail: brittle (a critical strain, in tension and, for Voronoi links, in shear), or by linear
+/// softening in tension (central links: link_kernels.hpp; the link parameters from the material's strength and
+/// fracture energy: fracture.hpp). Neither: links never fail.
 struct BreakingThresholds {
-  double normal_strain = std::numeric_limits<double>::infinity();  ///< critical δn / l (tension), > 0
-  double shear_strain = std::numeric_limits<double>::infinity();   ///< critical |δs| / l, > 0
+  double normal_strain = std::numeric_limits<double>::infinity();  ///< brittle: critical δn / l (tension), > 0
+  double shear_strain = std::numeric_limits<double>::infinity();   ///< brittle: critical |δs| / l, > 0
+  double peak_force = 0.0;                                         ///< softening: F0, N/m, > 0
+  double final_opening = std::numeric_limits<double>::infinity();  ///< softening: δf, m (finite: softening on)
+  [[nodiscard]] bool softening() const { return final_opening < std::numeric_limits<double>::infinity(); }
   [[nodiscard]] bool enabled() const {
     return normal_strain < std::numeric_limits<double>::infinity() ||
-           shear_strain < std::numeric_limits<double>::infinity();
+           shear_strain < std::numeric_limits<double>::infinity() || softening();
   }
 };
 
@@ -66,7 +72,13 @@ class LinkOperator {
   std::vector<std::size_t> collect_new_breaks();
   [[nodiscard]] std::size_t n_broken() const { return n_broken_; }
   /// Restores every link's state (kIntact, kNewlyBroken, kBroken), e.g. from a checkpoint; recounts n_broken().
-  void set_states(const std::vector<std::uint8_t>& states);
+  /// With softening, also each link's largest opening δm (`max_opening`, m; its stiffness follows from it).
+  void set_states(const std::vector<std::uint8_t>& states, const std::vector<double>& max_opening = {});
+  /// Softening only: the largest opening of every link so far, m (δ0 for a link still on its elastic branch).
+  [[nodiscard]] const std::vector<double>& max_opening() const { return max_opening_; }
+  /// Softening only: the energy dissipated by every link, Σ F0 δf (δm − δ0) / (2 (δf − δ0)), J/m.
+  [[nodiscard]] double dissipated_energy() const;
+  [[nodiscard]] bool softening() const { return thresholds_.softening(); }
 
   [[nodiscard]] bool has_rotations() const { return has_rotations_; }
   [[nodiscard]] bool breakable() const { return thresholds_.enabled(); }
@@ -94,6 +106,7 @@ class LinkOperator {
   BreakingThresholds thresholds_;
   std::vector<double> kn_, ks_;       // breakable only: the stiffnesses, zeroed as links break
   std::vector<std::uint8_t> state_;
+  std::vector<double> max_opening_;   // softening only: δm per link
   std::size_t n_broken_ = 0;
 
   int n_threads_ = 1;
