@@ -65,6 +65,12 @@ DemParticipant::DemParticipant(const DemConfig& config) : config_(config) {
 DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap)
     : config_(config), overlap_(overlap) {
   overlap.validate();
+  // The band's links carry α2 of the stiffness: a softening law there would need its strength and fracture energy
+  // shared with a SEM that cannot fracture (docs/DEM.md, "Failure from fracture parameters"). Not supported yet.
+  require(!config.breaking.softening(),
+          config.source_file + ": [breaking] law = \"linear_softening\" in a coupled run is not supported yet (the "
+                               "links of the bridging band would soften with α2-weighted stiffnesses and share their "
+                               "fracture energy with the SEM); use law = \"brittle\" or run the DEM alone");
   config_.packing.region = patch_region(config, overlap);
   config_.packing.free_surface_edges = overlap.free_surface;
   Packing packing = build_packing(config_, &packing_report_);

@@ -13,8 +13,10 @@
 #include "cosim/common/checkpoint.hpp"
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
+#include "cosim/common/partition_of_unity.hpp"
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/dem_participant.hpp"
 #include "cosim/dem/fracture.hpp"
 #include "cosim/dem/packing.hpp"
 #include "../support/results_record.hpp"
@@ -171,6 +173,11 @@ TEST_CASE("linear softening: the keys of the breaking table, and what is refused
   CHECK_THROWS_WITH(parse(head + lattice + "[breaking]\nlaw = \"linear_softening\"\ntensile_strength = 5.0e6\n"
                                            "fracture_energy = 2000.0\nnormal_strain = 1e-3\n"),
                     Catch::Contains("normal_strain"));
+  // A coupled DEM (a patch with its bridging band) refuses the softening law.
+  cosim::PartitionOfUnity patch = cosim::PartitionOfUnity::rectangle(0.0, 10.0, -5.0, 0.0, {"top"});
+  patch.overlap_width = 2.0;
+  CHECK_THROWS_WITH(cosim::dem::DemParticipant(config, patch),
+                    Catch::Contains("fracture.toml") && Catch::Contains("in a coupled run is not supported yet"));
   // The Voronoi packing's normal and shear links: brittle only.
   const std::string voronoi = "[packing]\ntype = \"voronoi\"\nspacing = 0.5\n"
                               "[packing.region]\ntype = \"rectangle\"\nxmin = 0.0\nxmax = 10.0\nzmin = -5.0\nzmax = 0.0\n";
