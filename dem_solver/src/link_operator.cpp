@@ -8,6 +8,7 @@
 #endif
 
 #include "cosim/common/error.hpp"
+#include "cosim/common/openmp.hpp"
 
 #if defined(__SSE__) || defined(__x86_64__)
 #include <xmmintrin.h>
@@ -19,14 +20,6 @@ namespace cosim::dem {
 namespace {
 
 constexpr std::size_t kMinLinksPerThread = 20000;
-
-int max_threads() {
-#ifdef COSIM_HAVE_OPENMP
-  return omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
 
 }  // namespace
 

@@ -30,6 +30,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
+#include "cosim/common/openmp.hpp"
 #include "cosim/sem/elastic_operator.hpp"
 #include "cosim/sem/mesh.hpp"
 #include "cosim/sem/sem_config.hpp"
@@ -63,14 +64,6 @@ void set_threads(int t) {
   omp_set_num_threads(t);
 #else
   (void)t;
-#endif
-}
-
-int max_threads() {
-#ifdef _OPENMP
-  return omp_get_max_threads();
-#else
-  return 1;
 #endif
 }
 
@@ -144,7 +137,7 @@ int main(int argc, char** argv) try {
   std::vector<double> sizes{40.0, 20.0, 10.0};
   int reps = 7;
   double target_seconds = 0.2;
-  int threads = max_threads();
+  int threads = cosim::max_threads();
   bool memory_only = false;
   app.add_option("-N,--degree", degree, "polynomial degree (1..10)")->capture_default_str();
   app.add_option("-s,--sizes", sizes, "element sizes in m (box 4000 x 2000 m)")->capture_default_str();

@@ -17,6 +17,7 @@
 #endif
 
 #include "cosim/common/error.hpp"
+#include "cosim/common/openmp.hpp"
 #include "cosim/sem/kernels/stiffness_kernel.hpp"
 
 namespace cosim::sem {
@@ -58,14 +59,6 @@ using kernels::kPointMask;
 using kernels::kRectHeader;
 using kernels::kRectPerPoint;
 using kernels::SweepMode;
-
-int max_threads() {
-#ifdef _OPENMP
-  return omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
 
 template <int N>
 const kernels::SweepKernels* kernels_of_degree() {

@@ -118,13 +118,16 @@ void SemParticipant::update_work_bound(const SemEnergy& e) const {
   max_work_ = std::max({max_work_, std::abs(e.source_work), std::abs(model_.multiplier_work())});
 }
 
+std::map<std::string, double> energy_terms(const SemEnergy& energy, double multiplier_work) {
+  return {{"kinetic", energy.kinetic},
+          {"strain", energy.strain},
+          {"absorbed", energy.absorbed},
+          {"source_work", energy.source_work},
+          {"multiplier_work", multiplier_work}};
+}
+
 std::map<std::string, double> SemParticipant::energies() const {
-  const SemEnergy& e = current_energy();
-  return {{"kinetic", e.kinetic},
-          {"strain", e.strain},
-          {"absorbed", e.absorbed},
-          {"source_work", e.source_work},
-          {"multiplier_work", model_.multiplier_work()}};
+  return energy_terms(current_energy(), model_.multiplier_work());
 }
 
 void SemParticipant::check_state() const {

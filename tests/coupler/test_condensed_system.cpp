@@ -6,6 +6,9 @@
 #include <cstdio>
 #include <map>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "cosim/common/error.hpp"
 #include "cosim/coupler/condensed_system.hpp"
@@ -15,12 +18,20 @@ namespace {
 using cosim::coupler::OperatorContribution;
 using cosim::coupler::Triplet;
 
+/// A contribution of explicit entries only (no Woodbury factor).
+OperatorContribution explicit_part(std::string participant, std::vector<Triplet> triplets = {}) {
+  OperatorContribution contribution;
+  contribution.participant = std::move(participant);
+  contribution.triplets = std::move(triplets);
+  return contribution;
+}
+
 // A symmetric positive definite "interface mass operator" like the SEM's: a banded Gram matrix
 // H(i,j) = Σ_g φ_g(x_i) φ_g(x_j) / m_g, built here from random positive weights.
 OperatorContribution banded_spd(const std::string& name, int n, unsigned seed) {
   std::mt19937 generator(seed);
   std::uniform_real_distribution<double> weight(0.1, 1.0);
-  OperatorContribution contribution{name, {}};
+  OperatorContribution contribution = explicit_part(name);
   // H = B Bᵀ / m with B lower bidiagonal: SPD, tridiagonal.
   std::vector<double> diagonal(n), lower(n);
   for (int i = 0; i < n; ++i) {
@@ -45,7 +56,7 @@ TEST_CASE("condensed system: H = H1 + H2 solved by CHOLMOD to round-off", "[unit
   const int n = 400;
   OperatorContribution sem = banded_spd("sem", n, 1);
   // The DEM's C2 M2⁻¹ C2ᵀ is diagonal: 1/m per particle dof.
-  OperatorContribution dem{"dem", {}};
+  OperatorContribution dem = explicit_part("dem");
   for (int i = 0; i < n; ++i) dem.triplets.push_back({i, i, 1.0 / (1000.0 + i)});
   cosim::coupler::CondensedSystem system(n, {sem, dem});
   std::vector<double> rhs(n), solution(n);
@@ -67,7 +78,7 @@ TEST_CASE("condensed system: two identical component blocks are factorised once,
   // What both solvers send: H(2i + c, 2j + c) = Hs(i, j) for c = 0 (x) and 1 (z), no x-z coupling.
   const int n = 300;
   const OperatorContribution scalar = banded_spd("sem", n, 3);
-  OperatorContribution sem{"sem", {}}, dem{"dem", {}};
+  OperatorContribution sem = explicit_part("sem"), dem = explicit_part("dem");
   for (const Triplet& t : scalar.triplets) {
     for (int c = 0; c < 2; ++c) sem.triplets.push_back({2 * t.row + c, 2 * t.col + c, t.value});
   }
@@ -102,7 +113,7 @@ TEST_CASE("condensed system: two identical component blocks are factorised once,
   coupled.triplets.push_back({1, 0, 1e-9});
   CHECK_FALSE(cosim::coupler::CondensedSystem(2 * n, {sem, coupled}).split_components());
   // Not positive definite in the split form: the row is reported in H's numbering (2r).
-  OperatorContribution negative{"dem", {}};
+  OperatorContribution negative = explicit_part("dem");
   for (int i = 0; i < n; ++i) {
     for (int c = 0; c < 2; ++c) negative.triplets.push_back({2 * i + c, 2 * i + c, i == 7 ? -1.0 : 1.0});
   }
@@ -111,7 +122,7 @@ TEST_CASE("condensed system: two identical component blocks are factorised once,
 }
 
 TEST_CASE("condensed system: duplicate triplets are summed", "[unit][coupler]") {
-  OperatorContribution a{"a", {{0, 0, 1.0}, {0, 0, 1.0}, {1, 1, 4.0}}};
+  OperatorContribution a = explicit_part("a", {{0, 0, 1.0}, {0, 0, 1.0}, {1, 1, 4.0}});
   cosim::coupler::CondensedSystem system(2, {a});
   const double rhs[2] = {2.0, 4.0};
   double x[2];
@@ -121,17 +132,17 @@ TEST_CASE("condensed system: duplicate triplets are summed", "[unit][coupler]") 
 }
 
 TEST_CASE("condensed system: non-symmetric, indefinite or malformed operators are refused", "[unit][coupler]") {
-  OperatorContribution skew{"sem", {{0, 0, 1.0}, {1, 1, 1.0}, {0, 1, 0.5}, {1, 0, 0.4}}};
+  OperatorContribution skew = explicit_part("sem", {{0, 0, 1.0}, {1, 1, 1.0}, {0, 1, 0.5}, {1, 0, 0.4}});
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {skew}),
                     Catch::Contains("'sem' is not symmetric") && Catch::Contains("H(1, 0)"));
-  OperatorContribution indefinite{"dem", {{0, 0, 1.0}, {1, 1, -1.0}}};
+  OperatorContribution indefinite = explicit_part("dem", {{0, 0, 1.0}, {1, 1, -1.0}});
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {indefinite}),
                     Catch::Contains("not positive definite") && Catch::Contains("row 1"));
-  OperatorContribution singular{"dem", {{0, 0, 1.0}}};  // row 1 empty: an interface point nobody holds
+  OperatorContribution singular = explicit_part("dem", {{0, 0, 1.0}});  // row 1 empty: an interface point nobody holds
   CHECK_THROWS_AS(cosim::coupler::CondensedSystem(2, {singular}), cosim::Error);
-  OperatorContribution outside{"sem", {{0, 2, 1.0}}};
+  OperatorContribution outside = explicit_part("sem", {{0, 2, 1.0}});
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2, {outside}), Catch::Contains("outside the 2 x 2 system"));
-  OperatorContribution nan{"sem", {{0, 0, std::nan("")}}};
+  OperatorContribution nan = explicit_part("sem", {{0, 0, std::nan("")}});
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(1, {nan}), Catch::Contains("not finite"));
 }
 
@@ -144,7 +155,7 @@ namespace {
 OperatorContribution factored_sem(int n_points, int n_nodes, int per_point, unsigned seed) {
   std::mt19937 generator(seed);
   std::uniform_real_distribution<double> weight(0.05, 1.0), mass(0.05 * 5.5e4, 0.95 * 5.5e4);
-  OperatorContribution sem{"sem", {}};
+  OperatorContribution sem = explicit_part("sem");
   sem.n_inner = 2 * n_nodes;
   for (int g = 0; g < n_nodes; ++g) {
     const double inverse_mass = 1.0 / mass(generator);
@@ -164,7 +175,7 @@ OperatorContribution factored_sem(int n_points, int n_nodes, int per_point, unsi
 }
 
 OperatorContribution diagonal_dem(int n_points, double heavy) {
-  OperatorContribution dem{"dem", {}};
+  OperatorContribution dem = explicit_part("dem");
   for (int i = 0; i < n_points; ++i) {
     // Particle masses of a ramped band: α2 from 0.05 to 0.95 of a 5 m lattice cell (4.8e4 kg/m), times `heavy`.
     const double m = heavy * 4.8e4 * (0.05 + 0.9 * i / (n_points - 1.0));
@@ -183,7 +194,7 @@ OperatorContribution multiplied_out(const OperatorContribution& factored) {
       for (const auto& [s, vs] : column) entries[{r, s}] += vr * vs * factored.inner[static_cast<std::size_t>(col)];
     }
   }
-  OperatorContribution out{factored.participant, factored.triplets};
+  OperatorContribution out = explicit_part(factored.participant, factored.triplets);
   for (const auto& [key, value] : entries) out.triplets.push_back({key.first, key.second, value});
   return out;
 }

@@ -56,6 +56,7 @@
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "../support/in_process_coupling.hpp"
+#include "../support/initial_wave_sem.hpp"
 #include "../support/results_record.hpp"
 
 namespace {
@@ -236,61 +237,23 @@ struct Traces {
 
 // The SEM side of the coupled run: the SEM model started from the plane pulse instead of rest (what
 // SemParticipant does otherwise, without its source bookkeeping). Records every receiver every step.
-class PlaneWaveSem final : public cosim::runtime::CoupledModel {
+class PlaneWaveSem final : public cosim::testing::InitialWaveSem {
  public:
   PlaneWaveSem(const cosim::sem::SemConfig& config, const cosim::PartitionOfUnity& pu, WaveType wave,
                const CrossingGeometry& geometry)
-      : model_(config, cosim::sem::SemCouplingOptions{pu}), wave_(wave), geometry_(geometry) {}
-
-  [[nodiscard]] cosim::protocol::Role role() const override { return cosim::protocol::Role::point_receiver; }
-  void set_interface_points(const cosim::protocol::InterfacePoints& points) override {
-    model_.set_interface_points(points.x_m, points.z_m);
-  }
-  [[nodiscard]] std::vector<std::uint8_t> coverage(const cosim::protocol::CoverageQuery& query) const override {
-    return model_.covers(query.x_m, query.z_m);
-  }
-  [[nodiscard]] cosim::InterfaceOperatorParts interface_operator() const override {
-    return model_.interface_operator_factors();
-  }
-  [[nodiscard]] double stable_time_step() const override { return 0.98 * model_.time_step_limits().stability; }
-  void set_time_step(double time_step) override {
-    model_.set_time_step(time_step);
-    set_plane_wave_state(model_, wave_, geometry_);
-    initial_energy_ = model_.energy().total_mechanical();
-    traces_.clear(model_.receivers().size());
-    traces_.record(model_);
-  }
-  void predict() override { model_.predict(); }
-  void compute_free_acceleration() override { model_.compute_free_acceleration(); }
-  void interface_acceleration(double* out) const override { model_.interface_acceleration(out); }
-  void apply_interface_multipliers(const double* multipliers) override {
-    model_.apply_interface_multipliers(multipliers);
-  }
-  void correct() override {
-    model_.correct();
-    traces_.record(model_);
-  }
-  void interface_displacement(double* out) const override { model_.interface_displacement(out); }
-  [[nodiscard]] std::map<std::string, double> energies() const override {
-    const cosim::sem::SemEnergy e = model_.energy();
-    return {{"kinetic", e.kinetic},
-            {"strain", e.strain},
-            {"absorbed", e.absorbed},
-            {"source_work", e.source_work},
-            {"multiplier_work", model_.multiplier_work()}};
-  }
-  void check_state() const override {
-    // Nothing but the initial pulse and the interface forces puts energy into the SEM.
-    model_.check_state(10.0 * (initial_energy_ + std::abs(model_.multiplier_work())));
-  }
+      : InitialWaveSem(config, pu), wave_(wave), geometry_(geometry) {}
 
   [[nodiscard]] const Traces& traces() const { return traces_; }
 
  private:
-  cosim::sem::SemModel model_;
+  void start(cosim::sem::SemModel& model, double /*time_step*/) override {
+    set_plane_wave_state(model, wave_, geometry_);
+    traces_.clear(model.receivers().size());
+  }
+  void sample(const cosim::sem::SemModel& model) override { traces_.record(model); }
+
   WaveType wave_;
   CrossingGeometry geometry_;
-  double initial_energy_ = 0.0;
   Traces traces_;
 };
 

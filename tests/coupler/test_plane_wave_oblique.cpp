@@ -47,6 +47,7 @@
 #include <cstdlib>
 #include <exception>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <thread>
@@ -74,6 +75,7 @@
 #include "cosim/sem/sem_config.hpp"
 #include "cosim/sem/sem_model.hpp"
 #include "../support/in_process_coupling.hpp"
+#include "../support/initial_wave_sem.hpp"
 #include "../support/results_record.hpp"
 
 namespace {
@@ -609,65 +611,29 @@ std::vector<Point> line_points(const ObliqueGeometry& g) {
 
 // The SEM side of the coupled run: the SEM model started from the beam (what SemParticipant does otherwise,
 // without its source bookkeeping); records the measuring line every step.
-class BeamSem final : public cosim::runtime::CoupledModel {
+class BeamSem final : public cosim::testing::InitialWaveSem {
  public:
   BeamSem(const cosim::sem::SemConfig& config, const cosim::PartitionOfUnity& pu, const ObliqueGeometry& geometry)
-      : model_(config, cosim::sem::SemCouplingOptions{pu}),
-        geometry_(geometry),
-        probe_(model_.mesh(), line_points(geometry), geometry.normal, material()) {}
+      : InitialWaveSem(config, pu), geometry_(geometry) {}
 
-  [[nodiscard]] cosim::protocol::Role role() const override { return cosim::protocol::Role::point_receiver; }
-  void set_interface_points(const cosim::protocol::InterfacePoints& points) override {
-    model_.set_interface_points(points.x_m, points.z_m);
-  }
-  [[nodiscard]] std::vector<std::uint8_t> coverage(const cosim::protocol::CoverageQuery& query) const override {
-    return model_.covers(query.x_m, query.z_m);
-  }
-  [[nodiscard]] cosim::InterfaceOperatorParts interface_operator() const override {
-    return model_.interface_operator_factors();
-  }
-  [[nodiscard]] double stable_time_step() const override { return 0.98 * model_.time_step_limits().stability; }
-  void set_time_step(double time_step) override {
-    model_.set_time_step(time_step);
-    std::vector<double> u, v;
-    beam_state(geometry_, model_.mesh().x(), model_.mesh().z(), u, v);
-    model_.set_state(u, v);
-    initial_energy_ = model_.energy().total_mechanical();
-    record_.n_points = probe_.n_points();
-    record_.samples.clear();
-    record_.samples.reserve(4 * probe_.n_points() * static_cast<std::size_t>(geometry_.duration / time_step + 2));
-    probe_.sample(model_.integrator().displacement(), model_.integrator().velocity(), record_.samples);
-  }
-  void predict() override { model_.predict(); }
-  void compute_free_acceleration() override { model_.compute_free_acceleration(); }
-  void interface_acceleration(double* out) const override { model_.interface_acceleration(out); }
-  void apply_interface_multipliers(const double* multipliers) override {
-    model_.apply_interface_multipliers(multipliers);
-  }
-  void correct() override {
-    model_.correct();
-    probe_.sample(model_.integrator().displacement(), model_.integrator().velocity(), record_.samples);
-  }
-  void interface_displacement(double* out) const override { model_.interface_displacement(out); }
-  [[nodiscard]] std::map<std::string, double> energies() const override {
-    const cosim::sem::SemEnergy e = model_.energy();
-    return {{"kinetic", e.kinetic},
-            {"strain", e.strain},
-            {"absorbed", e.absorbed},
-            {"source_work", e.source_work},
-            {"multiplier_work", model_.multiplier_work()}};
-  }
-  void check_state() const override {
-    // Nothing but the initial beam and the interface forces puts energy into the SEM.
-    model_.check_state(10.0 * (initial_energy_ + std::abs(model_.multiplier_work())));
-  }
   [[nodiscard]] const LineRecord& record() const { return record_; }
 
  private:
-  cosim::sem::SemModel model_;
+  void start(cosim::sem::SemModel& model, double time_step) override {
+    std::vector<double> u, v;
+    beam_state(geometry_, model.mesh().x(), model.mesh().z(), u, v);
+    model.set_state(u, v);
+    probe_ = std::make_unique<LineProbe>(model.mesh(), line_points(geometry_), geometry_.normal, material());
+    record_.n_points = probe_->n_points();
+    record_.samples.clear();
+    record_.samples.reserve(4 * probe_->n_points() * static_cast<std::size_t>(geometry_.duration / time_step + 2));
+  }
+  void sample(const cosim::sem::SemModel& model) override {
+    probe_->sample(model.integrator().displacement(), model.integrator().velocity(), record_.samples);
+  }
+
   ObliqueGeometry geometry_;
-  LineProbe probe_;
-  double initial_energy_ = 0.0;
+  std::unique_ptr<LineProbe> probe_;
   LineRecord record_;
 };
 

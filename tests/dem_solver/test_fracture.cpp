@@ -66,39 +66,13 @@ TEST_CASE("linear softening: the energy budget of a free block that fractures cl
   const double a = 0.25;
   const auto region = cosim::dem::ConvexRegion::rectangle(0.0, 20.0, -6.0, 0.0);
   const auto law = cosim::dem::lattice_linear_softening(kTensileStrength, kFractureEnergy, a, kMaterial);
-  auto run = [&](double courant_fraction) {
-    cosim::dem::DemModel model(cosim::dem::make_triangular_lattice(region, a, {0.0, 0.0}, kMaterial), kMaterial, law,
-                               std::nullopt, {});
-    model.set_time_step(courant_fraction * model.time_step_limits().stability);
-    const auto& p = model.packing();
-    std::vector<double> u(2 * p.n_particles(), 0.0), v(2 * p.n_particles(), 0.0);
-    for (std::size_t i = 0; i < p.n_particles(); ++i) {
-      v[2 * i] = 2.0 * (p.x[i] - 10.0) / 10.0 * (1.0 + 0.3 * std::sin(1.3 * p.z[i]));
-    }
-    model.set_state(u, v);
-    const double initial = model.energy().balance();
-    double worst = 0.0;
-    const long n_steps = std::lround(0.02 / model.time_step());
-    for (long k = 0; k < n_steps; ++k) {
-      model.step();
-      worst = std::max(worst, std::abs(model.energy().balance() - initial) / initial);
-    }
-    const cosim::dem::DemEnergy e = model.energy();
-    std::printf("fracturing free block, dt = %.2f x stable, %ld steps: %zu of %zu links broken, dissipated %.4e J/m of "
-                "%.4e J/m initial (%.1f %%); kinetic + strain + dissipated: max relative change %.2e\n",
-                courant_fraction, n_steps, model.n_broken(), p.n_links(), e.released, initial,
-                100.0 * e.released / initial, worst);
-    CHECK(model.n_broken() > 20);
-    CHECK(e.released > 0.05 * initial);
-    return worst;
-  };
-  const double coarse = run(0.5), fine = run(0.25);
-  // Restart: 300 steps, a checkpoint, 321 more, against the 621 steps uninterrupted (dt = 0.5 x stable).
-  auto make = [&]() {
+  // The block at rest strained, moving apart at v_x = V (x − x_c) / L (modulated in z so that cracks do not all
+  // start on one row), stepped at `courant_fraction` of its stable step.
+  auto make = [&](double courant_fraction) {
     auto model = std::make_unique<cosim::dem::DemModel>(
         cosim::dem::make_triangular_lattice(region, a, {0.0, 0.0}, kMaterial), kMaterial, law, std::nullopt,
         std::vector<cosim::Receiver>{});
-    model->set_time_step(0.5 * model->time_step_limits().stability);
+    model->set_time_step(courant_fraction * model->time_step_limits().stability);
     const auto& p = model->packing();
     std::vector<double> u(2 * p.n_particles(), 0.0), v(2 * p.n_particles(), 0.0);
     for (std::size_t i = 0; i < p.n_particles(); ++i) {
@@ -107,15 +81,36 @@ TEST_CASE("linear softening: the energy budget of a free block that fractures cl
     model->set_state(u, v);
     return model;
   };
-  const auto reference = make();
+  auto run = [&](double courant_fraction) {
+    const auto model = make(courant_fraction);
+    const auto& p = model->packing();
+    const double initial = model->energy().balance();
+    double worst = 0.0;
+    const long n_steps = std::lround(0.02 / model->time_step());
+    for (long k = 0; k < n_steps; ++k) {
+      model->step();
+      worst = std::max(worst, std::abs(model->energy().balance() - initial) / initial);
+    }
+    const cosim::dem::DemEnergy e = model->energy();
+    std::printf("fracturing free block, dt = %.2f x stable, %ld steps: %zu of %zu links broken, dissipated %.4e J/m of "
+                "%.4e J/m initial (%.1f %%); kinetic + strain + dissipated: max relative change %.2e\n",
+                courant_fraction, n_steps, model->n_broken(), p.n_links(), e.released, initial,
+                100.0 * e.released / initial, worst);
+    CHECK(model->n_broken() > 20);
+    CHECK(e.released > 0.05 * initial);
+    return worst;
+  };
+  const double coarse = run(0.5), fine = run(0.25);
+  // Restart: 300 steps, a checkpoint, 321 more, against the 621 steps uninterrupted (dt = 0.5 x stable).
+  const auto reference = make(0.5);
   for (int k = 0; k < 621; ++k) reference->step();
-  const auto first = make();
+  const auto first = make(0.5);
   for (int k = 0; k < 300; ++k) first->step();
   cosim::StateArchive archive;
   first->save_state(archive, "dem");
   const std::string path = std::string(COSIM_BINARY_DIR) + "/test_dem_fracture_checkpoint.h5";
   archive.write_atomically(path);
-  const auto second = make();
+  const auto second = make(0.5);
   second->load_state(cosim::StateArchive::read(path), "dem");
   for (int k = 0; k < 321; ++k) second->step();
   std::size_t n_different = 0;

@@ -71,8 +71,8 @@ double rayleigh_phase_velocity(const cosim::dem::Packing& packing, const std::ve
       const long r = row_of[i];
       if (r < 0) continue;
       const auto s = static_cast<long>(std::lround(-packing.z[j] / row_height));
-      const Eigen::Vector2d n(packing.nx[l], packing.nz[l]);
-      const Eigen::Matrix2d block = n * n.transpose();
+      const Eigen::Vector2d normal(packing.nx[l], packing.nz[l]);
+      const Eigen::Matrix2d block = normal * normal.transpose();
       const std::complex<double> phase = std::exp(std::complex<double>(0.0, k * (packing.x[j] - packing.x[i])));
       for (int p = 0; p < 2; ++p) {
         for (int q = 0; q < 2; ++q) {

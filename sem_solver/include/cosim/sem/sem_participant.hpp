@@ -8,7 +8,9 @@
 //   point owner: the SEM is the patch (patch_coupling.hpp), in place of the DEM; its GLL points on Γ1 ∪ Γ2
 //   carry the multipliers, C2 = −selection, H2 = diag(1/m) with the α2-weighted lumped masses.
 
+#include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "cosim/runtime/coupled_participant.hpp"
@@ -18,6 +20,10 @@
 #include "cosim/sem/snapshot.hpp"
 
 namespace cosim::sem {
+
+/// The SEM's terms of the coupled energy record, by the names the coupler sums (docs/PROTOCOL.md, EnergyReport):
+/// kinetic, strain, absorbed, source_work and the work of the interface forces, multiplier_work.
+std::map<std::string, double> energy_terms(const SemEnergy& energy, double multiplier_work);
 
 class SemParticipant final : public runtime::CoupledModel {
  public:
