@@ -134,8 +134,8 @@ DemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.source_file = document.file();
   config.text = document.text();
   config.material = parse_material(root.table("material"));
-  config.material_origin =
-      root.table("material").location_of() + " [" + (root.path().empty() ? "" : root.path() + ".") + "material]";
+  config.table_prefix = root.path().empty() ? "" : root.path() + ".";
+  config.material_origin = root.table("material").location_of() + " [" + config.table_prefix + "material]";
   config.packing = parse_packing(root.table("packing"), standalone);
   config.breaking = parse_breaking(root.optional_table("breaking"), config.packing, config.material);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));

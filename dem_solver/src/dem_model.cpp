@@ -61,10 +61,10 @@ Packing compacted(Packing packing) {
 
 DemModel::DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
                    std::optional<PointSource> source, std::vector<Receiver> receivers,
-                   const std::string& config_file)
+                   const std::string& config_file, const std::vector<std::size_t>& elastic_links)
     : packing_(compacted(std::move(packing))),
       material_(material),
-      operator_(packing_, breaking),
+      operator_(packing_, breaking, elastic_links),
       source_(source),
       receivers_(std::move(receivers)) {
   const std::size_t n = packing_.n_particles();
@@ -376,6 +376,11 @@ std::array<double, 2> DemModel::receiver_displacement(std::size_t receiver) cons
     value[1] += w.weight[k] * u[2 * p + 1];
   }
   return value;
+}
+
+std::size_t DemModel::n_elastic_past_strength() const {
+  return operator_.n_elastic_past_strength(integrator_->displacement().data(),
+                                           rotations_ ? rotations_->displacement().data() : nullptr);
 }
 
 void DemModel::check_state(double energy_bound) const {

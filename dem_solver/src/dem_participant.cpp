@@ -65,12 +65,6 @@ DemParticipant::DemParticipant(const DemConfig& config) : config_(config) {
 DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap)
     : config_(config), overlap_(overlap) {
   overlap.validate();
-  // The band's links carry α2 of the stiffness: a softening law there would need its strength and fracture energy
-  // shared with a SEM that cannot fracture (docs/DEM.md, "Failure from fracture parameters"). Not supported yet.
-  require(!config.breaking.softening(),
-          config.source_file + ": [breaking] law = \"linear_softening\" in a coupled run is not supported yet (the "
-                               "links of the bridging band would soften with α2-weighted stiffnesses and share their "
-                               "fracture energy with the SEM); use law = \"brittle\" or run the DEM alone");
   config_.packing.region = patch_region(config, overlap);
   config_.packing.free_surface_edges = overlap.free_surface;
   Packing packing = build_packing(config_, &packing_report_);
@@ -238,8 +232,23 @@ void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
                 " m), so nothing ties the models there; widen the band (w of a few spacings at least) or refine the "
                 "packing");
   }
+  // Where both models are present (α2 < 1: the band, and the points of Q the SEM still covers) the links stay
+  // elastic: the SEM there cannot fail, and the multipliers hold the DEM to it (docs/COUPLING.md, "Fracture and
+  // the band"). Failure stops at the band; record() says when it reaches it.
+  std::vector<std::size_t> shared_links;
+  for (std::size_t l = 0; l < link_weight.size(); ++l) {
+    if (link_weight[l] < 1.0) shared_links.push_back(l);
+  }
+  if (!config_.breaking.enabled()) shared_links.clear();
+  const std::size_t n_links = packing.n_links();
   model_ = std::make_unique<DemModel>(std::move(packing), config_.material, config_.breaking, config_.source,
-                                      config_.receivers, config_.source_file);
+                                      config_.receivers, config_.source_file, shared_links);
+  n_elastic_ = shared_links.size();
+  if (n_elastic_ > 0) {
+    Logger("dem").info(std::to_string(n_elastic_) + " links where the SEM is present too (the bridging band) are "
+                       "kept elastic; the others of the " + std::to_string(n_links) +
+                       " can fail (docs/COUPLING.md, \"Fracture and the band\")");
+  }
   seismograms_ = empty_seismograms(model_->receivers());
 }
 
@@ -334,6 +343,7 @@ void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
                            e.balance() - multiplier_work_, static_cast<double>(model_->n_broken())});
     if (level == 0) max_work_ = std::max(max_work_, e.total_mechanical());
     check_state();
+    if (n_elastic_ > 0) report_band_damage(last);
   }
   if (snapshots_ != nullptr && (level % snapshot_every_ == 0 || last)) {
     snapshots_->write(model_->step_index(), model_->time(), model_->integrator().displacement(),
@@ -345,6 +355,20 @@ void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
     progress_->finish(level, model_->time());
   } else if (level > 0) {
     progress_->update(level, model_->time());
+  }
+}
+
+void DemParticipant::report_band_damage(bool last) {
+  const std::size_t n_past = model_->n_elastic_past_strength();
+  if (n_past > 0 && most_elastic_past_strength_ == 0) {
+    logger_.warning("t = " + format_number(model_->time()) + " s: " + std::to_string(n_past) + " of the " +
+                    std::to_string(n_elastic_) + " links of the bridging band are past their strength; they are "
+                    "kept elastic, so the damage stops at the band: enlarge the patch if it must grow further");
+  }
+  most_elastic_past_strength_ = std::max(most_elastic_past_strength_, n_past);
+  if (last && most_elastic_past_strength_ > 0) {
+    logger_.warning("up to " + std::to_string(most_elastic_past_strength_) + " links of the bridging band were past "
+                    "their strength at once (kept elastic)");
   }
 }
 

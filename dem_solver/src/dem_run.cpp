@@ -67,7 +67,7 @@ Packing build_packing(const DemConfig& config, PackingReport* report) {
   } catch (const ConfigError&) {
     throw;
   } catch (const Error& error) {
-    throw Error(config.source_file + ": [packing]: " + error.what());
+    throw Error(config.source_file + ": [" + config.table_prefix + "packing]: " + error.what());
   }
   if (report) {
     std::ostringstream out;
@@ -101,6 +101,19 @@ double choose_time_step(const TimeConfig& time, const DemTimeStepLimits& limits,
 
 namespace {
 
+// How the links fail, for the log: ", brittle (critical normal strain ...)", ", linear softening (F0 ..., δf ...)".
+std::string describe_failure(const BreakingThresholds& breaking) {
+  if (breaking.softening()) {
+    return ", linear softening (peak force F0 = " + format_number(breaking.peak_force) +
+           " N/m, final opening δf = " + format_number(breaking.final_opening) + " m)";
+  }
+  if (!breaking.enabled()) return ", unbreakable";
+  return ", brittle (critical normal strain " + format_number(breaking.normal_strain) +
+         (std::isfinite(breaking.shear_strain) ? ", shear strain " + format_number(breaking.shear_strain)
+                                               : std::string()) +
+         ")";
+}
+
 struct CoupledRun {
   const CouplingConfig* coupling = nullptr;
   std::string config_file, name, url;
@@ -130,12 +143,7 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
     std::ostringstream out;
     out << "links: " << (model.link_operator().has_rotations() ? "normal + shear springs with rotations"
                                                               : "central springs")
-        << (config.breaking.enabled() ? ", brittle (critical normal strain " + format_number(config.breaking.normal_strain) +
-                                            (std::isfinite(config.breaking.shear_strain)
-                                                 ? ", shear strain " + format_number(config.breaking.shear_strain)
-                                                 : std::string()) +
-                                            ")"
-                                      : ", unbreakable")
+        << describe_failure(config.breaking)
         << "; " << model.thread_count() << " thread(s) in the link loop";
     if (coupled) out << "; " << participant->interface_particles().size() << " particles carry multipliers";
     logger.info(out.str());

@@ -33,7 +33,8 @@ void flush_denormals_to_zero() {
 #endif
 }
 
-LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thresholds)
+LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thresholds,
+                           const std::vector<std::size_t>& elastic)
     : packing_(&packing),
       n_particles_(packing.n_particles()),
       n_links_(packing.n_links()),
@@ -60,10 +61,14 @@ LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thr
                              "shear_strain)");
     require(thresholds.peak_force > 0.0 && std::isfinite(thresholds.peak_force),
             "link softening: the peak force must be finite and > 0");
+    std::vector<char> kept(n, 0);
+    for (const std::size_t l : elastic) {
+      if (l < n) kept[l] = 1;
+    }
     max_opening_.resize(n);
     for (std::size_t l = 0; l < n; ++l) {
       max_opening_[l] = thresholds.peak_force / packing.normal_stiffness[l];
-      require(max_opening_[l] < thresholds.final_opening,
+      require(kept[l] != 0 || max_opening_[l] < thresholds.final_opening,
               "link softening: link " + std::to_string(l) + " reaches its peak force at an opening of " +
                   std::to_string(max_opening_[l]) + " m, beyond the final opening " +
                   std::to_string(thresholds.final_opening) + " m (snap-back: the packing is too coarse for the "
@@ -71,6 +76,15 @@ LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thr
     }
   }
   state_.assign(n, kIntact);
+  if (!elastic.empty()) {
+    require(breakable(), "LinkOperator: links kept elastic, but the links of this operator never fail");
+    for (const std::size_t l : elastic) {
+      require(l < n, "LinkOperator: link " + std::to_string(l) + " kept elastic, of " + std::to_string(n));
+      if (state_[l] == kElastic) continue;
+      state_[l] = kElastic;
+      elastic_.push_back(l);
+    }
+  }
   partition(0);
 }
 
@@ -296,6 +310,24 @@ double LinkOperator::gershgorin_bound(const std::vector<double>& inverse_mass,
   return row.empty() ? 0.0 : *std::max_element(row.begin(), row.end());
 }
 
+std::size_t LinkOperator::n_elastic_past_strength(const double* u, const double* theta) const {
+  std::size_t count = 0;
+  const Packing& p = *packing_;
+  for (const std::size_t l : elastic_) {
+    const auto i = static_cast<std::size_t>(p.first[l]), j = static_cast<std::size_t>(p.second[l]);
+    const double dux = u[2 * j] - u[2 * i], duz = u[2 * j + 1] - u[2 * i + 1];
+    const double dn = dux * p.nx[l] + duz * p.nz[l];
+    if (softening()) {
+      if (dn * p.normal_stiffness[l] > thresholds_.peak_force) ++count;
+      continue;
+    }
+    double ds = 0.0;
+    if (has_rotations_) ds = -dux * p.nz[l] + duz * p.nx[l] - 0.5 * p.length[l] * (theta[i] + theta[j]);
+    if (dn > thresholds_.normal_strain * p.length[l] || std::abs(ds) > thresholds_.shear_strain * p.length[l]) ++count;
+  }
+  return count;
+}
+
 std::vector<std::size_t> LinkOperator::collect_new_breaks() {
   std::vector<std::size_t> links;
   for (std::size_t l = 0; l < state_.size(); ++l) {
@@ -314,11 +346,16 @@ void LinkOperator::set_states(const std::vector<std::uint8_t>& states, const std
           "link states: " + std::to_string(max_opening.size()) + " largest openings given for " +
               std::to_string(softening() ? state_.size() : 0) + " softening links");
   n_broken_ = 0;
+  elastic_.clear();
   for (std::size_t l = 0; l < states.size(); ++l) {
-    require(states[l] == kIntact || states[l] == kNewlyBroken || states[l] == kBroken,
+    require(states[l] <= kElastic,
             "link states: link " + std::to_string(l) + " has unknown state " + std::to_string(states[l]));
+    require(states[l] != kElastic || breakable(),
+            "link states: link " + std::to_string(l) + " is kept elastic, but the links cannot fail here");
     state_[l] = states[l];
-    if (states[l] != kIntact) {
+    if (states[l] == kElastic) elastic_.push_back(l);
+    const bool broken = states[l] == kNewlyBroken || states[l] == kBroken;
+    if (broken) {
       ++n_broken_;
       // A broken link has no stiffness (as when it broke); restoring intact links keeps the packing's values.
       if (breakable()) {
@@ -335,10 +372,10 @@ void LinkOperator::set_states(const std::vector<std::uint8_t>& states, const std
       const double df = thresholds_.final_opening;
       const double d0 = f0 / packing_->normal_stiffness[l];
       const double reached = max_opening[l];
-      require(reached >= d0 && reached <= df, "link states: link " + std::to_string(l) + " has a largest opening of " +
+      require(states[l] == kElastic || (reached >= d0 && reached <= df), "link states: link " + std::to_string(l) + " has a largest opening of " +
                                                   std::to_string(reached) + " m, outside [δ0, δf]");
       max_opening_[l] = reached;
-      if (states[l] == kIntact && reached > d0) kn_[l] = f0 * (df - reached) / ((df - d0) * reached);
+      if (!broken && reached > d0) kn_[l] = f0 * (df - reached) / ((df - d0) * reached);
     }
   }
 }
@@ -357,6 +394,7 @@ double LinkOperator::dissipated_energy() const {
 
 std::size_t LinkOperator::memory_bytes() const {
   std::size_t bytes = (kn_.capacity() + ks_.capacity() + max_opening_.capacity()) * sizeof(double) + state_.capacity() +
+                      elastic_.capacity() * sizeof(std::size_t) +
                       (particle_begin_.capacity() + halo_size_.capacity()) * sizeof(std::int32_t) +
                       link_begin_.capacity() * sizeof(std::size_t) + tallies_.capacity() * sizeof(BreakTally);
   for (const auto& h : halo_force_) bytes += h.capacity() * sizeof(double);

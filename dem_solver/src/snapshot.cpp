@@ -11,6 +11,7 @@
 #include "cosim/common/error.hpp"
 #include "cosim/common/snapshot_series.hpp"
 #include "cosim/common/xdmf.hpp"
+#include "cosim/dem/link_kernels.hpp"
 #include "cosim/dem/dem_model.hpp"
 
 namespace cosim::dem {
@@ -125,7 +126,7 @@ void SnapshotWriter::write(long step, double time, const std::vector<double>& di
     v3[3 * i + 2] = 0.0;
   }
   std::vector<std::uint8_t> broken(nl);
-  for (std::size_t l = 0; l < nl; ++l) broken[l] = link_state[l] == 0 ? 0 : 1;
+  for (std::size_t l = 0; l < nl; ++l) broken[l] = link_state[l] == kNewlyBroken || link_state[l] == kBroken ? 1 : 0;
   impl_->series.begin(step, time);
   impl_->series.put("position", position, {n, 2});
   impl_->series.put("displacement", u3, {n, 3});

@@ -168,15 +168,81 @@ TEST_CASE("linear softening: the keys of the breaking table, and what is refused
   CHECK_THROWS_WITH(parse(head + lattice + "[breaking]\nlaw = \"linear_softening\"\ntensile_strength = 5.0e6\n"
                                            "fracture_energy = 2000.0\nnormal_strain = 1e-3\n"),
                     Catch::Contains("normal_strain"));
-  // A coupled DEM (a patch with its bridging band) refuses the softening law.
+  // A coupled DEM (a patch with its bridging band) takes the softening law; the links of the band stay elastic
+  // (the test below), the others soften.
   cosim::PartitionOfUnity patch = cosim::PartitionOfUnity::rectangle(0.0, 10.0, -5.0, 0.0, {"top"});
   patch.overlap_width = 2.0;
-  CHECK_THROWS_WITH(cosim::dem::DemParticipant(config, patch),
-                    Catch::Contains("fracture.toml") && Catch::Contains("in a coupled run is not supported yet"));
+  const cosim::dem::DemParticipant coupled(config, patch);
+  const auto& packing = coupled.model().packing();
+  const auto& state = coupled.model().link_operator().state();
+  std::size_t n_band = 0, n_band_elastic = 0, n_inner = 0, n_inner_intact = 0;
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const auto i = static_cast<std::size_t>(packing.first[l]), j = static_cast<std::size_t>(packing.second[l]);
+    const double depth = patch.depth_in_patch(0.5 * (packing.x[i] + packing.x[j]), 0.5 * (packing.z[i] + packing.z[j]));
+    if (depth < patch.overlap_width - 1e-6) {
+      ++n_band;
+      n_band_elastic += state[l] == cosim::dem::kElastic ? 1 : 0;
+    } else if (depth > patch.overlap_width + 1e-6) {
+      ++n_inner;
+      n_inner_intact += state[l] == cosim::dem::kIntact ? 1 : 0;
+    }
+  }
+  std::printf("coupled softening DEM: %zu of %zu band links elastic, %zu of %zu inner links breakable\n", n_band_elastic,
+              n_band, n_inner_intact, n_inner);
+  CHECK(n_band > 0);
+  CHECK(n_band_elastic == n_band);
+  CHECK(n_inner > 0);
+  CHECK(n_inner_intact == n_inner);
   // The Voronoi packing's normal and shear links: brittle only.
   const std::string voronoi = "[packing]\ntype = \"voronoi\"\nspacing = 0.5\n"
                               "[packing.region]\ntype = \"rectangle\"\nxmin = 0.0\nxmax = 10.0\nzmin = -5.0\nzmax = 0.0\n";
   CHECK_THROWS_WITH(parse(head + voronoi + "[breaking]\nlaw = \"linear_softening\"\ntensile_strength = 5.0e6\n"
                                            "fracture_energy = 2000.0\n"),
                     Catch::Contains("central links") && Catch::Contains("law = \"brittle\""));
+}
+
+TEST_CASE("links kept elastic never fail, are counted past their strength, and survive a restart",
+          "[unit][dem][fracture]") {
+  // A lattice block stretched uniformly along x to 5 δf: every link with an x component fails, except those kept
+  // elastic, which keep their stiffness and are reported past their strength.
+  const double a = 0.5;
+  const auto packing = cosim::dem::make_triangular_lattice(cosim::dem::ConvexRegion::rectangle(0.0, 5.0, -3.0, 0.0), a,
+                                                           {0.0, 0.0}, kMaterial);
+  const auto law = cosim::dem::lattice_linear_softening(kTensileStrength, kFractureEnergy, a, kMaterial);
+  std::vector<std::size_t> elastic;
+  for (std::size_t l = 0; l < packing.n_links(); l += 3) elastic.push_back(l);
+  cosim::dem::LinkOperator links(packing, law, elastic);
+  CHECK(links.elastic_links() == elastic);
+  const double strain = 5.0 * law.final_opening / a;  // δn ≥ 5 δf / 4 on every link (60° ones: nx² = 1/4)
+  std::vector<double> u(2 * packing.n_particles(), 0.0), force(2 * packing.n_particles(), 0.0);
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) u[2 * i] = strain * packing.x[i];
+  (void)links.apply(u.data(), nullptr, force.data(), nullptr, true);
+  std::size_t n_stretched = 0, n_elastic_stretched = 0, n_wrong = 0;
+  for (std::size_t l = 0; l < packing.n_links(); ++l) {
+    const bool stretched = std::abs(packing.nx[l]) > 0.1;  // δn = ε l nx² > δf
+    const bool kept = l % 3 == 0;
+    n_stretched += stretched ? 1 : 0;
+    n_elastic_stretched += stretched && kept ? 1 : 0;
+    const bool broken = links.state()[l] == cosim::dem::kNewlyBroken;
+    const bool expected_broken = stretched && !kept;
+    n_wrong += broken != expected_broken ? 1 : 0;
+    if (kept) n_wrong += links.normal_stiffness()[l] == packing.normal_stiffness[l] ? 0 : 1;
+  }
+  const std::size_t n_past = links.n_elastic_past_strength(u.data(), nullptr);
+  std::printf("stretched block: %zu of %zu links stretched past failure, %zu of them kept elastic and reported past "
+              "their strength: %zu; links in the wrong state or stiffness: %zu; broken: %zu\n",
+              n_stretched, packing.n_links(), n_elastic_stretched, n_past, n_wrong, links.n_broken());
+  CHECK(n_wrong == 0);
+  CHECK(n_past == n_elastic_stretched);
+  CHECK(links.n_broken() == n_stretched - n_elastic_stretched);
+  // A restart restores the elastic links (states and openings as a checkpoint holds them).
+  cosim::dem::LinkOperator restored(packing, law);
+  restored.set_states(links.state(), links.max_opening());
+  CHECK(restored.elastic_links() == elastic);
+  CHECK(restored.n_broken() == links.n_broken());
+  CHECK(restored.n_elastic_past_strength(u.data(), nullptr) == n_past);
+  CHECK(restored.normal_stiffness() == links.normal_stiffness());
+  // An unbreakable operator has nothing to keep elastic.
+  CHECK_THROWS_WITH(cosim::dem::LinkOperator(packing, cosim::dem::BreakingThresholds{}, elastic),
+                    Catch::Contains("never fail"));
 }

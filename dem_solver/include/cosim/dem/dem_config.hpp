@@ -90,6 +90,7 @@ struct DemConfig {
   std::string text;         ///< the configuration text as read
   Material material;
   std::string material_origin;  ///< "file:line:column [material]" (or [dem.material]), for messages
+  std::string table_prefix;     ///< what the DEM's tables are under in the file: "" standalone, "dem." coupled
   PackingConfig packing;
   BreakingThresholds breaking;
   std::optional<PointSource> source;

@@ -68,9 +68,11 @@ struct BreakEvent {
 class DemModel {
  public:
   /// Builds the operator and the source/receiver weights. Throws cosim::Error for a source or receiver
-  /// outside the packing (`config_file` names the configuration in messages).
+  /// outside the packing (`config_file` names the configuration in messages). The links `elastic_links` never
+  /// fail (LinkOperator; with `breaking` on only).
   DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
-           std::optional<PointSource> source, std::vector<Receiver> receivers, const std::string& config_file = "");
+           std::optional<PointSource> source, std::vector<Receiver> receivers, const std::string& config_file = "",
+           const std::vector<std::size_t>& elastic_links = {});
 
   [[nodiscard]] DemTimeStepLimits time_step_limits() const;
   /// Sets dt (s) and resets the state to rest at t = 0.
@@ -96,6 +98,8 @@ class DemModel {
   [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
   [[nodiscard]] const std::vector<BreakEvent>& break_events() const { return break_events_; }
   [[nodiscard]] std::size_t n_broken() const { return operator_.n_broken(); }
+  /// Links kept elastic whose opening (or shear) is past their strength now (LinkOperator::n_elastic_past_strength).
+  [[nodiscard]] std::size_t n_elastic_past_strength() const;
 
   /// Throws cosim::Error naming step, time, particle and position when the state is not finite or the
   /// mechanical energy exceeds `energy_bound` (J/m).

@@ -82,6 +82,8 @@ class DemParticipant final : public runtime::CoupledModel {
 
  private:
   void record_receivers();
+  /// Warns when links of the band kept elastic first pass their strength, and at the last level how many did.
+  void report_band_damage(bool last);
   /// The model's energies at the current level, computed once per level.
   const DemEnergy& current_energy() const;
   /// Weights the set-up packing, chooses the interface particles and builds the model.
@@ -109,6 +111,8 @@ class DemParticipant final : public runtime::CoupledModel {
   SnapshotWriter* snapshots_ = nullptr;
   int snapshot_every_ = 0;
   bool progress_on_ = false;
+  std::size_t n_elastic_ = 0;                ///< links of the bridging band kept elastic (breaking on only)
+  std::size_t most_elastic_past_strength_ = 0;  ///< the largest number of them past their strength at a record
   Logger logger_{"dem"};
   std::unique_ptr<ProgressReporter> progress_;
 };

@@ -10,7 +10,7 @@
 //   force on i  f = kn δn n + ks δs t  (and −f on j);  moment on i and on j  h ks δs.
 // Brittle failure: an intact link whose δn exceeds its critical elongation ε_n l (tension only) or whose |δs|
 // exceeds its critical shear displacement ε_s l breaks: its stiffnesses are set to zero, its state to
-// kNewlyBroken (a link that is not intact is never checked again), and its strain energy at that instant is
+// kNewlyBroken (a link that is not intact, broken or kept elastic, is never checked), and its strain energy at that instant is
 // returned as released.
 //
 // Linear softening (central links, LinkArrays::max_opening set): a link carries kn δn up to the peak force F0 at
@@ -33,7 +33,9 @@
 
 namespace cosim::dem {
 
-enum LinkState : std::uint8_t { kIntact = 0, kNewlyBroken = 1, kBroken = 2 };
+/// kElastic: a link that is never checked, whatever its opening (in a coupled run, the links of the bridging band,
+/// where the DEM shares the medium with a model that cannot fail: docs/COUPLING.md, "Fracture and the band").
+enum LinkState : std::uint8_t { kIntact = 0, kNewlyBroken = 1, kBroken = 2, kElastic = 3 };
 
 /// Structure-of-arrays view of the links (sorted by `first`, first < second). The geometry is the packing's
 /// (one copy); h = l/2 and the critical values ε l are formed where they are used.

@@ -41,9 +41,11 @@ void flush_denormals_to_zero();
 
 class LinkOperator {
  public:
-  /// `packing` must outlive the operator, unchanged (its link arrays are used in place).
-  LinkOperator(const Packing& packing, const BreakingThresholds& thresholds);
-  LinkOperator(Packing&&, const BreakingThresholds&) = delete;  // would dangle
+  /// `packing` must outlive the operator, unchanged (its link arrays are used in place). The links `elastic`
+  /// (indices) never fail: state kElastic (breakable operators only; the snap-back check of the softening law
+  /// skips them, since they never soften).
+  LinkOperator(const Packing& packing, const BreakingThresholds& thresholds, const std::vector<std::size_t>& elastic = {});
+  LinkOperator(Packing&&, const BreakingThresholds&, const std::vector<std::size_t>& = {}) = delete;  // would dangle
   // Neither copied nor moved: it refers to its packing by address (a DemModel holds both, so it is neither).
   LinkOperator(const LinkOperator&) = delete;
   LinkOperator& operator=(const LinkOperator&) = delete;
@@ -68,10 +70,16 @@ class LinkOperator {
   [[nodiscard]] double gershgorin_bound(const std::vector<double>& inverse_mass,
                                         const std::vector<double>& inverse_inertia) const;
 
+  /// The links that never fail (the constructor's `elastic`, or restored by set_states).
+  [[nodiscard]] const std::vector<std::size_t>& elastic_links() const { return elastic_; }
+  /// Links kept elastic that are past the point where they would start to fail: an opening beyond δ0 = F0/kn0
+  /// (softening), beyond ε_n l or a shear beyond ε_s l (brittle). 0 when nothing is kept elastic.
+  [[nodiscard]] std::size_t n_elastic_past_strength(const double* u, const double* theta) const;
   /// Links broken since the previous call (state kNewlyBroken), marked kBroken.
   std::vector<std::size_t> collect_new_breaks();
   [[nodiscard]] std::size_t n_broken() const { return n_broken_; }
-  /// Restores every link's state (kIntact, kNewlyBroken, kBroken), e.g. from a checkpoint; recounts n_broken().
+  /// Restores every link's state (kIntact, kNewlyBroken, kBroken, kElastic), e.g. from a checkpoint; recounts
+  /// n_broken().
   /// With softening, also each link's largest opening δm (`max_opening`, m; its stiffness follows from it).
   void set_states(const std::vector<std::uint8_t>& states, const std::vector<double>& max_opening = {});
   /// Softening only: the largest opening of every link so far, m (δ0 for a link still on its elastic branch).
@@ -108,6 +116,7 @@ class LinkOperator {
   std::vector<std::uint8_t> state_;
   std::vector<double> max_opening_;   // softening only: δm per link
   std::size_t n_broken_ = 0;
+  std::vector<std::size_t> elastic_;  // the links marked kElastic
 
   int n_threads_ = 1;
   std::vector<std::int32_t> particle_begin_;  ///< n_threads + 1 block boundaries
