@@ -34,6 +34,8 @@ SECTIONS = [
     ("coupled_lamb", "Coupled Lamb's problem (a DEM patch in the SEM)", "tests/coupler/test_lamb_coupled.cpp"),
     ("swapping", "Swapping a solver (SEM + SEM, SEM + Voronoi DEM)", "tests/coupler/test_lamb_swapping.cpp"),
     ("patches", "DEM patches of any shape", "tests/coupler/test_patch_cases.cpp"),
+    ("fracture_coupled", "Fracture in the coupled run (against the DEM over the whole domain)",
+     "tests/coupler/test_fracture_coupled.cpp"),
     ("plane_waves", "Plane waves crossing the overlap",
      "tests/coupler/test_plane_wave_crossing.cpp, test_plane_wave_oblique.cpp"),
     ("coupling_loop", "The coupling loop (SEM + point masses, in one process)", "tests/coupler/test_coupling_loop.cpp"),
@@ -53,6 +55,9 @@ REFERENCE_SCRIPTS = [
      "the coupled Lamb reference problem of the paper, its monolithic SEM and Lamb's solution: misfits and the "
      "two figures"),
     ("bash scripts/run_lamb_sem.sh", "Lamb's problem in the SEM alone at the reference size: misfits and a figure"),
+    ("bash scripts/run_fracture_coupled.sh",
+     "fracture in the coupled run and its all-DEM reference: the damage map, the seismograms, the energy budget "
+     "(results/fracture_coupled/fracture.png)"),
     ("bash scripts/lamb_dt_study.sh", "the SEM's Lamb misfit against the time step (Courant number)"),
     ("bash scripts/bench_kernels.sh",
      "kernel and memory benchmarks (SEM step and K u, DEM links, 1 and 2 threads): medians and each target's "
