@@ -9,13 +9,17 @@
 // central-difference state); RSS/part: the resident set of the whole process (VmRSS) per particle after the
 // model is built (the packing is moved into the model; meaningful for the largest size). Column alt_ns/link: the same link loop
 // with the alternative accumulation "one full force buffer per thread, summed afterwards" (lattice only), for
-// comparison with the library's halo partition (link_operator.hpp).
+// comparison with the library's halo partition (link_operator.hpp). Columns brittle_ns/link and soft_ns/link: the
+// link loop of a breakable operator checking every link at every step, brittle (a critical strain) and linear
+// softening (lattice only; fracture.hpp, σt = 2 MPa, Gc = 1000 J/m² as in configs/fracture_dem.toml), on the same state, below every link's
+// strength (the common case: most links of a fracturing packing are intact).
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +31,7 @@
 
 #include "cosim/common/material.hpp"
 #include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/fracture.hpp"
 #include "cosim/dem/link_kernels.hpp"
 #include "cosim/dem/link_operator.hpp"
 #include "cosim/dem/packing.hpp"
@@ -81,9 +86,9 @@ int run(int argc, char** argv) {
 
   cosim::dem::flush_denormals_to_zero();
   const cosim::Material material = cosim::Material::from_young_poisson(2200.0, 18.8e9, 0.25);
-  std::printf("%-9s %-9s %10s %10s %8s %8s %8s %14s %14s %14s %9s %13s\n", "packing", "particles", "links",
-              "memory_MB", "B/part", "RSS/part", "threads", "link_ns/link", "step_ns/link", "step_ns/part", "speedup",
-              "alt_ns/link");
+  std::printf("%-9s %-9s %10s %10s %8s %8s %8s %14s %14s %14s %9s %13s %16s %13s\n", "packing", "particles",
+              "links", "memory_MB", "B/part", "RSS/part", "threads", "link_ns/link", "step_ns/link", "step_ns/part",
+              "speedup", "alt_ns/link", "brittle_ns/link", "soft_ns/link");
   for (const double size : sizes) {
     const double spacing = 5.0;
     const double area = size * 0.5 * std::sqrt(3.0) * spacing * spacing;
@@ -116,6 +121,15 @@ int run(int argc, char** argv) {
     }
     model.set_state(u, v);
     cosim::dem::LinkOperator op(packing, cosim::dem::BreakingThresholds{});
+    cosim::dem::BreakingThresholds brittle;
+    brittle.normal_strain = 1e-3;  // the state's strains are ~1e-8
+    if (voronoi) brittle.shear_strain = 3e-3;
+    cosim::dem::LinkOperator brittle_op(packing, brittle);
+    std::unique_ptr<cosim::dem::LinkOperator> softening_op;
+    if (!voronoi) {
+      softening_op = std::make_unique<cosim::dem::LinkOperator>(
+          packing, cosim::dem::lattice_linear_softening(2.0e6, 1000.0, spacing, material));
+    }
     std::vector<double> force(2 * n), theta(n, 0.0), moment(n);
     const int calls = std::max(1, static_cast<int>(2e7 / static_cast<double>(n_links)));
     double single_step = 0.0;
@@ -125,9 +139,20 @@ int run(int argc, char** argv) {
 #endif
       op.set_thread_count(t);
       model.set_thread_count(t);
+      brittle_op.set_thread_count(t);
       const double link_s = seconds_per_call(repetitions, calls, [&] {
         op.apply(u.data(), theta.data(), force.data(), moment.data(), false);
       });
+      const double brittle_s = seconds_per_call(repetitions, calls, [&] {
+        brittle_op.apply(u.data(), theta.data(), force.data(), moment.data(), true);
+      });
+      double softening_s = 0.0;
+      if (softening_op) {
+        softening_op->set_thread_count(t);
+        softening_s = seconds_per_call(repetitions, calls, [&] {
+          softening_op->apply(u.data(), theta.data(), force.data(), moment.data(), true);
+        });
+      }
       const double step_s = seconds_per_call(repetitions, calls, [&] { model.step(); });
       if (t == threads.front()) single_step = step_s;
       // Alternative: per-thread full force buffers, each chunk of links accumulated without halo, then summed.
@@ -166,11 +191,12 @@ int run(int argc, char** argv) {
           }
         });
       }
-      std::printf("%-9s %-9zu %10zu %10.1f %8.0f %8.0f %8d %14.3f %14.3f %14.3f %9.2f %13.3f\n",
+      std::printf("%-9s %-9zu %10zu %10.1f %8.0f %8.0f %8d %14.3f %14.3f %14.3f %9.2f %13.3f %16.3f %13.3f\n",
                   voronoi ? "voronoi" : "lattice", n, n_links, static_cast<double>(model.memory_bytes()) / 1e6,
                   bytes_per_particle, rss_per_particle, op.thread_count(),
                   1e9 * link_s / static_cast<double>(n_links), 1e9 * step_s / static_cast<double>(n_links),
-                  1e9 * step_s / static_cast<double>(n), single_step / step_s, 1e9 * alt_s / static_cast<double>(n_links));
+                  1e9 * step_s / static_cast<double>(n), single_step / step_s, 1e9 * alt_s / static_cast<double>(n_links),
+                  1e9 * brittle_s / static_cast<double>(n_links), 1e9 * softening_s / static_cast<double>(n_links));
     }
   }
   return 0;
