@@ -347,7 +347,8 @@ void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
   }
   if (snapshots_ != nullptr && (level % snapshot_every_ == 0 || last)) {
     snapshots_->write(model_->step_index(), model_->time(), model_->integrator().displacement(),
-                      model_->integrator().velocity(), model_->link_operator().state());
+                      model_->integrator().velocity(), model_->link_operator().state(),
+                      model_->link_operator().normal_stiffness());
   }
   if (!progress_on_) return;
   if (!progress_) progress_ = std::make_unique<ProgressReporter>(logger_, n_steps, config_.output.progress_interval);

@@ -65,6 +65,7 @@ struct SnapshotWriter::Impl {
                  links.geometry = particles.geometry;
                  links.attributes.push_back({"broken", xdmf::Center::cell,
                                              {h5 + ":/" + group + "/broken", {nl}, xdmf::NumberType::uint8}});
+                 links.attributes.push_back({"damage", xdmf::Center::cell, {h5 + ":/" + group + "/damage", {nl}}});
                  return std::vector<xdmf::Grid>{particles, links};
                }) {}
 
@@ -110,7 +111,8 @@ void SnapshotWriter::resume_after(long step) {
 }
 
 void SnapshotWriter::write(long step, double time, const std::vector<double>& displacement,
-                           const std::vector<double>& velocity, const std::vector<std::uint8_t>& link_state) {
+                           const std::vector<double>& velocity, const std::vector<std::uint8_t>& link_state,
+                           const std::vector<double>& link_stiffness) {
   if (!impl_->series.is_open()) impl_->create_file();
   const std::size_t n = impl_->n_particles;
   const std::size_t nl = impl_->n_links;
@@ -126,12 +128,17 @@ void SnapshotWriter::write(long step, double time, const std::vector<double>& di
     v3[3 * i + 2] = 0.0;
   }
   std::vector<std::uint8_t> broken(nl);
-  for (std::size_t l = 0; l < nl; ++l) broken[l] = link_state[l] == kNewlyBroken || link_state[l] == kBroken ? 1 : 0;
+  std::vector<double> damage(nl);
+  for (std::size_t l = 0; l < nl; ++l) {
+    broken[l] = link_state[l] == kNewlyBroken || link_state[l] == kBroken ? 1 : 0;
+    damage[l] = broken[l] != 0 ? 1.0 : 1.0 - link_stiffness[l] / impl_->packing.normal_stiffness[l];
+  }
   impl_->series.begin(step, time);
   impl_->series.put("position", position, {n, 2});
   impl_->series.put("displacement", u3, {n, 3});
   impl_->series.put("velocity", v3, {n, 3});
   impl_->series.put("broken", broken, {nl});
+  impl_->series.put("damage", damage, {nl});
   impl_->series.end();
 }
 

@@ -259,7 +259,11 @@ every = 10
                            "f = h5py.File(sys.argv[1] + '/snapshots.h5', 'r')\n"
                            "bad = [p for d, p in items if tuple(int(x) for x in d.split()) != f[p].shape]\n"
                            "print(len(items), 'references,', len(bad), 'bad')\n"
-                           "sys.exit(1 if bad or not items else 0)\n";
+                           "last = sorted(k for k in f if k.startswith('step_'))[-1]\n"
+                           "broken, damage = f[last + '/broken'][:], f[last + '/damage'][:]\n"
+                           "same = bool(((damage == 1.0) == (broken == 1)).all() and ((damage == 0.0) | (damage == 1.0)).all())\n"
+                           "print(int(broken.sum()), 'broken links in', last, '; brittle damage is 0 or 1, 1 where broken:', same)\n"
+                           "sys.exit(1 if bad or not items or not same or broken.sum() == 0 else 0)\n";
   if (std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") == 0) {
     CHECK(std::system(("/usr/bin/python3 " + script + " " + dir).c_str()) == 0);
   } else {

@@ -10,6 +10,7 @@
 //     displacement        float64 [n × 3]  (ux, uz, 0), m
 //     velocity            float64 [n × 3]  (vx, vz, 0), m/s
 //     broken              uint8 [L]        1 for a broken link
+//     damage              float64 [L]      1 − kn / kn0: 0 intact, 1 broken, between for a softening link
 
 #include <memory>
 #include <string>
@@ -31,9 +32,10 @@ class SnapshotWriter {
   /// A resumed run: keeps the snapshots up to `step` of the file the interrupted run wrote (if it wrote one).
   void resume_after(long step);
   /// Writes one snapshot (creating the file at the first one) and rewrites the XDMF file (so a run that stops
-  /// early stays readable).
+  /// early stays readable). `link_state` and `link_stiffness` are the links' LinkState and current kn
+  /// (LinkOperator::state(), normal_stiffness()).
   void write(long step, double time, const std::vector<double>& displacement, const std::vector<double>& velocity,
-             const std::vector<std::uint8_t>& link_state);
+             const std::vector<std::uint8_t>& link_state, const std::vector<double>& link_stiffness);
   [[nodiscard]] std::size_t n_snapshots() const;
 
  private:
