@@ -34,8 +34,11 @@ def main():
     source = np.zeros_like(t)
     absorbed = np.zeros_like(t)
     for p in participants:
-        mechanical = data[f"{p}.kinetic"] + (data[f"{p}.strain"] if f"{p}.strain" in names else 0.0)
-        ax.plot(t, mechanical, label=f"{p}: kinetic + strain")
+        mechanical = data[f"{p}.kinetic"] + sum(data[f"{p}.{k}"] for k in ("strain", "contact") if f"{p}.{k}" in names)
+        ax.plot(t, mechanical, label=f"{p}: kinetic + strain" + (" + contact" if f"{p}.contact" in names else ""))
+        for term, label in (("released", "dissipated by failing links"), ("friction", "dissipated by friction")):
+            if f"{p}.{term}" in names and np.abs(data[f"{p}.{term}"]).max() > 0.0:
+                ax.plot(t, data[f"{p}.{term}"], "-.", label=f"{p}: {label}")
         if f"{p}.source_work" in names:
             source += data[f"{p}.source_work"]
         if f"{p}.absorbed" in names:

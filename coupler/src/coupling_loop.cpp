@@ -301,9 +301,9 @@ class CouplingRun {
         const auto it = energies.find(key);
         return it == energies.end() ? 0.0 : it->second;
       };
-      mechanical += get("kinetic") + get("strain");
-      balance += get("kinetic") + get("strain") + get("absorbed") + get("released") - get("source_work") -
-                 get("multiplier_work");
+      mechanical += get("kinetic") + get("strain") + get("contact");
+      balance += get("kinetic") + get("strain") + get("contact") + get("absorbed") + get("released") +
+                 get("friction") - get("source_work") - get("multiplier_work");
     }
     double drift = 0.0;
     for (std::int64_t k = 0; k < n_rows_; ++k) {

@@ -12,7 +12,10 @@
 // comparison with the library's halo partition (link_operator.hpp). Columns brittle_ns/link and soft_ns/link: the
 // link loop of a breakable operator checking every link at every step, brittle (a critical strain) and linear
 // softening (lattice only; fracture.hpp, σt = 2 MPa, Gc = 1000 J/m² as in configs/fracture_dem.toml), on the same state, below every link's
-// strength (the common case: most links of a fracturing packing are intact).
+// strength (the common case: most links of a fracturing packing are intact). Column contact_ns/part: the contact
+// operator's step (contact.hpp: the Verlet list's staleness pass over the displacements and its pairs) on the
+// intact packing, and contact_cut_ns/part the same with every link crossing the middle row cut (a crack through
+// the packing, its pairs in the list).
 
 #include <algorithm>
 #include <chrono>
@@ -30,6 +33,7 @@
 #endif
 
 #include "cosim/common/material.hpp"
+#include "cosim/dem/contact.hpp"
 #include "cosim/dem/dem_model.hpp"
 #include "cosim/dem/fracture.hpp"
 #include "cosim/dem/link_kernels.hpp"
@@ -86,9 +90,9 @@ int run(int argc, char** argv) {
 
   cosim::dem::flush_denormals_to_zero();
   const cosim::Material material = cosim::Material::from_young_poisson(2200.0, 18.8e9, 0.25);
-  std::printf("%-9s %-9s %10s %10s %8s %8s %8s %14s %14s %14s %9s %13s %16s %13s\n", "packing", "particles",
+  std::printf("%-9s %-9s %10s %10s %8s %8s %8s %14s %14s %14s %9s %13s %16s %13s %16s %20s\n", "packing", "particles",
               "links", "memory_MB", "B/part", "RSS/part", "threads", "link_ns/link", "step_ns/link", "step_ns/part",
-              "speedup", "alt_ns/link", "brittle_ns/link", "soft_ns/link");
+              "speedup", "alt_ns/link", "brittle_ns/link", "soft_ns/link", "contact_ns/part", "contact_cut_ns/part");
   for (const double size : sizes) {
     const double spacing = 5.0;
     const double area = size * 0.5 * std::sqrt(3.0) * spacing * spacing;
@@ -125,6 +129,17 @@ int run(int argc, char** argv) {
     brittle.normal_strain = 1e-3;  // the state's strains are ~1e-8
     if (voronoi) brittle.shear_strain = 3e-3;
     cosim::dem::LinkOperator brittle_op(packing, brittle);
+    cosim::dem::ContactOperator contact(packing, cosim::dem::default_contact_law(packing, material, 0.6));
+    cosim::dem::ContactOperator cut_contact(packing, cosim::dem::default_contact_law(packing, material, 0.6));
+    std::vector<std::uint8_t> intact(packing.n_links(), cosim::dem::kIntact), cut(packing.n_links(), cosim::dem::kIntact);
+    {
+      const double z_cut = -0.5 * side;
+      for (std::size_t l = 0; l < packing.n_links(); ++l) {
+        const double zi = packing.z[static_cast<std::size_t>(packing.first[l])];
+        const double zj = packing.z[static_cast<std::size_t>(packing.second[l])];
+        if ((zi - z_cut) * (zj - z_cut) < 0.0) cut[l] = cosim::dem::kBroken;
+      }
+    }
     std::unique_ptr<cosim::dem::LinkOperator> softening_op;
     if (!voronoi) {
       softening_op = std::make_unique<cosim::dem::LinkOperator>(
@@ -145,6 +160,12 @@ int run(int argc, char** argv) {
       });
       const double brittle_s = seconds_per_call(repetitions, calls, [&] {
         brittle_op.apply(u.data(), theta.data(), force.data(), moment.data(), true);
+      });
+      const double contact_s = seconds_per_call(repetitions, calls, [&] {
+        contact.apply(u.data(), intact.data(), force.data());
+      });
+      const double cut_contact_s = seconds_per_call(repetitions, calls, [&] {
+        cut_contact.apply(u.data(), cut.data(), force.data());
       });
       double softening_s = 0.0;
       if (softening_op) {
@@ -191,12 +212,13 @@ int run(int argc, char** argv) {
           }
         });
       }
-      std::printf("%-9s %-9zu %10zu %10.1f %8.0f %8.0f %8d %14.3f %14.3f %14.3f %9.2f %13.3f %16.3f %13.3f\n",
+      std::printf("%-9s %-9zu %10zu %10.1f %8.0f %8.0f %8d %14.3f %14.3f %14.3f %9.2f %13.3f %16.3f %13.3f %16.3f %20.3f\n",
                   voronoi ? "voronoi" : "lattice", n, n_links, static_cast<double>(model.memory_bytes()) / 1e6,
                   bytes_per_particle, rss_per_particle, op.thread_count(),
                   1e9 * link_s / static_cast<double>(n_links), 1e9 * step_s / static_cast<double>(n_links),
                   1e9 * step_s / static_cast<double>(n), single_step / step_s, 1e9 * alt_s / static_cast<double>(n_links),
-                  1e9 * brittle_s / static_cast<double>(n_links), 1e9 * softening_s / static_cast<double>(n_links));
+                  1e9 * brittle_s / static_cast<double>(n_links), 1e9 * softening_s / static_cast<double>(n_links),
+                  1e9 * contact_s / static_cast<double>(n), 1e9 * cut_contact_s / static_cast<double>(n));
     }
   }
   return 0;

@@ -124,6 +124,16 @@ BreakingThresholds parse_breaking(std::optional<ConfigTable> table, const Packin
   return breaking;
 }
 
+std::optional<ContactConfig> parse_contact(std::optional<ConfigTable> table) {
+  if (!table) return std::nullopt;
+  ContactConfig contact;
+  contact.friction = table->number("friction", Range::non_negative());
+  contact.normal_stiffness = table->number_or("normal_stiffness", 0.0, Range::positive(), "Pa");
+  contact.tangential_ratio = table->number_or("tangential_ratio", 0.0, Range::positive());
+  contact.skin = table->number_or("skin", 0.0, Range::positive(), "m");
+  table->finish();
+  return contact;
+}
 
 }  // namespace
 
@@ -138,6 +148,7 @@ DemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.material_origin = root.table("material").location_of() + " [" + config.table_prefix + "material]";
   config.packing = parse_packing(root.table("packing"), standalone);
   config.breaking = parse_breaking(root.optional_table("breaking"), config.packing, config.material);
+  config.contact = parse_contact(root.optional_table("contact"));
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
   if (standalone) config.time = parse_time(root.table("time"));

@@ -200,6 +200,7 @@ void DemModel::set_time_step(double time_step) {
   rotations_ = operator_.has_rotations() ? std::make_unique<CentralDifference>(n, time_step) : nullptr;
   source_work_ = 0.0;
   released_ = 0.0;
+  if (contact_) contact_ = std::make_unique<ContactOperator>(packing_, contact_->law());  // no contact at rest
   time_ = 0.0;
   step_index_ = 0;
   std::fill(force_.begin(), force_.end(), 0.0);
@@ -234,6 +235,7 @@ void DemModel::set_state(const std::vector<double>& displacement, const std::vec
   }
   operator_.apply_linear(integrator_->displacement().data(),
                          rotations_ ? rotations_->displacement().data() : nullptr, force_.data(), moment_.data());
+  if (contact_) contact_->apply(integrator_->displacement().data(), operator_.state().data(), force_.data());
   accelerations_from_forces(time_);
 }
 
@@ -319,8 +321,10 @@ void DemModel::compute_free_acceleration() {
       event.time = time_next;
       event.step = step_index_ + 1;
       break_events_.push_back(event);
+      if (contact_) contact_->add_broken_link(l);
     }
   }
+  if (contact_) contact_->apply(integrator_->displacement().data(), operator_.state().data(), force_.data());
   accelerations_from_forces(time_next);
   if (source_) {  // the source's work over the step, trapezoidal in the force
     const double amplitude = source_->time_function(time_next);
@@ -362,6 +366,10 @@ DemEnergy DemModel::energy() const {
   energy.strain = operator_.strain_energy(integrator_->displacement().data(),
                                           rotations_ ? rotations_->displacement().data() : nullptr);
   energy.released = released_;
+  if (contact_) {
+    energy.contact = contact_->stored_energy();
+    energy.friction = contact_->friction_work();
+  }
   energy.source_work = source_work_;
   return energy;
 }
@@ -376,6 +384,11 @@ std::array<double, 2> DemModel::receiver_displacement(std::size_t receiver) cons
     value[1] += w.weight[k] * u[2 * p + 1];
   }
   return value;
+}
+
+void DemModel::enable_contact(const ContactLaw& law) {
+  contact_ = std::make_unique<ContactOperator>(packing_, law);
+  operator_.set_broken_act_in_compression(false);
 }
 
 std::size_t DemModel::n_elastic_past_strength() const {
@@ -463,6 +476,7 @@ void DemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put(prefix + ".source_force_previous", source_force_previous_);
   archive.put(prefix + ".source_work", source_work_);
   archive.put(prefix + ".released", released_);
+  if (contact_) contact_->save_state(archive, prefix + ".contact");
   archive.put(prefix + ".time", time_);
   archive.put_integer(prefix + ".step_index", step_index_);
 }
@@ -517,6 +531,7 @@ void DemModel::load_state(const StateArchive& archive, const std::string& prefix
   source_force_previous_ = archive.number(prefix + ".source_force_previous");
   source_work_ = archive.number(prefix + ".source_work");
   released_ = archive.number(prefix + ".released");
+  if (contact_) contact_->load_state(archive, prefix + ".contact");
   time_ = archive.number(prefix + ".time");
   step_index_ = static_cast<long>(archive.integer(prefix + ".step_index"));
 }

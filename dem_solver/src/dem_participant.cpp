@@ -54,11 +54,28 @@ std::vector<Seismogram> empty_seismograms(const std::vector<Receiver>& receivers
   return seismograms;
 }
 
+// Contact from [contact]: the defaults of default_contact_law where a key is absent.
+void enable_contact(DemModel& model, const DemConfig& config) {
+  if (!config.contact) return;
+  const ContactConfig& c = *config.contact;
+  ContactLaw law = default_contact_law(model.packing(), config.material, c.friction);
+  if (c.normal_stiffness > 0.0) law.normal_stiffness = c.normal_stiffness;
+  law.tangential_stiffness =
+      (c.tangential_ratio > 0.0 ? c.tangential_ratio : mindlin_tangential_ratio(config.material.poisson_ratio)) *
+      law.normal_stiffness;
+  if (c.skin > 0.0) law.skin = c.skin;
+  model.enable_contact(law);
+  Logger("dem").info("contact: k_c = " + format_number(law.normal_stiffness) + " Pa, k_t = " +
+                     format_number(law.tangential_stiffness) + " Pa, friction " + format_number(law.friction) +
+                     ", skin " + format_number(law.skin) + " m; between particles no intact link joins");
+}
+
 }  // namespace
 
 DemParticipant::DemParticipant(const DemConfig& config) : config_(config) {
   model_ = std::make_unique<DemModel>(build_packing(config_, &packing_report_), config_.material, config_.breaking,
                                       config_.source, config_.receivers, config_.source_file);
+  enable_contact(*model_, config_);
   seismograms_ = empty_seismograms(model_->receivers());
 }
 
@@ -243,6 +260,7 @@ void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
   const std::size_t n_links = packing.n_links();
   model_ = std::make_unique<DemModel>(std::move(packing), config_.material, config_.breaking, config_.source,
                                       config_.receivers, config_.source_file, shared_links);
+  enable_contact(*model_, config_);
   n_elastic_ = shared_links.size();
   if (n_elastic_ > 0) {
     Logger("dem").info(std::to_string(n_elastic_) + " links where the SEM is present too (the bridging band) are "
@@ -339,7 +357,8 @@ void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
   if (level % config_.output.seismogram_every == 0) record_receivers();
   if (level == 0 || level % config_.output.energy_every == 0 || last) {
     const DemEnergy& e = current_energy();
-    energy_series_.append({model_->time(), e.kinetic, e.strain, e.released, e.source_work, multiplier_work_,
+    energy_series_.append({model_->time(), e.kinetic, e.strain, e.contact, e.released, e.friction, e.source_work,
+                           multiplier_work_,
                            e.balance() - multiplier_work_, static_cast<double>(model_->n_broken())});
     if (level == 0) max_work_ = std::max(max_work_, e.total_mechanical());
     check_state();
@@ -403,7 +422,9 @@ std::map<std::string, double> DemParticipant::energies() const {
   const DemEnergy& e = current_energy();
   return {{"kinetic", e.kinetic},
           {"strain", e.strain},
+          {"contact", e.contact},
           {"released", e.released},
+          {"friction", e.friction},
           {"source_work", e.source_work},
           {"multiplier_work", multiplier_work_}};
 }

@@ -112,6 +112,7 @@ LinkArrays LinkOperator::view() const {
     v.max_opening = const_cast<double*>(max_opening_.data());
     v.peak_force = thresholds_.peak_force;
     v.final_opening = thresholds_.final_opening;
+    v.broken_act_in_compression = broken_act_in_compression_;
   }
   return v;
 }

@@ -36,6 +36,12 @@
 //   tensile_strength = 5.0e6        # linear_softening: σt, Pa, > 0 (triangular lattice only; fracture.hpp)
 //   fracture_energy = 100.0         # linear_softening: Gc, J/m², > 0: dissipated per unit crack length
 //
+//   [contact]                       # optional: contact between particles no intact link joins (contact.hpp)
+//   friction = 0.6                  # Coulomb friction coefficient μ, >= 0
+//   normal_stiffness = 3.0e10       # k_c, Pa (default: the packing's median link kn)
+//   tangential_ratio = 0.857        # k_t / k_c (default: Mindlin's 2(1 − ν)/(2 − ν))
+//   skin = 0.5                      # Verlet skin, m (default: a tenth of the spacing)
+//
 //   [snapshots]                     # optional: particle snapshots (HDF5 + XDMF) every this many steps
 //   every = 200
 //
@@ -85,6 +91,14 @@ struct PackingConfig {
   CalibrationConfig calibration;   ///< voronoi
 };
 
+/// [contact]; 0 means the default (default_contact_law in contact.hpp).
+struct ContactConfig {
+  double friction = 0.0;
+  double normal_stiffness = 0.0;
+  double tangential_ratio = 0.0;
+  double skin = 0.0;
+};
+
 struct DemConfig {
   std::string source_file;  ///< where it was read from (for messages and provenance)
   std::string text;         ///< the configuration text as read
@@ -93,6 +107,7 @@ struct DemConfig {
   std::string table_prefix;     ///< what the DEM's tables are under in the file: "" standalone, "dem." coupled
   PackingConfig packing;
   BreakingThresholds breaking;
+  std::optional<ContactConfig> contact;
   std::optional<PointSource> source;
   std::vector<Receiver> receivers;
   TimeConfig time;

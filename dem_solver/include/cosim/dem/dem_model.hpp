@@ -34,6 +34,7 @@
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/material.hpp"
 #include "cosim/common/problem_config.hpp"
+#include "cosim/dem/contact.hpp"
 #include "cosim/dem/link_operator.hpp"
 #include "cosim/dem/packing.hpp"
 #include "cosim/dem/triangulation.hpp"
@@ -44,10 +45,12 @@ namespace cosim::dem {
 struct DemEnergy {
   double kinetic = 0.0;      ///< ½ vᵀ M v + ½ ωᵀ I ω
   double strain = 0.0;       ///< ½ Σ kn δn² + ks δs² over intact links
+  double contact = 0.0;      ///< stored in the contacts, Σ ½ k_c δ² + ½ k_t s² (contact.hpp; 0 without contact)
   double released = 0.0;     ///< dissipated by failing links: brittle, their strain energy when they broke; softening, Σ D(δm)
+  double friction = 0.0;     ///< dissipated by sliding contacts (0 without contact)
   double source_work = 0.0;  ///< ∫ F·v dt of the source (trapezoidal rule in the force on the displacement increments)
-  [[nodiscard]] double total_mechanical() const { return kinetic + strain; }
-  [[nodiscard]] double balance() const { return kinetic + strain + released - source_work; }
+  [[nodiscard]] double total_mechanical() const { return kinetic + strain + contact; }
+  [[nodiscard]] double balance() const { return kinetic + strain + contact + released + friction - source_work; }
 };
 
 /// Time-step limits, seconds.
@@ -100,6 +103,11 @@ class DemModel {
   [[nodiscard]] std::size_t n_broken() const { return operator_.n_broken(); }
   /// Links kept elastic whose opening (or shear) is past their strength now (LinkOperator::n_elastic_past_strength).
   [[nodiscard]] std::size_t n_elastic_past_strength() const;
+  /// Contact between particles no intact link joins, from now on (before set_time_step; contact.hpp). With the
+  /// softening law the broken links then no longer act in compression: the contacts take their pairs.
+  void enable_contact(const ContactLaw& law);
+  /// The contact operator; null without contact.
+  [[nodiscard]] const ContactOperator* contact() const { return contact_.get(); }
 
   /// Throws cosim::Error naming step, time, particle and position when the state is not finite or the
   /// mechanical energy exceeds `energy_bound` (J/m).
@@ -137,6 +145,7 @@ class DemModel {
   Packing packing_;
   Material material_;
   LinkOperator operator_;
+  std::unique_ptr<ContactOperator> contact_;
   std::unique_ptr<CentralDifference> integrator_;
   std::unique_ptr<CentralDifference> rotations_;  ///< θ, ω, α for the normal–shear law
   std::vector<double> inverse_mass_, inverse_inertia_;

@@ -77,7 +77,7 @@ class DemParticipant final : public runtime::CoupledModel {
   [[nodiscard]] const DemModel& model() const { return *model_; }
   [[nodiscard]] const std::vector<std::size_t>& interface_particles() const { return interface_particles_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
-  /// t, kinetic, strain, released, source_work, multiplier_work, balance (J/m), n_broken at the recorded levels.
+  /// t, kinetic, strain, contact, released, friction, source_work, multiplier_work, balance (J/m), n_broken at the recorded levels.
   [[nodiscard]] const TimeSeriesTable& energy_series() const { return energy_series_; }
 
  private:
@@ -104,7 +104,8 @@ class DemParticipant final : public runtime::CoupledModel {
   double multiplier_work_ = 0.0;
   std::vector<Seismogram> seismograms_;
   TimeSeriesTable energy_series_{
-      {"t", "kinetic", "strain", "released", "source_work", "multiplier_work", "balance", "n_broken"}};
+      {"t", "kinetic", "strain", "contact", "released", "friction", "source_work", "multiplier_work", "balance",
+       "n_broken"}};
   mutable DemEnergy energy_;                 ///< of level energy_level_
   mutable std::int64_t energy_level_ = -1;
   mutable double max_work_ = 0.0;            ///< max of the initial energy and |work| of the source and multipliers

@@ -40,7 +40,8 @@ struct RunResult {
   std::vector<Seismogram> seismograms;
   /// t, kinetic, strain, released, source_work, multiplier_work (0 standalone), balance (J/m), n_broken
   TimeSeriesTable energy{
-      {"t", "kinetic", "strain", "released", "source_work", "multiplier_work", "balance", "n_broken"}};
+      {"t", "kinetic", "strain", "contact", "released", "friction", "source_work", "multiplier_work", "balance",
+       "n_broken"}};
   std::vector<BreakEvent> break_events;
   double wall_seconds = 0.0;
   double step_seconds = 0.0;  ///< wall time of the time loop alone

@@ -17,7 +17,8 @@
 // the onset opening δ0 = F0 / kn0, then a force falling linearly to zero at the final opening δf, unloading and
 // reloading along the secant to the origin (damage): with the largest opening δm reached so far,
 //   kn = F0 (δf − δm) / ((δf − δ0) δm)   for δ0 < δm < δf,   kn = 0 (broken) once δm ≥ δf;
-// in compression (δn < 0) the undamaged kn0 acts, broken or not (the faces of a crack in contact). The energy
+// in compression (δn < 0) the undamaged kn0 acts, broken or not (the faces of a crack in contact; with contact on,
+// contact.hpp takes the broken ones). The energy
 // dissipated by a link, D(δm) = F0 δf (δm − δ0) / (2 (δf − δ0)), the area under the force–opening envelope up
 // to δm minus the energy the secant can give back, is returned as released as δm grows: ½ F0 δf once broken.
 //
@@ -55,6 +56,9 @@ struct LinkArrays {
   double* max_opening = nullptr;         ///< δm, the largest opening so far, m (initially δ0 = F0 / kn0)
   double peak_force = 0.0;               ///< F0, N/m
   double final_opening = 0.0;            ///< δf, m
+  /// Softening: a broken link still pushes back in compression with kn0 (crack faces in contact); false when
+  /// the contact operator (contact.hpp) takes the broken links' pairs.
+  bool broken_act_in_compression = true;
 };
 
 struct BreakTally {
@@ -117,7 +121,7 @@ inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin,
     }
     double stiffness = kn[l];
     if constexpr (kSoftening) {
-      if (dn < 0.0) stiffness = links.initial_kn[l];
+      if (dn < 0.0 && (kn[l] > 0.0 || links.broken_act_in_compression)) stiffness = links.initial_kn[l];
     }
     const double f = stiffness * dn;
     const double fx = f * nx[l];
@@ -195,7 +199,8 @@ inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std
     const double dux = u[2 * j] - u[2 * i];
     const double duz = u[2 * j + 1] - u[2 * i + 1];
     const double dn = dux * links.nx[l] + duz * links.nz[l];
-    energy += (links.initial_kn != nullptr && dn < 0.0 ? links.initial_kn[l] : links.kn[l]) * dn * dn;
+    const bool compressed = links.initial_kn != nullptr && dn < 0.0 && (links.kn[l] > 0.0 || links.broken_act_in_compression);
+    energy += (compressed ? links.initial_kn[l] : links.kn[l]) * dn * dn;
     if (theta != nullptr) {
       const double ds = -dux * links.nz[l] + duz * links.nx[l] - 0.5 * links.length[l] * (theta[i] + theta[j]);
       energy += links.ks[l] * ds * ds;

@@ -87,6 +87,9 @@ class LinkOperator {
   /// Softening only: the energy dissipated by every link, Σ F0 δf (δm − δ0) / (2 (δf − δ0)), J/m.
   [[nodiscard]] double dissipated_energy() const;
   [[nodiscard]] bool softening() const { return thresholds_.softening(); }
+  /// Softening: whether broken links still act in compression (true by default; false when a contact operator
+  /// takes their pairs).
+  void set_broken_act_in_compression(bool on) { broken_act_in_compression_ = on; }
 
   [[nodiscard]] bool has_rotations() const { return has_rotations_; }
   [[nodiscard]] bool breakable() const { return thresholds_.enabled(); }
@@ -117,6 +120,7 @@ class LinkOperator {
   std::vector<double> max_opening_;   // softening only: δm per link
   std::size_t n_broken_ = 0;
   std::vector<std::size_t> elastic_;  // the links marked kElastic
+  bool broken_act_in_compression_ = true;
 
   int n_threads_ = 1;
   std::vector<std::int32_t> particle_begin_;  ///< n_threads + 1 block boundaries
