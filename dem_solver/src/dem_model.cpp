@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 #include <sstream>
+#include <utility>
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
@@ -65,7 +66,7 @@ DemModel::DemModel(Packing packing, const Material& material, const BreakingThre
     : packing_(compacted(std::move(packing))),
       material_(material),
       operator_(packing_, breaking, elastic_links),
-      source_(source),
+      source_(std::move(source)),
       receivers_(std::move(receivers)) {
   const std::size_t n = packing_.n_particles();
   inverse_mass_.resize(n);
