@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cosim/common/checkpoint.hpp"
@@ -26,8 +27,8 @@ namespace {
 using cosim::testing::Unit;
 
 const cosim::Material kMaterial = cosim::Material::from_young_poisson(2200.0, 18.8e9, 0.25);
-// σt and Gc of the tests: Irwin's length E Gc / σt² = 1.5 m, the snap-back limit of the lattice 4√3 μ Gc / σt² =
-// 4.2 m: the spacings below (0.5 to 0.125 m) resolve the cohesive zone by 3 to 12 spacings.
+// σt and Gc of the tests: Irwin's length E Gc / σt² = 1.5 m, the snap-back limit of the lattice's edge links
+// 2√3 μ Gc / σt² = 2.1 m: the spacings below (0.5 to 0.125 m) resolve the cohesive zone by 3 to 12 spacings.
 constexpr double kTensileStrength = 5.0e6;  // Pa
 constexpr double kFractureEnergy = 2000.0;  // J/m²
 
@@ -54,10 +55,16 @@ TEST_CASE("linear softening: the lattice's link parameters from the tensile stre
   std::printf("lattice a = %.3g m at sigma_zz = sigma_t: largest link force %.6g N/m, F0 = %.6g N/m\n", a, largest,
               law.peak_force);
   CHECK(largest == Approx(law.peak_force).epsilon(1e-12));
-  // A spacing at the snap-back limit 4√3 μ Gc / σt² is refused, naming the limit.
-  const double limit = 4.0 * std::sqrt(3.0) * kMaterial.mu * kFractureEnergy / (kTensileStrength * kTensileStrength);
+  // A spacing at the snap-back limit of the edge links 2√3 μ Gc / σt² is refused, naming the limit; just below it
+  // every link of a lattice block, edges included, softens (the operator accepts it).
+  const double limit = 2.0 * std::sqrt(3.0) * kMaterial.mu * kFractureEnergy / (kTensileStrength * kTensileStrength);
   CHECK_THROWS_WITH(cosim::dem::lattice_linear_softening(kTensileStrength, kFractureEnergy, limit, kMaterial),
                     Catch::Contains("too coarse") && Catch::Contains("snap-back"));
+  const double below = 0.99 * limit;
+  const auto edge_packing = cosim::dem::make_triangular_lattice(
+      cosim::dem::ConvexRegion::rectangle(0.0, 20.0 * below, -10.0 * below, 0.0), below, {0.0, 0.0}, kMaterial);
+  CHECK_NOTHROW(cosim::dem::LinkOperator(
+      edge_packing, cosim::dem::lattice_linear_softening(kTensileStrength, kFractureEnergy, below, kMaterial)));
 }
 
 TEST_CASE("linear softening: the energy budget of a free block that fractures closes", "[integration][dem][fracture]") {
@@ -245,4 +252,97 @@ TEST_CASE("links kept elastic never fail, are counted past their strength, and s
   // An unbreakable operator has nothing to keep elastic.
   CHECK_THROWS_WITH(cosim::dem::LinkOperator(packing, cosim::dem::BreakingThresholds{}, elastic),
                     Catch::Contains("never fail"));
+}
+
+TEST_CASE("spall: a triangular compressive pulse reflected by the free surface breaks the lattice at sigma_t L / (2 sigma_0)",
+          "[integration][dem][fracture]") {
+  // 1-D wave theory: a plane compressive pulse of amplitude σ0 with a sharp front and a linear tail of length L
+  // reflects from the free surface z = 0 as a tensile one; at depth d, when the reflected front arrives, the net
+  // stress is the reflected σ0 less the incident tail's σ0 (1 − 2d/L): tension 2 σ0 d / L, which first reaches σt
+  // at d = σt L / (2 σ0). Uniaxial strain along z in the lattice loads its inclined links only, whose peak force
+  // F0 = σt a / √3 (fracture.hpp) is reached exactly at σ_zz = σt. The block is wide enough (60 m) that the
+  // release waves from its free sides do not reach its middle third before the end (2.5 ms).
+  const double a = 0.25;
+  const double strength = 5.0e6, fracture_energy = 500.0;  // snap-back limit 2√3 μ Gc / σt² = 0.52 m > a
+  const double length = 10.0, front = -1.0;                // the pulse's front at 1 m depth at t = 0
+  const auto region = cosim::dem::ConvexRegion::rectangle(0.0, 60.0, -15.0, 0.0);
+  const auto law = cosim::dem::lattice_linear_softening(strength, fracture_energy, a, kMaterial);
+  const double modulus = kMaterial.lambda + 2.0 * kMaterial.mu, speed = std::sqrt(modulus / kMaterial.density);
+  auto first_spall_depth = [&](double amplitude) {
+    cosim::dem::DemModel model(cosim::dem::make_triangular_lattice(region, a, {0.0, 0.0}, kMaterial), kMaterial, law,
+                               std::nullopt, {});
+    model.set_time_step(0.1 * a / speed);  // Courant number 0.1 (docs/DEM.md, "Fracture and the time step")
+    const auto& p = model.packing();
+    std::vector<double> u(2 * p.n_particles(), 0.0), v(2 * p.n_particles(), 0.0);
+    // The pulse: compression rising over r = 2 a from the front to its peak σ0 (a front sharper than the lattice
+    // resolves rings behind it and the ringing, reflected, breaks the links under the surface first), then
+    // falling linearly to 0 over L. u_z = f(z − c t) with f' = −g / M, v_z = c g / M, g ≥ 0 the compression.
+    const double rise = 2.0 * a, peak = front - rise, tail = peak - length;
+    for (std::size_t i = 0; i < p.n_particles(); ++i) {
+      const double z = p.z[i];
+      double g = 0.0, f = 0.0;
+      if (z <= tail) {
+        f = 0.0;
+      } else if (z <= peak) {
+        g = amplitude * (z - tail) / length;
+        f = -amplitude * (z - tail) * (z - tail) / (2.0 * modulus * length);
+      } else if (z <= front) {
+        g = amplitude * (front - z) / rise;
+        f = -amplitude * length / (2.0 * modulus) -
+            amplitude / (modulus * rise) * (rise * (z - peak) - 0.5 * (z - peak) * (z - peak));
+      } else {
+        f = -amplitude * (length + rise) / (2.0 * modulus);
+      }
+      u[2 * i + 1] = f;
+      v[2 * i + 1] = speed * g / modulus;
+    }
+    model.set_state(u, v);
+    // Stepped until links of the middle third break (the free sides, where the uniaxial state is released, may
+    // break earlier: they are not the 1-D problem); the depth of the deepest of those first middle breaks.
+    const long n_steps = std::lround(2.5e-3 / model.time_step());
+    auto in_middle = [](const cosim::dem::BreakEvent& event) { return std::abs(event.x - 30.0) < 10.0; };
+    double depth = -1.0, time = 0.0, onset_depth = -1.0, onset_time = 0.0;
+    std::size_t n_middle = 0;
+    const auto& opening = model.link_operator().max_opening();
+    for (long k = 0; k < n_steps && n_middle == 0; ++k) {
+      model.step();
+      // The onset: links of the middle third that have begun to soften (opened past δ0 = F0 / kn0).
+      for (std::size_t l = 0; l < p.n_links() && onset_depth < 0.0; ++l) {
+        const auto i = static_cast<std::size_t>(p.first[l]), j = static_cast<std::size_t>(p.second[l]);
+        const double xm = 0.5 * (p.x[i] + p.x[j]), zm = 0.5 * (p.z[i] + p.z[j]);
+        if (std::abs(xm - 30.0) >= 10.0 || opening[l] <= law.peak_force / p.normal_stiffness[l]) continue;
+        onset_depth = -zm;
+        onset_time = model.time();
+      }
+      for (const auto& event : model.break_events()) {
+        if (!in_middle(event)) continue;
+        ++n_middle;
+        depth = std::max(depth, -event.z);
+        time = event.time;
+      }
+    }
+    std::printf("spall, sigma_0 = %.2f sigma_t: softening begins in the middle third at t = %.4e s, depth %.3f m; %zu "
+                "links of it broken at t = %.4e s, at depth %.3f m (1-D theory %.3f m); %zu links broken in all\n",
+                amplitude / strength, onset_time, onset_depth, n_middle, time, depth,
+                strength * length / (2.0 * amplitude), model.break_events().size());
+    return std::make_pair(onset_depth, depth);
+  };
+  for (const double ratio : {2.0, 4.0}) {
+    const double predicted = length / (2.0 * ratio);
+    const auto [onset, broken] = first_spall_depth(ratio * strength);
+    const std::string key = "dem.fracture.spall.sigma0_" + std::to_string(static_cast<int>(ratio)) + "sigma_t";
+    const std::string what = "spall under a triangular pulse of " + std::to_string(static_cast<int>(ratio)) +
+                             " sigma_t: |depth of the ";
+    // The spall plane is where the lattice separates: the first broken links. Softening begins earlier and
+    // shallower (printed): the front's ringing in the lattice, reflected, overloads links near the surface
+    // without breaking them.
+    (void)onset;
+    cosim::testing::record_result(key + ".depth_error", std::abs(broken - predicted),
+                                  cosim::testing::at_most(a + 0.03 * predicted), Unit::metre,
+                                  what + "first broken links - sigma_t L / (2 sigma_0)|");
+    CHECK(std::abs(broken - predicted) <= a + 0.03 * predicted);
+  }
+  const auto none = first_spall_depth(0.8 * strength);
+  CHECK(none.first < 0.0);  // σ0 < σt: no link softens
+  CHECK(none.second < 0.0);
 }

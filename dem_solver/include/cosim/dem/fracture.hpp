@@ -14,7 +14,9 @@
 //   fracture energy          a link has dissipated ½ F0 δf when it breaks, a crack (2/a) ½ F0 δf per unit length;
 //                            this is Gc for  δf = Gc a / F0 = √3 Gc / σt  (independent of a);
 //   softening exists         when δf exceeds the onset opening δ0 = F0 / kn = σt a / (4μ), i.e. for
-//                            a < 4√3 μ Gc / σt² (≈ 2.8 E Gc / σt² at ν = 1/4): coarser packings are refused.
+//                            a < 4√3 μ Gc / σt² (≈ 2.8 E Gc / σt² at ν = 1/4); the links along the region's
+//                            edges have half that kn, so twice δ0: a < 2√3 μ Gc / σt² for them, the limit
+//                            enforced (coarser packings are refused).
 // A crack across the rows instead (along z) cuts 4/(√3 a) links per unit length: up to 2/√3 = 1.15 Gc, the
 // lattice's own anisotropy. The softening law needs central links: the Voronoi packing (normal and shear links)
 // fails by the brittle thresholds only.
@@ -26,7 +28,7 @@ namespace cosim::dem {
 
 /// F0 and δf of the triangular lattice of `spacing` (m) in `material` (ν = 1/4) for σt = `tensile_strength` (Pa)
 /// and Gc = `fracture_energy` (J/m²). Throws cosim::Error for a non-positive value or a spacing at or beyond the
-/// snap-back limit 4√3 μ Gc / σt², naming that limit.
+/// snap-back limit of the edge links 2√3 μ Gc / σt², naming that limit.
 BreakingThresholds lattice_linear_softening(double tensile_strength, double fracture_energy, double spacing,
                                             const Material& material);
 
