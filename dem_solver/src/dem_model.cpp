@@ -321,6 +321,8 @@ void DemModel::compute_free_acceleration() {
       event.z = 0.5 * (packing_.z[static_cast<std::size_t>(event.first)] + packing_.z[static_cast<std::size_t>(event.second)]);
       event.time = time_next;
       event.step = step_index_ + 1;
+      event.mode = operator_.failure_mode(l, integrator_->displacement().data(),
+                                          rotations_ ? rotations_->displacement().data() : nullptr);
       break_events_.push_back(event);
       if (contact_) contact_->add_broken_link(l);
     }
@@ -472,6 +474,10 @@ void DemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   }
   archive.put_integers(prefix + ".break_events.integers", break_integers);
   archive.put(prefix + ".break_events.reals", break_reals);
+  std::vector<std::int64_t> modes;
+  modes.reserve(break_events_.size());
+  for (const BreakEvent& event : break_events_) modes.push_back(static_cast<std::int64_t>(event.mode));
+  archive.put_integers(prefix + ".break_events.modes", modes);
   archive.put(prefix + ".source_increment", std::vector<double>(source_increment_.begin(), source_increment_.end()));
   archive.put(prefix + ".source_moment_increment", moment_increment_);
   archive.put(prefix + ".source_force_previous", source_force_previous_);
@@ -511,8 +517,22 @@ void DemModel::load_state(const StateArchive& archive, const std::string& prefix
               break_reals.size() % 3 == 0,
           archive.source() + ": inconsistent break events");
   break_events_.clear();
+  // Checkpoints written before failure modes were recorded have none: exact only where a link can fail in
+  // tension alone (central links, or softening).
+  const std::string modes_name = prefix + ".break_events.modes";
+  std::vector<std::int64_t> modes(break_integers.size() / 4, static_cast<std::int64_t>(FailureMode::tension));
+  if (archive.contains(modes_name)) {
+    modes = archive.integers(modes_name);
+    require(modes.size() == break_integers.size() / 4, archive.source() + ": inconsistent break events (modes)");
+  } else {
+    require(modes.empty() || !operator_.has_rotations() || operator_.softening(),
+            archive.source() + ": the checkpoint has no failure modes of its broken links (written by an older "
+                               "version); restart the run from t = 0");
+  }
   for (std::size_t e = 0; e < break_integers.size() / 4; ++e) {
     BreakEvent event;
+    require(modes[e] == 1 || modes[e] == 2, archive.source() + ": unknown failure mode " + std::to_string(modes[e]));
+    event.mode = static_cast<FailureMode>(modes[e]);
     event.link = static_cast<std::size_t>(break_integers[4 * e]);
     event.first = static_cast<std::int32_t>(break_integers[4 * e + 1]);
     event.second = static_cast<std::int32_t>(break_integers[4 * e + 2]);

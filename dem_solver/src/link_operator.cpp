@@ -329,6 +329,14 @@ std::size_t LinkOperator::n_elastic_past_strength(const double* u, const double*
   return count;
 }
 
+FailureMode LinkOperator::failure_mode(std::size_t l, const double* u, const double* /*theta*/) const {
+  if (softening() || !has_rotations_) return FailureMode::tension;
+  const Packing& p = *packing_;
+  const auto i = static_cast<std::size_t>(p.first[l]), j = static_cast<std::size_t>(p.second[l]);
+  const double dn = (u[2 * j] - u[2 * i]) * p.nx[l] + (u[2 * j + 1] - u[2 * i + 1]) * p.nz[l];
+  return dn > thresholds_.normal_strain * p.length[l] ? FailureMode::tension : FailureMode::shear;
+}
+
 std::vector<std::size_t> LinkOperator::collect_new_breaks() {
   std::vector<std::size_t> links;
   for (std::size_t l = 0; l < state_.size(); ++l) {

@@ -147,13 +147,14 @@ void write_broken_links(const std::string& directory, const std::vector<BreakEve
   make_directory(directory);
   const std::string h5_path = directory + "/broken_links.h5";
   const std::size_t n = events.size();
-  std::vector<std::int64_t> link(n), first(n), second(n), step(n);
+  std::vector<std::int64_t> link(n), first(n), second(n), step(n), mode(n);
   std::vector<double> x(n), z(n), time(n);
   for (std::size_t k = 0; k < n; ++k) {
     link[k] = static_cast<std::int64_t>(events[k].link);
     first[k] = events[k].first;
     second[k] = events[k].second;
     step[k] = events[k].step;
+    mode[k] = static_cast<std::int64_t>(events[k].mode);
     x[k] = events[k].x;
     z[k] = events[k].z;
     time[k] = events[k].time;
@@ -163,7 +164,7 @@ void write_broken_links(const std::string& directory, const std::vector<BreakEve
     H5::H5File file(h5_path, H5F_ACC_TRUNC);
     H5::Group root = file.openGroup("/");
     for (const auto& [name, value] : attributes) write_string_attribute(root, name, value);
-    write_string_attribute(root, "units", "x, z: link midpoint in m; time in s");
+    write_string_attribute(root, "units", "x, z: link midpoint in m; time in s; mode: 1 tension (mode I), 2 shear (mode II)");
     write_dataset(root, "link", link, {n}, H5::PredType::NATIVE_INT64);
     write_dataset(root, "first", first, {n}, H5::PredType::NATIVE_INT64);
     write_dataset(root, "second", second, {n}, H5::PredType::NATIVE_INT64);
@@ -171,16 +172,17 @@ void write_broken_links(const std::string& directory, const std::vector<BreakEve
     write_dataset(root, "z", z, {n}, H5::PredType::NATIVE_DOUBLE);
     write_dataset(root, "time", time, {n}, H5::PredType::NATIVE_DOUBLE);
     write_dataset(root, "step", step, {n}, H5::PredType::NATIVE_INT64);
+    write_dataset(root, "mode", mode, {n}, H5::PredType::NATIVE_INT64);
   } catch (const H5::Exception& error) {
     throw Error("cannot write '" + h5_path + "': " + error.getDetailMsg());
   }
   std::ofstream csv(directory + "/broken_links.csv");
   require(static_cast<bool>(csv), "cannot write '" + directory + "/broken_links.csv'");
   csv << std::setprecision(std::numeric_limits<double>::max_digits10);
-  csv << "link,first,second,x,z,time,step\n";
+  csv << "link,first,second,x,z,time,step,mode\n";
   for (std::size_t k = 0; k < n; ++k) {
     csv << link[k] << ',' << first[k] << ',' << second[k] << ',' << x[k] << ',' << z[k] << ',' << time[k] << ','
-        << step[k] << '\n';
+        << step[k] << ',' << mode[k] << '\n';
   }
 }
 

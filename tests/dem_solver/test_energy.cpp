@@ -175,6 +175,9 @@ TEST_CASE("energy released by breaking links is accounted for, and breaking is d
   }
   std::printf("two identical runs: %zu break events each, identical: %s\n", coarse.events.size(), identical ? "yes" : "no");
   CHECK(identical);
+  // The lattice's central links fail in tension only (mode I).
+  CHECK(std::all_of(coarse.events.begin(), coarse.events.end(),
+                    [](const auto& b) { return b.mode == cosim::dem::FailureMode::tension; }));
 }
 
 TEST_CASE("Voronoi links fail in shear and their energy is accounted for", "[integration][dem][energy][breaking]") {
@@ -206,6 +209,11 @@ TEST_CASE("Voronoi links fail in shear and their energy is accounted for", "[int
               "balance max relative change %.2e\n",
               model.n_broken(), p.n_links(), e.released, initial, 100.0 * e.released / initial, worst);
   CHECK(model.n_broken() > 10);
+  // Every break is recorded as a shear failure (mode II).
+  const auto shear_breaks = std::count_if(model.break_events().begin(), model.break_events().end(), [](const auto& b) {
+    return b.mode == cosim::dem::FailureMode::shear;
+  });
+  CHECK(static_cast<std::size_t>(shear_breaks) == model.break_events().size());
   // As for the tensile block: the remaining error is first order in dt and a small fraction of the release.
   cosim::testing::record_result("dem.energy.shear_breaking.balance", worst, cosim::testing::below(0.1 * e.released / initial),
                                 cosim::testing::Unit::ratio,

@@ -66,6 +66,7 @@ struct BreakEvent {
   double x = 0.0, z = 0.0;  ///< link midpoint, m
   double time = 0.0;        ///< s
   long step = 0;
+  FailureMode mode = FailureMode::tension;
 };
 
 class DemModel {

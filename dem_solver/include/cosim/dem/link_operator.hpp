@@ -33,6 +33,10 @@ struct BreakingThresholds {
   }
 };
 
+/// How a link failed: in tension (mode I: the critical elongation, or softening to the final opening) or in shear
+/// (mode II: the critical shear displacement of the normal–shear law).
+enum class FailureMode : std::uint8_t { tension = 1, shear = 2 };
+
 /// Sets flush-to-zero and denormals-are-zero (x86 MXCSR) on the calling thread and on every OpenMP thread.
 /// Ahead of a wavefront, explicit schemes leave displacements decaying to ~1e-308: subnormal arithmetic is
 /// 10-100x slower and made a Lamb run 5x slower. Values below 2.2e-308 become 0, far below any physical signal.
@@ -75,6 +79,9 @@ class LinkOperator {
   /// Links kept elastic that are past the point where they would start to fail: an opening beyond δ0 = F0/kn0
   /// (softening), beyond ε_n l or a shear beyond ε_s l (brittle). 0 when nothing is kept elastic.
   [[nodiscard]] std::size_t n_elastic_past_strength(const double* u, const double* theta) const;
+  /// Which criterion link `l` (just broken, at displacement u and rotation θ) met: tension when its elongation is
+  /// past the critical one (always with softening), shear otherwise.
+  [[nodiscard]] FailureMode failure_mode(std::size_t l, const double* u, const double* theta) const;
   /// Links broken since the previous call (state kNewlyBroken), marked kBroken.
   std::vector<std::size_t> collect_new_breaks();
   [[nodiscard]] std::size_t n_broken() const { return n_broken_; }

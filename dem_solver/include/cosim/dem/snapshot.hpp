@@ -43,8 +43,8 @@ class SnapshotWriter {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Writes DIR/broken_links.h5 (datasets link, first, second (int64), x, z, time (float64), step (int64)) and
-/// DIR/broken_links.csv with the same columns.
+/// Writes DIR/broken_links.h5 (datasets link, first, second (int64), x, z, time (float64), step, mode (int64:
+/// 1 tension, 2 shear)) and DIR/broken_links.csv with the same columns.
 void write_broken_links(const std::string& directory, const std::vector<BreakEvent>& events, const Attributes& attributes);
 
 }  // namespace cosim::dem
