@@ -42,6 +42,10 @@ void refuse_keys_of_other_mechanisms(const ConfigTable& table, SourceMechanism m
                                  "mechanism = \"force\" for a point force");
     }
   }
+  if (!moment && table.has("radius")) {
+    throw table.error("radius", "not used by " + used_by + " (a moment source's size); remove it, or set mechanism = "
+                                "\"explosive\" or \"moment_tensor\"");
+  }
   if (!moment && table.has("moment")) {
     throw table.error("moment", "not used by " + used_by + " (a moment source's key); remove it (a force's scale is "
                                 "'amplitude'), or set mechanism = \"explosive\" or \"moment_tensor\"");
@@ -111,6 +115,7 @@ PointSource parse_source(ConfigTable table) {
   } else {
     if (source.mechanism == SourceMechanism::moment_tensor) source.tensor = parse_moment_tensor(table);
     source.time_function.amplitude = table.number("moment", Range::any(), "N*m/m");
+    source.radius = table.number_or("radius", 0.0, Range::positive(), "m");
   }
   source.time_function.central_frequency = table.number("central_frequency", Range::positive(), "Hz");
   source.time_function.delay = table.number("delay", Range::non_negative(), "s");

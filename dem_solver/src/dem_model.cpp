@@ -51,6 +51,58 @@ double largest_tridiagonal_eigenvalue(const std::vector<double>& d, const std::v
 
 namespace {
 
+/// The nodal forces per unit R(t) of a moment source spread over the disc of radius R around (x_s, z_s): the body
+/// force −M·∇w of the weight w(r) ∝ 1 + cos(π r/R) (r < R), on each particle within R its value times the
+/// particle's area, F_i = T·B g_i with g_i = −∇w(x_i) A_i; the net force removed (Σ g_i = 0: the weights'
+/// discrete asymmetry) and B chosen so that Σ (x_i − x_s) g_iᵀ Bᵀ = I, the point moment's first moment: a uniform
+/// strain ε receives the work T : ε per unit R, as from the point source.
+std::vector<DemModel::NodalForce> distributed_moment_forces(const PointSource& source, const Packing& packing,
+                                                  const std::string& where) {
+  const double radius = source.radius;
+  std::vector<std::size_t> inside;
+  std::vector<std::array<double, 2>> g;
+  for (std::size_t i = 0; i < packing.n_particles(); ++i) {
+    const double dx = packing.x[i] - source.x, dz = packing.z[i] - source.z;
+    const double r = std::hypot(dx, dz);
+    if (r >= radius || r == 0.0) continue;  // ∇w vanishes at the centre
+    const double slope = M_PI / (2.0 * radius) * std::sin(M_PI * r / radius);  // −dw/dr for w = ½ (1 + cos)
+    inside.push_back(i);
+    g.push_back({slope * dx / r * packing.area[i], slope * dz / r * packing.area[i]});
+  }
+  if (inside.size() < 6) {
+    throw Error(where + ": key 'source.radius': " + std::to_string(inside.size()) + " particles lie within " +
+                format_number(radius) + " m of the source (at least 6 needed to spread its moment): make the radius "
+                "a few spacings at least (packing spacing " + format_number(packing.spacing) + " m)");
+  }
+  double mean_x = 0.0, mean_z = 0.0;
+  for (const auto& v : g) {
+    mean_x += v[0];
+    mean_z += v[1];
+  }
+  mean_x /= static_cast<double>(g.size());
+  mean_z /= static_cast<double>(g.size());
+  double s[2][2] = {{0.0, 0.0}, {0.0, 0.0}};  // Σ (x_i − x_s) g_iᵀ
+  for (std::size_t k = 0; k < g.size(); ++k) {
+    g[k][0] -= mean_x;
+    g[k][1] -= mean_z;
+    const double d[2] = {packing.x[inside[k]] - source.x, packing.z[inside[k]] - source.z};
+    for (int p = 0; p < 2; ++p) {
+      for (int q = 0; q < 2; ++q) s[p][q] += d[p] * g[k][static_cast<std::size_t>(q)];
+    }
+  }
+  // Bᵀ = S⁻¹, so B = S⁻ᵀ.
+  const double det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
+  require(std::abs(det) > 0.0, where + ": key 'source.radius': the particles around the source do not span the plane");
+  const double b[2][2] = {{s[1][1] / det, -s[1][0] / det}, {-s[0][1] / det, s[0][0] / det}};
+  std::vector<DemModel::NodalForce> forces;
+  for (std::size_t k = 0; k < g.size(); ++k) {
+    const double gb[2] = {b[0][0] * g[k][0] + b[0][1] * g[k][1], b[1][0] * g[k][0] + b[1][1] * g[k][1]};
+    const std::array<double, 2> f = source.moment_nodal_force(gb[0], gb[1]);
+    forces.push_back({static_cast<std::int32_t>(inside[k]), {f[0], f[1]}});
+  }
+  return forces;
+}
+
 /// The packing without spare capacity: the model keeps it for its whole life (the link operator uses its
 /// link arrays in place).
 Packing compacted(Packing packing) {
@@ -101,7 +153,9 @@ DemModel::DemModel(Packing packing, const Material& material, const BreakingThre
       outside << (where.empty() ? "" : where + ": ") << "key 'source.x', 'source.z': the source at (x, z) = ("
               << format_number(source_->x) << ", " << format_number(source_->z)
               << ") m is outside the packing (the convex hull of its particles); move it inside the packing's region";
-      if (source_->is_moment_source()) {
+      if (source_->is_moment_source() && source_->radius > 0.0) {
+        moment_forces_ = distributed_moment_forces(*source_, packing_, where);
+      } else if (source_->is_moment_source()) {
         const std::vector<TriangleLocator::Holder> holders = locator.locate_all({source_->x, source_->z});
         if (holders.empty()) throw Error(outside.str());
         double total_angle = 0.0;

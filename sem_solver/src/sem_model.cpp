@@ -84,6 +84,10 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   if (source_) {
     // The source's own message names the key and the fix (a hole of the coupled problem is outside too).
     const std::string where = source_->location.empty() ? config.source_file : source_->location;
+    if (source_->radius > 0.0) {
+      throw Error(where + ": key 'source.radius': a moment source of finite size is implemented in the DEM only; "
+                          "remove it for the SEM (a point moment)");
+    }
     const std::string outside = where + ": key 'source.x', 'source.z': the source at (x, z) = (" +
                                 format_number(source_->x) + ", " + format_number(source_->z) + ") m is outside the mesh: ";
     const std::string fix = "; move the source inside the mesh (and out of the coupled problem's hole)";

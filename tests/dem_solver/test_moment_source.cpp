@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "cosim/common/checkpoint.hpp"
+#include "cosim/common/config.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_model.hpp"
@@ -241,4 +242,104 @@ TEST_CASE("configs/explosive_dem.toml: the explosion sits on a particle (its six
   std::printf("explosive_dem.toml: %zu particles loaded, %zu of them the source particle's neighbours\n",
               model.moment_source_forces().size(), n_neighbours);
   CHECK(n_neighbours == 6);
+}
+
+TEST_CASE("DEM moment source of finite size: exact first moment, the point source's far field filtered by its "
+          "shape, the same work at two spacings",
+          "[integration][dem][source]") {
+  // Spread over a disc of radius R (weight ∝ 1 + cos(π r/R)), the moment's discrete forces do the work T:G in
+  // any linear field, with no net force or moment, exactly (normalised so).
+  const double radius = 20.0;
+  const auto region = cosim::dem::ConvexRegion::rectangle(-600.0, 600.0, -600.0, 600.0);
+  auto lattice = [&](double a) { return cosim::dem::make_triangular_lattice(region, a, {0.0, 0.0}, kMaterial); };
+  const cosim::dem::Packing coarse = lattice(5.0);
+  const Tensor general{{{0.7, -1.3}, {-1.3, 0.4}}};
+  for (const bool is_explosion : {true, false}) {
+    cosim::PointSource source = moment_source(1.3, 0.9, is_explosion ? Tensor{{{1.0, 0.0}, {0.0, 1.0}}} : general);
+    source.radius = radius;
+    const ForceChecks checks = check_forces(coarse, source);
+    std::printf("finite %s source, R = %.0f m on the 5 m lattice: %zu particles loaded, work error %.2e, net force "
+                "%.2e, net moment %.2e\n",
+                is_explosion ? "explosive" : "general", radius, checks.n_particles, checks.work_error,
+                checks.net_force, checks.net_moment);
+    CHECK(checks.n_particles > 40);
+    CHECK(checks.work_error < 1e-13);
+    CHECK(checks.net_force < 1e-13);
+    CHECK(checks.net_moment < 1e-13);
+  }
+  // Far field: the explosion's P wave at r = 300 m is the point source's times the disc's transform
+  // W(k) = ∫ w J0(k r) r dr / ∫ w r dr (k = 2π f / vp), so the two differ by
+  // δ = sqrt(∫ |S|² (1 − W)² df / ∫ |S|² df) over the Ricker spectrum S(f) ∝ (f/fc)² exp(−(f/fc)²): predicted
+  // here, measured below (relative L2 over the record, free edges 600 m away: no reflection before 0.35 s).
+  const double vp = std::sqrt((kMaterial.lambda + 2.0 * kMaterial.mu) / kMaterial.density);
+  const double fc = 14.5;
+  double numerator = 0.0, denominator = 0.0;
+  for (int m = 1; m <= 2000; ++m) {
+    const double f = 0.04 * m, k = 2.0 * M_PI * f / vp;
+    double top = 0.0, bottom = 0.0;
+    for (int q = 0; q < 2000; ++q) {
+      const double r = (q + 0.5) * radius / 2000.0, w = 1.0 + std::cos(M_PI * r / radius);
+      top += w * std::cyl_bessel_j(0.0, k * r) * r;
+      bottom += w * r;
+    }
+    const double spectrum = (f / fc) * (f / fc) * std::exp(-(f / fc) * (f / fc));
+    numerator += spectrum * spectrum * (1.0 - top / bottom) * (1.0 - top / bottom);
+    denominator += spectrum * spectrum;
+  }
+  const double predicted = std::sqrt(numerator / denominator);
+  struct Run {
+    std::vector<double> ux;
+    double work = 0.0;
+  };
+  auto run = [&](const cosim::dem::Packing& packing, double source_radius) {
+    cosim::PointSource source = moment_source(0.0, 0.0, Tensor{{{1.0, 0.0}, {0.0, 1.0}}});
+    source.mechanism = cosim::SourceMechanism::explosive;
+    source.radius = source_radius;
+    cosim::dem::DemModel model(packing, kMaterial, cosim::dem::BreakingThresholds{}, source,
+                               {cosim::Receiver{"r300", 300.0, 0.0}});
+    model.set_time_step(0.2 * packing.spacing / vp);
+    Run out;
+    const long n_steps = std::lround(0.35 / model.time_step());
+    for (long k = 0; k < n_steps; ++k) {
+      model.step();
+      out.ux.push_back(model.receiver_displacement(0)[0]);
+    }
+    out.work = model.energy().source_work;
+    return out;
+  };
+  const Run point = run(coarse, 0.0), finite = run(coarse, radius);
+  double difference = 0.0, norm = 0.0;
+  for (std::size_t k = 0; k < point.ux.size(); ++k) {
+    difference += (point.ux[k] - finite.ux[k]) * (point.ux[k] - finite.ux[k]);
+    norm += point.ux[k] * point.ux[k];
+  }
+  const double measured = std::sqrt(difference / norm);
+  const Run fine = run(lattice(2.5), radius);
+  const double work_change = std::abs(fine.work - finite.work) / finite.work;
+  std::printf("finite explosion, R = %.0f m: at 300 m it differs from the point source by %.3f %% (the disc's "
+              "transform predicts %.3f %%); its work %.6e J/m at a = 5 m, %.6e at 2.5 m (%.3f %% apart)\n",
+              radius, 100.0 * measured, 100.0 * predicted, finite.work, fine.work, 100.0 * work_change);
+  cosim::testing::record_result("dem.source.finite.far_field_vs_predicted", measured / predicted,
+                                cosim::testing::within(1.0, 0.1), cosim::testing::Unit::ratio,
+                                "explosion spread over R = 20 m: its difference from the point source at 300 m / "
+                                "the difference its shape's transform predicts");
+  cosim::testing::record_result("dem.source.finite.work_spacing_change", work_change, cosim::testing::below(0.02),
+                                cosim::testing::Unit::ratio,
+                                "explosion spread over R = 20 m: relative change of its work from a = 5 m to 2.5 m");
+  CHECK(measured / predicted == Approx(1.0).margin(0.1));
+  CHECK(work_change < 0.02);
+  // Refused: a radius holding too few particles, a finite force.
+  cosim::PointSource tiny = moment_source(1.3, 0.9, Tensor{{{1.0, 0.0}, {0.0, 1.0}}});
+  tiny.radius = 3.0;
+  CHECK_THROWS_WITH(cosim::dem::DemModel(coarse, kMaterial, cosim::dem::BreakingThresholds{}, tiny, {}),
+                    Catch::Contains("source.radius") && Catch::Contains("particles"));
+  // The key: [source] radius (m), for moment sources.
+  const auto config = cosim::dem::parse_dem_config(*cosim::ConfigDocument::parse_string(
+      "[material]\ndensity = 2200.0\nyoung_modulus = 18.8e9\npoisson_ratio = 0.25\n[packing]\ntype = "
+      "\"triangular_lattice\"\nspacing = 5.0\n[packing.region]\ntype = \"rectangle\"\nxmin = -100.0\nxmax = 100.0\n"
+      "zmin = -100.0\nzmax = 0.0\n[source]\nmechanism = \"explosive\"\nx = 0.0\nz = -50.0\nmoment = 1.0e6\n"
+      "radius = 20.0\ncentral_frequency = 14.5\ndelay = 0.1\n[time]\nduration = 0.1\ndt = \"auto\"\n",
+      "finite_source.toml"));
+  REQUIRE(config.source.has_value());
+  CHECK(config.source->radius == 20.0);
 }

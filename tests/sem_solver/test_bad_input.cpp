@@ -194,4 +194,18 @@ TEST_CASE("sem_solver: an explosive source outside the mesh, a non-symmetric mom
   CHECK(contains(asymmetric.output, "tensor_asymmetric.toml:23:10: key 'source.tensor' = (an array): expected a "
                                     "symmetric tensor (Txz = Tzx: a moment tensor without net torque), got Txz = 2 "
                                     "and Tzx = -2; make the two off-diagonal entries equal"));
+  // A moment source of finite size is the DEM's: the SEM names the key; a force has no radius.
+  std::string finite = explosive;
+  finite.replace(finite.find("x = 500.0"), 9, "x = 100.0");
+  const ExecResult sized = run_sem_solver(kBase + finite + "radius = 20.0\n", "explosive_radius");
+  CHECK(sized.exit_code == 1);
+  CHECK(contains(sized.output, "explosive_radius.toml:18:5: key 'source.radius': a moment source of finite size is "
+                               "implemented in the DEM only"));
+  const std::string force = "dt = \"auto\"\n[source]\nx = 100.0\nz = -50.0\ndirection = [0.0, -1.0]\n"
+                            "amplitude = 1.0e5\ncentral_frequency = 20.0\ndelay = 0.06\nradius = 20.0\n";
+  const ExecResult force_radius = run_sem_solver(kBase + force, "force_radius");
+  CHECK(force_radius.exit_code == 1);
+  CHECK(contains(force_radius.output, "force_radius.toml"));
+  CHECK(contains(force_radius.output, "key 'source.radius'"));
+  CHECK(contains(force_radius.output, "a moment source's size"));
 }

@@ -62,6 +62,10 @@ struct PointSource {
   std::array<double, 2> direction{0.0, -1.0};  ///< force only
   std::array<std::array<double, 2>, 2> tensor{{{1.0, 0.0}, {0.0, 1.0}}};  ///< moment sources only
   Ricker time_function;
+  /// Moment sources: 0 for a point; > 0, the moment spread over a disc of this radius (m) with the weight
+  /// w(r) ∝ 1 + cos(π r / R), its body force −M·∇w bounded (the DEM only: a point moment's near-field stress
+  /// grows without bound as the packing is refined, and so does the damage of a fracturing medium).
+  double radius = 0.0;
   /// "file:line:column" of the source's x key, for the messages of the solvers that locate it (empty when
   /// the source was not read from a file).
   std::string location;
