@@ -17,6 +17,7 @@
 #include "cosim/dem/contact.hpp"
 #include "cosim/dem/dem_config.hpp"
 #include "cosim/dem/dem_model.hpp"
+#include "cosim/dem/dem_run.hpp"
 #include "cosim/dem/link_kernels.hpp"
 #include "cosim/dem/packing.hpp"
 #include "../support/results_record.hpp"
@@ -282,4 +283,32 @@ TEST_CASE("contact: the [contact] table", "[unit][dem][contact][config]") {
                     Catch::Contains("contact.toml") && Catch::Contains("friction"));
   CHECK_THROWS_WITH(parse(head + "[contact]\nskin = 0.1\n"), Catch::Contains("friction"));
   CHECK_THROWS_WITH(parse(head + "[contact]\nfriction = 0.5\nfrction = 0.5\n"), Catch::Contains("frction"));
+}
+
+TEST_CASE("configs/fracture_dem_contact.toml: an explosion fractures the lattice, the crack faces rub, the budget "
+          "closes", "[integration][dem][contact]") {
+  const auto config = cosim::dem::load_dem_config(std::string(COSIM_SOURCE_DIR) + "/configs/fracture_dem_contact.toml");
+  REQUIRE(config.contact.has_value());
+  cosim::dem::RunOptions options;
+  options.write_files = false;
+  const auto result = cosim::dem::run_dem(config, options);
+  const auto& balance = result.energy.column("balance");
+  const auto& work = result.energy.column("source_work");
+  const auto& friction = result.energy.column("friction");
+  double worst = 0.0, max_work = 0.0;
+  for (std::size_t k = 0; k < balance.size(); ++k) {
+    worst = std::max(worst, std::abs(balance[k] - balance.front()));
+    max_work = std::max(max_work, std::abs(work[k]));
+  }
+  const double ratio = worst / max_work;
+  std::printf("fracture_dem_contact.toml: %zu links broken, friction work %.4e J/m (%.1f %% of the source work), "
+              "balance %.3e of the source work\n",
+              result.break_events.size(), friction.back(), 100.0 * friction.back() / work.back(), ratio);
+  cosim::testing::record_result("dem.contact.fracture_dem_contact.balance", ratio, cosim::testing::at_most(1e-3),
+                                Unit::ratio,
+                                "fracture_dem_contact.toml: max |kinetic + strain + contact + dissipated + friction - "
+                                "source work| / max source work");
+  CHECK(result.break_events.size() > 100);
+  CHECK(friction.back() > 0.01 * work.back());
+  CHECK(ratio <= 1e-3);
 }
