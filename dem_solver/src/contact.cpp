@@ -25,8 +25,15 @@ struct CellGrid {
     const auto [zmin, zmax] = std::minmax_element(z.begin(), z.end());
     x0 = *xmin;
     z0 = *zmin;
-    nx = std::max(1L, static_cast<long>((*xmax - x0) / cell) + 1);
-    nz = std::max(1L, static_cast<long>((*zmax - z0) / cell) + 1);
+    const double width = *xmax - x0, height = *zmax - z0;
+    require(std::isfinite(width) && std::isfinite(height),
+            "contact: a particle has a non-finite position (the run has become unstable)");
+    // Cells larger than the reach are still correct (the 3 x 3 cells around a point hold all within reach):
+    // widened where the particles have spread so far apart that the grid would hold many empty cells.
+    const double most_cells = 16.0 * static_cast<double>(x.size()) + 64.0;
+    while ((width / cell + 1.0) * (height / cell + 1.0) > most_cells) cell *= 2.0;
+    nx = std::max(1L, static_cast<long>(width / cell) + 1);
+    nz = std::max(1L, static_cast<long>(height / cell) + 1);
     std::vector<std::size_t> cell_of(x.size());
     cell_begin.assign(static_cast<std::size_t>(nx * nz) + 1, 0);
     for (std::size_t p = 0; p < x.size(); ++p) {
@@ -38,8 +45,12 @@ struct CellGrid {
     std::vector<std::size_t> next(cell_begin.begin(), cell_begin.end() - 1);
     for (std::size_t p = 0; p < x.size(); ++p) order[next[cell_of[p]]++] = p;
   }
-  [[nodiscard]] long column(double x) const { return std::clamp(static_cast<long>((x - x0) / cell), 0L, nx - 1); }
-  [[nodiscard]] long row(double z) const { return std::clamp(static_cast<long>((z - z0) / cell), 0L, nz - 1); }
+  // Clamped as doubles before the conversion (a displacement blowing up, or NaN, must not overflow the cast).
+  [[nodiscard]] static long clamped(double v, long n) {
+    return v > 0.0 ? static_cast<long>(std::min(v, static_cast<double>(n - 1))) : 0L;
+  }
+  [[nodiscard]] long column(double x) const { return clamped((x - x0) / cell, nx); }
+  [[nodiscard]] long row(double z) const { return clamped((z - z0) / cell, nz); }
   [[nodiscard]] std::size_t index(long c, long r) const { return static_cast<std::size_t>(r * nx + c); }
   /// Calls f(q) for every point q in the 3 × 3 cells around (x, z).
   template <class F>
