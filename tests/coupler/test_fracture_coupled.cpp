@@ -236,18 +236,18 @@ TEST_CASE("fracture in the coupled run with contact: the crack faces rub, the bu
     const cosim::Seismogram s = cosim::read_seismogram(pair.coupled_output + "/sem/seismograms.h5", name);
     for (std::size_t i = 0; i < s.time.size(); ++i) max_u = std::max({max_u, std::abs(s.ux[i]), std::abs(s.uz[i])});
   }
-  cosim::testing::record_result("fracture_coupled_contact.balance", pair.coupled_balance, cosim::testing::at_most(1e-3),
+  cosim::testing::record_result("fracture_coupled.contact.balance", pair.coupled_balance, cosim::testing::at_most(1e-3),
                                 Unit::ratio,
                                 "fracture_coupled_contact.toml: max |kinetic + strain + contact + absorbed + dissipated "
                                 "+ friction - source work - multiplier work| / max source work");
-  cosim::testing::record_result("fracture_coupled_contact.drift", pair.max_drift, cosim::testing::at_most(1e-10 * max_u),
+  cosim::testing::record_result("fracture_coupled.contact.drift", pair.max_drift, cosim::testing::at_most(1e-10 * max_u),
                                 Unit::metre, "fracture_coupled_contact.toml: max interface drift |C1 U1 + C2 U2|",
                                 cosim::testing::Shown::round_off);
-  cosim::testing::record_result("fracture_coupled_contact.broken_links_in_one_run_only", only_one_fraction,
+  cosim::testing::record_result("fracture_coupled.contact.broken_links_in_one_run_only", only_one_fraction,
                                 cosim::testing::at_most(0.1), Unit::fraction,
                                 "fracture_coupled_contact.toml against fracture_dem_contact.toml: links broken in one "
                                 "run only / links broken in the all-DEM run (a regression bound)");
-  cosim::testing::record_result("fracture_coupled_contact.friction_change", friction_change,
+  cosim::testing::record_result("fracture_coupled.contact.friction_change", friction_change,
                                 cosim::testing::at_most(0.25), Unit::fraction,
                                 "the same: |friction work coupled - all-DEM| / all-DEM (a regression bound)");
   CHECK(pair.coupled_balance <= 1e-3);
