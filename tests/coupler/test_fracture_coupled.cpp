@@ -12,7 +12,7 @@
 // elastic level (docs/COUPLING.md, "Fracture and the band"). The 2 % is therefore not met against this
 // reference; the bounds below are regression bounds, the target is printed beside them.
 //
-//   build/bin/test_coupler "[fracture]" -s        (about 10 s)
+//   build/bin/test_coupler "[fracture]" -s        (about 1 min, both cases)
 #include <catch2/catch.hpp>
 
 #include <algorithm>
