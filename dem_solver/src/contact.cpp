@@ -164,6 +164,14 @@ void ContactOperator::rebuild(const double* u, const std::uint8_t* link_state) {
   ++n_rebuilds_;
 }
 
+void ContactOperator::reset() {
+  pairs_.clear();
+  u_at_build_.clear();
+  built_ = false;
+  stored_energy_ = friction_work_ = max_relative_overlap_ = 0.0;
+  n_active_ = n_rebuilds_ = 0;
+}
+
 void ContactOperator::add_broken_link(std::size_t link) {
   require(link < packing_->n_links(), "contact: link " + std::to_string(link) + " out of range");
   if (!built_) return;  // the first build finds it

@@ -255,7 +255,7 @@ void DemModel::set_time_step(double time_step) {
   rotations_ = operator_.has_rotations() ? std::make_unique<CentralDifference>(n, time_step) : nullptr;
   source_work_ = 0.0;
   released_ = 0.0;
-  if (contact_) contact_ = std::make_unique<ContactOperator>(packing_, contact_->law());  // no contact at rest
+  if (contact_) contact_->reset();  // at rest: no contact
   time_ = 0.0;
   step_index_ = 0;
   std::fill(force_.begin(), force_.end(), 0.0);
@@ -375,8 +375,7 @@ void DemModel::compute_free_acceleration() {
       event.z = 0.5 * (packing_.z[static_cast<std::size_t>(event.first)] + packing_.z[static_cast<std::size_t>(event.second)]);
       event.time = time_next;
       event.step = step_index_ + 1;
-      event.mode = operator_.failure_mode(l, integrator_->displacement().data(),
-                                          rotations_ ? rotations_->displacement().data() : nullptr);
+      event.mode = operator_.failure_mode(l, integrator_->displacement().data());
       break_events_.push_back(event);
       if (contact_) contact_->add_broken_link(l);
     }

@@ -253,10 +253,9 @@ void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
   // elastic: the SEM there cannot fail, and the multipliers hold the DEM to it (docs/COUPLING.md, "Fracture and
   // the band"). Failure stops at the band; record() says when it reaches it.
   std::vector<std::size_t> shared_links;
-  for (std::size_t l = 0; l < link_weight.size(); ++l) {
+  for (std::size_t l = 0; l < link_weight.size() && config_.breaking.enabled(); ++l) {
     if (link_weight[l] < 1.0) shared_links.push_back(l);
   }
-  if (!config_.breaking.enabled()) shared_links.clear();
   const std::size_t n_links = packing.n_links();
   model_ = std::make_unique<DemModel>(std::move(packing), config_.material, config_.breaking, config_.source,
                                       config_.receivers, config_.source_file, shared_links);

@@ -51,6 +51,16 @@ LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thr
     require(packing.first[l] < packing.second[l] && (l == 0 || packing.first[l - 1] <= packing.first[l]),
             "LinkOperator: links must be sorted by first particle with first < second");
   }
+  state_.assign(n, kIntact);
+  if (!elastic.empty()) {
+    require(thresholds.enabled(), "LinkOperator: links kept elastic, but the links of this operator never fail");
+    for (const std::size_t l : elastic) {
+      require(l < n, "LinkOperator: link " + std::to_string(l) + " kept elastic, of " + std::to_string(n));
+      if (state_[l] == kElastic) continue;
+      state_[l] = kElastic;
+      elastic_.push_back(l);
+    }
+  }
   if (breakable()) {
     kn_ = packing.normal_stiffness;
     if (has_rotations_) ks_ = packing.shear_stiffness;
@@ -61,28 +71,14 @@ LinkOperator::LinkOperator(const Packing& packing, const BreakingThresholds& thr
                              "shear_strain)");
     require(thresholds.peak_force > 0.0 && std::isfinite(thresholds.peak_force),
             "link softening: the peak force must be finite and > 0");
-    std::vector<char> kept(n, 0);
-    for (const std::size_t l : elastic) {
-      if (l < n) kept[l] = 1;
-    }
     max_opening_.resize(n);
     for (std::size_t l = 0; l < n; ++l) {
       max_opening_[l] = thresholds.peak_force / packing.normal_stiffness[l];
-      require(kept[l] != 0 || max_opening_[l] < thresholds.final_opening,
+      require(state_[l] == kElastic || max_opening_[l] < thresholds.final_opening,
               "link softening: link " + std::to_string(l) + " reaches its peak force at an opening of " +
                   std::to_string(max_opening_[l]) + " m, beyond the final opening " +
                   std::to_string(thresholds.final_opening) + " m (snap-back: the packing is too coarse for the "
                   "fracture energy)");
-    }
-  }
-  state_.assign(n, kIntact);
-  if (!elastic.empty()) {
-    require(breakable(), "LinkOperator: links kept elastic, but the links of this operator never fail");
-    for (const std::size_t l : elastic) {
-      require(l < n, "LinkOperator: link " + std::to_string(l) + " kept elastic, of " + std::to_string(n));
-      if (state_[l] == kElastic) continue;
-      state_[l] = kElastic;
-      elastic_.push_back(l);
     }
   }
   partition(0);
@@ -329,7 +325,7 @@ std::size_t LinkOperator::n_elastic_past_strength(const double* u, const double*
   return count;
 }
 
-FailureMode LinkOperator::failure_mode(std::size_t l, const double* u, const double* /*theta*/) const {
+FailureMode LinkOperator::failure_mode(std::size_t l, const double* u) const {
   if (softening() || !has_rotations_) return FailureMode::tension;
   const Packing& p = *packing_;
   const auto i = static_cast<std::size_t>(p.first[l]), j = static_cast<std::size_t>(p.second[l]);

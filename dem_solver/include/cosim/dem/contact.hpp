@@ -56,6 +56,8 @@ class ContactOperator {
   void apply(const double* u, const std::uint8_t* link_state, double* force);
   /// Link `link` has broken: its two particles are candidates from now on.
   void add_broken_link(std::size_t link);
+  /// Back to rest: no candidate pairs (the next apply() builds the list), no friction work.
+  void reset();
 
   /// Σ ½ k_c δ² + ½ k_t s² over the contacts of the last apply(), J/m.
   [[nodiscard]] double stored_energy() const { return stored_energy_; }

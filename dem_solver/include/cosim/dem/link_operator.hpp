@@ -79,9 +79,9 @@ class LinkOperator {
   /// Links kept elastic that are past the point where they would start to fail: an opening beyond δ0 = F0/kn0
   /// (softening), beyond ε_n l or a shear beyond ε_s l (brittle). 0 when nothing is kept elastic.
   [[nodiscard]] std::size_t n_elastic_past_strength(const double* u, const double* theta) const;
-  /// Which criterion link `l` (just broken, at displacement u and rotation θ) met: tension when its elongation is
-  /// past the critical one (always with softening), shear otherwise.
-  [[nodiscard]] FailureMode failure_mode(std::size_t l, const double* u, const double* theta) const;
+  /// Which criterion link `l` (just broken, at displacement u) met: tension when its elongation is past the
+  /// critical one (always with softening or central links), shear otherwise.
+  [[nodiscard]] FailureMode failure_mode(std::size_t l, const double* u) const;
   /// Links broken since the previous call (state kNewlyBroken), marked kBroken.
   std::vector<std::size_t> collect_new_breaks();
   [[nodiscard]] std::size_t n_broken() const { return n_broken_; }
