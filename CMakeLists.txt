@@ -18,6 +18,7 @@ option(COSIM_OPENMP "Use OpenMP threads in the solver kernels" ON)
 option(COSIM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(COSIM_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(COSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(COSIM_MPI "MPI-parallel solvers (Debian's libopenmpi-dev); off: every run is serial" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
@@ -37,6 +38,9 @@ if(NOT msgpack_FOUND)
 endif()
 if(COSIM_OPENMP)
   find_package(OpenMP REQUIRED)
+endif()
+if(COSIM_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
 endif()
 
 # ---- common compile settings, applied through an interface target ----

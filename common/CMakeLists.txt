@@ -11,6 +11,11 @@ target_include_directories(cosim_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(cosim_common
   PUBLIC cosim::options Eigen3::Eigen tomlplusplus::tomlplusplus
   PRIVATE hdf5::hdf5_cpp hdf5::hdf5 CLI11::CLI11)
+# MPI stays behind cosim::Communicator (communicator.hpp): only communicator.cpp includes mpi.h.
+if(COSIM_MPI)
+  target_link_libraries(cosim_common PRIVATE MPI::MPI_C)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/communicator.cpp PROPERTIES COMPILE_DEFINITIONS COSIM_HAVE_MPI=1)
+endif()
 
 # cosim::runtime (cosim_coupling_runtime, namespace cosim::runtime and its cosim::protocol, cosim::transport): the
 #   coupling runtime every participant and the coupler run on: the wire protocol (messages, schema), the

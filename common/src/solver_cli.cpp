@@ -4,7 +4,9 @@
 
 #include <cstdio>
 #include <exception>
+#include <string>
 
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
 
@@ -52,6 +54,18 @@ int run_solver_program(const SolverProgram& program, int argc, const char* const
   try {
     return parse_and_run(program, argc, argv);
   } catch (const std::exception& error) {
+    // In an MPI run the other ranks may wait in an exchange with this one: stop them all (MPI_Abort), naming
+    // the rank that failed.
+    const Communicator* ranks = nullptr;
+    try {
+      if (started_by_mpi_launcher()) ranks = &world();
+    } catch (const std::exception&) {  // a launcher but no MPI in this build: the error says so already
+    }
+    if (ranks != nullptr && ranks->size() > 1) {
+      ranks->abort(program.name + ": error on rank " + std::to_string(ranks->rank()) + " of " +
+                       std::to_string(ranks->size()) + ": " + error.what(),
+                   1);
+    }
     std::fprintf(stderr, "%s: error: %s\n", program.name.c_str(), error.what());
     return 1;
   }
