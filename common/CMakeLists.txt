@@ -14,7 +14,7 @@ target_link_libraries(cosim_common
 # MPI stays behind cosim::Communicator (communicator.hpp): only communicator.cpp includes mpi.h.
 if(COSIM_MPI)
   target_link_libraries(cosim_common PRIVATE MPI::MPI_C)
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/communicator.cpp PROPERTIES COMPILE_DEFINITIONS COSIM_HAVE_MPI=1)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/communicator.cpp PROPERTIES COMPILE_DEFINITIONS "COSIM_HAVE_MPI=1;OMPI_SKIP_MPICXX=1;MPICH_SKIP_MPICXX=1")  # the C API only
 endif()
 
 # cosim::runtime (cosim_coupling_runtime, namespace cosim::runtime and its cosim::protocol, cosim::transport): the

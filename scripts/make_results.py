@@ -45,6 +45,7 @@ SECTIONS = [
     ("sem", "SEM alone", "tests/sem_solver/"),
     ("dem", "DEM alone", "tests/dem_solver/"),
     ("analytic", "The analytic solutions", "tests/common/test_lamb_analytic.cpp, test_layered_analytic.cpp"),
+    ("mpi", "MPI runs against the serial run", "tests/sem_solver/test_sem_mpi.cpp"),
 ]
 
 # The documented scripts that give the reference-size numbers and the benchmarks (what each prints is not
@@ -64,6 +65,8 @@ REFERENCE_SCRIPTS = [
     ("bash scripts/bench_kernels.sh",
      "kernel and memory benchmarks (SEM step and K u, DEM links, 1 and 2 threads): medians and each target's "
      "ratio"),
+    ("bash scripts/bench_mpi.sh",
+     "the SEM on 1 MPI rank against 2 on the reference mesh: medians of the time loop and the speed-up"),
     ("bash scripts/bench_coupled.sh",
      "wall time of `coupler run` with processes against --single-process, the coupler's time per level, the "
      "round trip of one exchange"),

@@ -19,7 +19,8 @@ function(cosim_add_test_folder folder)
   add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp ${sources})
   target_link_libraries(${target} PRIVATE ${ARGN} Catch2::Catch2)
   target_compile_definitions(${target} PRIVATE
-    COSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" COSIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    COSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" COSIM_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    COSIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")  # the MPI runs' tests (tests/support/mpi_runs.hpp); empty without MPI
   # Test cases tagged [slow] are not registered with CTest: run them with `build/bin/test_<folder> "[slow]"`.
   # One OpenMP thread per test process: CTest runs several test processes at once.
   catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")

@@ -129,6 +129,8 @@ ElasticOperator::ElasticOperator(const SpectralMesh& mesh, const Material& mater
 
 ElasticOperator::~ElasticOperator() = default;
 
+int ElasticOperator::block_elements() { return kBlockElements; }
+
 void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& material, const OperatorOptions& options) {
   degree_ = mesh.degree();
   n_points_ = mesh.n_points();
@@ -219,6 +221,9 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
   min_spacing_over_vp_ = std::numeric_limits<double>::max();
   batches_.clear();
   coef_.clear();
+  energy_weight_.clear();
+  require(options.own_elements.empty() || options.own_elements.size() == static_cast<std::size_t>(n_elements_),
+          "ElasticOperator: own_elements needs one flag per element");
   lane_index_.clear();
   block_batches_.assign(1, 0);
   block_points_.assign(static_cast<std::size_t>(n_blk) + 1, 0);
@@ -260,10 +265,12 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
       push(q, [&](const PointData& d) { return scale(d) * d.lambda; });
       push(q, [&](const PointData& d) { return scale(d) * d.mu; });
     }
-    // Coefficient blocks equal to a stored one within 1e-12 relative per entry (equal rectangles of one material
-    // whose sizes differ only by the round-off of the vertex coordinates, e.g. the whole Lamb box) are stored once:
-    // this cuts the memory traffic of the kernel. The hash uses the values rounded to 36 mantissa bits, so
-    // near-equal blocks usually (not always: then they are just not shared) land in the same bucket.
+    // Coefficient blocks bitwise equal to a stored one are stored once: equal rectangles of one material (the
+    // whole Lamb box; QuadMesh::map takes the derivatives from the vertices' offsets, so equal elements get equal
+    // bits wherever they are). This cuts the memory traffic of the kernel. Sharing only exact copies, rather than
+    // blocks within a tolerance of the first one stored, makes each element's coefficients a function of that
+    // element alone, whatever other elements the operator holds: an MPI rank's part of the mesh computes bitwise
+    // what the whole mesh does (mesh_partition.hpp). The hash rounds to 36 mantissa bits only to pick a bucket.
     const std::size_t len = coef_.size() - bt.coef_offset;
     std::size_t hash = len;
     for (std::size_t k = bt.coef_offset; k < coef_.size(); ++k) {
@@ -275,13 +282,7 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
     auto& candidates = dedup[hash];
     bool shared = false;
     for (const std::size_t off : candidates) {
-      bool same = true;
-      for (std::size_t k = 0; k < len && same; ++k) {
-        const double a = coef_[off + k];
-        const double b = coef_[bt.coef_offset + k];
-        same = std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b));
-      }
-      if (same) {
+      if (std::memcmp(&coef_[off], &coef_[bt.coef_offset], len * sizeof(double)) == 0) {
         coef_.resize(bt.coef_offset);
         bt.coef_offset = off;
         shared = true;
@@ -289,6 +290,12 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
       }
     }
     if (!shared) candidates.push_back(bt.coef_offset);
+    if (!options.own_elements.empty()) {
+      for (int l = 0; l < kLanes; ++l) {
+        const bool own = l < lanes && options.own_elements[static_cast<std::size_t>(block_first + local[l])] != 0;
+        energy_weight_.push_back(own ? 1.0 : 0.0);
+      }
+    }
     batches_.push_back(bt);
   };
   std::vector<int> rect, general;
@@ -331,7 +338,9 @@ void ElasticOperator::build(const SpectralMesh& mesh, const PointMaterial& mater
           }
         }
       }
-      min_spacing_over_vp_ = std::min(min_spacing_over_vp_, hmin / vp_max);
+      if (options.own_elements.empty() || options.own_elements[static_cast<std::size_t>(e)] != 0) {
+        min_spacing_over_vp_ = std::min(min_spacing_over_vp_, hmin / vp_max);
+      }
       (mesh.is_axis_aligned(e) ? rect : general).push_back(e - first);
     }
     for (std::size_t k = 0; k < rect.size(); k += kLanes) {
@@ -529,6 +538,7 @@ void ElasticOperator::sweep(Mode mode, double* u, double* v, double* out, double
   layout.block_points = block_points_.data();
   layout.coef = coef_.data();
   layout.lane_index = lane_index_.data();
+  layout.energy_weight = energy_weight_.empty() ? nullptr : energy_weight_.data();
   layout.derivative = derivative_.data();
   const SweepMode sweep_mode = mode == Mode::stiffness ? SweepMode::stiffness
                                : mode == Mode::acceleration ? SweepMode::acceleration
@@ -744,7 +754,7 @@ double ElasticOperator::max_eigenvalue_estimate(int iterations, unsigned seed) c
 std::size_t ElasticOperator::memory_bytes() const {
   std::size_t bytes = batches_.capacity() * sizeof(Batch) + block_batches_.capacity() * sizeof(int) +
                       (block_points_.capacity() + lane_index_.capacity()) * sizeof(std::uint32_t) +
-                      (coef_.capacity() + derivative_.capacity()) * sizeof(double) +
+                      (coef_.capacity() + derivative_.capacity() + energy_weight_.capacity()) * sizeof(double) +
                       (mass_.capacity() + inverse_mass_.capacity() + alpha_.capacity() + damping_.capacity() +
                        work_.capacity()) *
                           sizeof(double);

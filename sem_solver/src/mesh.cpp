@@ -70,14 +70,21 @@ MapPoint QuadMesh::map(int element, double xi, double eta) const {
     double dn_dxi[4];
     double dn_deta[4];
     shape(xi, eta, n, dn_dxi, dn_deta);
+    // The derivatives from the vertices' offsets to vertex 0 (the shape functions' derivatives sum to zero): the
+    // same for two elements equal up to a translation whose offsets are equal, whatever their position. The
+    // operator then gets bitwise equal coefficients for them, stores them once, and an MPI rank's part of a mesh
+    // computes what the whole mesh does (elastic_operator.cpp, mesh_partition.hpp).
+    const auto& origin = vertices[static_cast<std::size_t>(v[0])];
     for (int a = 0; a < 4; ++a) {
       const auto& c = vertices[static_cast<std::size_t>(v[a])];
       p.x += n[a] * c[0];
       p.z += n[a] * c[1];
-      p.x_xi += dn_dxi[a] * c[0];
-      p.x_eta += dn_deta[a] * c[0];
-      p.z_xi += dn_dxi[a] * c[1];
-      p.z_eta += dn_deta[a] * c[1];
+      if (a == 0) continue;
+      const double dx = c[0] - origin[0], dz = c[1] - origin[1];
+      p.x_xi += dn_dxi[a] * dx;
+      p.x_eta += dn_deta[a] * dx;
+      p.z_xi += dn_dxi[a] * dz;
+      p.z_eta += dn_deta[a] * dz;
     }
     return p;
   }
@@ -90,6 +97,7 @@ MapPoint QuadMesh::map(int element, double xi, double eta) const {
   double lx[3], dlx[3], lz[3], dlz[3];
   quadratic(xi, lx, dlx);
   quadratic(eta, lz, dlz);
+  const auto& origin = *grid[0][0];  // derivatives from the offsets to vertex 0, as above
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) {
       const auto& c = *grid[a][b];
@@ -98,10 +106,11 @@ MapPoint QuadMesh::map(int element, double xi, double eta) const {
       const double n_eta = lx[a] * dlz[b];
       p.x += n * c[0];
       p.z += n * c[1];
-      p.x_xi += n_xi * c[0];
-      p.x_eta += n_eta * c[0];
-      p.z_xi += n_xi * c[1];
-      p.z_eta += n_eta * c[1];
+      const double dx = c[0] - origin[0], dz = c[1] - origin[1];
+      p.x_xi += n_xi * dx;
+      p.x_eta += n_eta * dx;
+      p.z_xi += n_xi * dz;
+      p.z_eta += n_eta * dz;
     }
   }
   return p;

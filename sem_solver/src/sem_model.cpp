@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/common/log.hpp"
@@ -27,7 +29,8 @@ BoundaryTag tag_from_name(const std::string& name) {
 // element, as SPECFEM does: a region boundary through an element becomes a staircase of element edges. An element
 // is counted as cut when a point just inside one of its corners or edge midpoints lies in another region; the log
 // says how many, per region, so that a user who wants the boundary on element edges can see it is not.
-std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& materials) {
+std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& materials, const MeshPart* part,
+                                 const Communicator* ranks) {
   std::vector<int> region(static_cast<std::size_t>(mesh.n_elements()), -1);
   if (materials.is_homogeneous()) return region;
   constexpr double kInside = 1.0 - 1e-6;  // reference coordinate of the probes, just inside the element
@@ -37,6 +40,7 @@ std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& 
     const int k = materials.region_at(centre[0], centre[1]);
     region[static_cast<std::size_t>(e)] = k;
     const std::size_t slot = k < 0 ? 0 : static_cast<std::size_t>(k) + 1;  // 0: the background
+    if (part != nullptr && part->own[static_cast<std::size_t>(e)] == 0) continue;  // another rank counts it
     ++n_elements[slot];
     bool cut = false;
     for (const double xi : {-kInside, 0.0, kInside}) {
@@ -46,6 +50,12 @@ std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& 
       }
     }
     if (cut) ++n_cut[slot];
+  }
+  if (ranks != nullptr) {  // the whole mesh's counts
+    for (std::size_t k = 0; k < n_elements.size(); ++k) {
+      n_elements[k] = static_cast<long>(ranks->sum(static_cast<std::int64_t>(n_elements[k])));
+      n_cut[k] = static_cast<long>(ranks->sum(static_cast<std::int64_t>(n_cut[k])));
+    }
   }
   const Logger logger("sem");
   for (std::size_t k = 0; k < n_elements.size(); ++k) {
@@ -79,8 +89,9 @@ std::pair<const Material*, const std::string*> SemModel::material_at(double x, d
   return {&region.material, &region.origin};
 }
 
-SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
+SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, const Communicator* ranks)
     : source_(config.source), receivers_(config.receivers) {
+  if (ranks != nullptr && ranks->size() > 1) ranks_ = ranks;
   const RectangleMeshConfig& m = config.mesh;
   OperatorOptions options;
   QuadMesh quad;
@@ -125,9 +136,27 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
       return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);
     };
   }
+  // MPI: this rank's elements and their halo (mesh_partition.hpp), the source's elements kept on one rank.
+  std::vector<int> part_of_element;
+  QuadMesh global_quad;
+  if (ranks_ != nullptr) {
+    require(!coupling.overlap, config.source_file + ": a coupled SEM participant runs on one rank (an MPI SEM "
+                                                    "participant is not implemented yet): start it without mpirun");
+    require(config.snapshots.every == 0,
+            config.source_file + ": key 'snapshots.every': snapshots of an MPI run are not implemented yet; set "
+                                 "snapshots.every = 0 or run on one rank");
+    std::vector<std::array<double, 2>> keep_together;
+    if (source_) keep_together.push_back({source_->x, source_->z});
+    const int block = ElasticOperator::block_elements();
+    part_of_element = partition_elements(quad, ranks_->size(), block, keep_together);
+    part_ = std::make_unique<MeshPart>(extract_part(quad, part_of_element, ranks_->rank(), block));
+    global_quad = std::move(quad);
+    quad = part_->mesh;
+    options.own_elements = part_->own;
+  }
   mesh_ = std::make_unique<SpectralMesh>(std::move(quad), m.degree);
   materials_ = config.material;
-  element_region_ = element_regions(*mesh_, materials_);
+  element_region_ = element_regions(*mesh_, materials_, part_.get(), ranks_);
   if (materials_.is_homogeneous()) {
     operator_ = std::make_unique<ElasticOperator>(*mesh_, materials_.background(), options);
   } else {
@@ -137,6 +166,16 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
     operator_ = std::make_unique<ElasticOperator>(*mesh_, per_element, options);
   }
 
+  if (ranks_ != nullptr) halo_ = std::make_unique<HaloExchange>(*mesh_, *part_, global_quad, part_of_element, *ranks_);
+  // MPI: whether this rank holds (x, z) in one of its own elements (the source's elements are all on one rank).
+  auto on_own_element = [&](double x, double z) {
+    if (ranks_ == nullptr) return true;
+    try {
+      return part_->own[static_cast<std::size_t>(mesh_->locate(x, z).element)] != 0;
+    } catch (const Error&) {
+      return false;
+    }
+  };
   auto locate = [&](double x, double z, const std::string& what) {
     try {
       return PointWeights{mesh_->interpolation_weights(x, z)};
@@ -145,7 +184,13 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
                   format_number(z) + ") m is outside the mesh: " + error.what());
     }
   };
-  if (source_) {
+  const bool source_here = source_ && on_own_element(source_->x, source_->z);
+  if (ranks_ != nullptr && source_ && ranks_->sum(static_cast<std::int64_t>(source_here ? 1 : 0)) == 0) {
+    throw Error((source_->location.empty() ? config.source_file : source_->location) +
+                ": key 'source.x', 'source.z': the source at (x, z) = (" + format_number(source_->x) + ", " +
+                format_number(source_->z) + ") m is outside the mesh; move the source inside the mesh");
+  }
+  if (source_here) {
     // The source's own message names the key and the fix (a hole of the coupled problem is outside too).
     const std::string where = source_->location.empty() ? config.source_file : source_->location;
     if (source_->radius > 0.0) {
@@ -167,8 +212,38 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
       throw Error(outside + error.what() + fix);
     }
   }
-  for (const Receiver& receiver : receivers_) {
-    receiver_weights_.push_back(locate(receiver.x, receiver.z, "receiver '" + receiver.name + "'"));
+  // Each receiver is recorded by the rank owning the lowest element that holds it (the serial run's element).
+  receiver_rank_.assign(receivers_.size(), 0);
+  if (ranks_ == nullptr) {
+    for (const Receiver& receiver : receivers_) {
+      receiver_weights_.push_back(locate(receiver.x, receiver.z, "receiver '" + receiver.name + "'"));
+    }
+  } else {
+    constexpr std::int64_t kNone = std::numeric_limits<std::int64_t>::max();
+    std::vector<std::int64_t> element(receivers_.size(), kNone);
+    for (std::size_t i = 0; i < receivers_.size(); ++i) {
+      if (!on_own_element(receivers_[i].x, receivers_[i].z)) continue;
+      element[i] = part_->global_element[static_cast<std::size_t>(mesh_->locate(receivers_[i].x, receivers_[i].z).element)];
+    }
+    const std::vector<std::int64_t> all = ranks_->all_gather(element);
+    for (std::size_t i = 0; i < receivers_.size(); ++i) {
+      std::int64_t lowest = kNone;
+      for (int r = 0; r < ranks_->size(); ++r) {
+        const std::int64_t candidate = all[static_cast<std::size_t>(r) * receivers_.size() + i];
+        if (candidate < lowest) {
+          lowest = candidate;
+          receiver_rank_[i] = r;
+        }
+      }
+      const bool here = lowest != kNone && receiver_rank_[i] == ranks_->rank();
+      if (lowest == kNone) {
+        throw Error(config.source_file + ": receiver '" + receivers_[i].name + "' at (x, z) = (" +
+                    format_number(receivers_[i].x) + ", " + format_number(receivers_[i].z) +
+                    ") m is outside the mesh");
+      }
+      receiver_weights_.push_back(here ? locate(receivers_[i].x, receivers_[i].z, "receiver '" + receivers_[i].name + "'")
+                                       : PointWeights{});
+    }
   }
 
   const std::vector<double>& damping = operator_->absorbing_damping();
@@ -177,13 +252,71 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   }
   absorbing_force_previous_.assign(absorbing_dofs_.size(), 0.0);
   absorbing_increment_.assign(absorbing_dofs_.size(), 0.0);
+  absorbing_owned_.assign(absorbing_dofs_.size(), 1);
+  if (halo_) {
+    for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+      absorbing_owned_[k] = halo_->owned_points()[static_cast<std::size_t>(absorbing_dofs_[k] / 2)];
+    }
+  }
 }
 
 TimeStepLimits SemModel::time_step_limits() const {
   TimeStepLimits limits;
-  limits.cfl_reference = operator_->min_gll_spacing_over_vp();
-  limits.stability = 2.0 / std::sqrt(operator_->max_eigenvalue_estimate());
+  if (ranks_ == nullptr) {
+    limits.cfl_reference = operator_->min_gll_spacing_over_vp();
+    limits.stability = 2.0 / std::sqrt(operator_->max_eigenvalue_estimate());
+    return limits;
+  }
+  // The own elements' spacings (the halo's are another rank's): the minimum is the serial one exactly.
+  limits.cfl_reference = ranks_->min(operator_->min_gll_spacing_over_vp());
+  limits.stability = 2.0 / std::sqrt(distributed_max_eigenvalue());
   return limits;
+}
+
+double SemModel::distributed_max_eigenvalue(int iterations) const {
+  const auto n_points = static_cast<std::size_t>(mesh_->n_points());
+  const std::vector<double>& mass = operator_->mass();
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  const std::vector<std::uint8_t>& owned = halo_->owned_points();
+  std::vector<double> y(2 * n_points), ky(2 * n_points);
+  // A start vector that does not depend on the partition (a hash of the position), rich in every mode.
+  for (std::size_t g = 0; g < n_points; ++g) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      const double phase = 12.9898 * mesh_->x()[g] + 78.233 * mesh_->z()[g] + 37.719 * static_cast<double>(c + 1);
+      const double hashed = std::sin(phase) * 43758.5453;
+      y[2 * g + c] = 2.0 * (hashed - std::floor(hashed)) - 1.0;
+    }
+  }
+  halo_->exchange({y.data()});
+  auto normalise = [&]() {
+    double norm2 = 0.0;
+    for (std::size_t g = 0; g < n_points; ++g) {
+      if (owned[g] != 0) norm2 += mass[g] * (y[2 * g] * y[2 * g] + y[2 * g + 1] * y[2 * g + 1]);
+    }
+    const double scale = 1.0 / std::sqrt(ranks_->sum(norm2));
+    for (double& value : y) value *= scale;
+  };
+  normalise();
+  double lambda = 0.0;
+  for (int it = 0; it < iterations; ++it) {
+    operator_->apply_stiffness(y.data(), ky.data());  // complete at the points of own elements
+    double yky = 0.0;
+    for (std::size_t g = 0; g < n_points; ++g) {
+      if (owned[g] != 0) yky += y[2 * g] * ky[2 * g] + y[2 * g + 1] * ky[2 * g + 1];
+    }
+    lambda = ranks_->sum(yky);  // the Rayleigh quotient, yᵀMy = 1
+    for (std::size_t g = 0; g < n_points; ++g) {
+      y[2 * g] = ky[2 * g] * inverse_mass[g];
+      y[2 * g + 1] = ky[2 * g + 1] * inverse_mass[g];
+    }
+    halo_->exchange({y.data()});
+    normalise();
+  }
+  return lambda;
+}
+
+void SemModel::exchange_ghost_accelerations() {
+  if (halo_) halo_->exchange({integrator_->acceleration().data()});
 }
 
 void SemModel::set_time_step(double time_step) {
@@ -196,6 +329,11 @@ void SemModel::set_time_step(double time_step) {
   for (const int dof : absorbing_dofs_) deferred_points_.push_back(dof / 2);
   for (const auto& [point, w] : source_weights_.weights) deferred_points_.push_back(point);
   for (const NodalForce& nodal : moment_forces_) deferred_points_.push_back(nodal.point);
+  // MPI: the ghost points, whose acceleration comes from their owner before the velocity correction.
+  if (halo_) {
+    const std::vector<int> ghosts = halo_->ghost_point_list();
+    deferred_points_.insert(deferred_points_.end(), ghosts.begin(), ghosts.end());
+  }
   std::sort(deferred_points_.begin(), deferred_points_.end());
   deferred_points_.erase(std::unique(deferred_points_.begin(), deferred_points_.end()), deferred_points_.end());
   operator_->set_deferred_points(deferred_points_);
@@ -215,6 +353,7 @@ void SemModel::set_time_step(double time_step) {
   // Initial acceleration at rest: a(0) = M⁻¹ F(0).
   source_force_previous_ = source_ ? source_->time_function(0.0) : 0.0;
   add_source_acceleration(source_force_previous_, integrator_->acceleration());
+  exchange_ghost_accelerations();
 }
 
 void SemModel::add_source_acceleration(double amplitude, std::vector<double>& a) const {
@@ -256,6 +395,7 @@ void SemModel::set_state(const std::vector<double>& displacement, const std::vec
     absorbing_force_previous_[k] = damping[dof] * velocity[dof];
   }
   add_source_acceleration(source_force_previous_, a);
+  if (halo_) halo_->exchange({integrator_->displacement().data(), integrator_->velocity().data(), a.data()});
 }
 
 double SemModel::time_step() const {
@@ -340,12 +480,15 @@ void SemModel::add_point_terms(double time_next) {
     const double residual = acc[dof] * mass - damping[dof] * v_star[dof];
     acc[dof] = residual / absorbing_denominator_[k];
     const double damping_force = damping[dof] * (v_star[dof] + half_dt * acc[dof]);
-    absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * absorbing_increment_[k];
+    if (absorbing_owned_[k] != 0) {
+      absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * absorbing_increment_[k];
+    }
     absorbing_force_previous_[k] = damping_force;
   }
 }
 
 void SemModel::correct() {
+  exchange_ghost_accelerations();
   integrator_->correct();
   ++step_index_;
   time_ = static_cast<double>(step_index_) * integrator_->time_step();
@@ -364,6 +507,7 @@ void SemModel::step() {
                              integrator_->acceleration().data(), options, block_energy_.data());
   prediction_pending_ = false;
   add_point_terms(time_ + integrator_->time_step());
+  exchange_ghost_accelerations();
   const double half_dt = 0.5 * integrator_->time_step();
   double* v = integrator_->velocity().data();
   const double* a = integrator_->acceleration().data();
@@ -379,13 +523,30 @@ void SemModel::step() {
 
 SemEnergy SemModel::energy() const {
   SemEnergy energy;
-  energy.kinetic = operator_->kinetic_energy(integrator_->velocity().data());
-  // ½ uᵀ K u as the sum of the elements' energies u_eᵀ K_e u_e (non-negative terms), in block order.
+  // ½ uᵀ K u as the sum of the elements' energies u_eᵀ K_e u_e (non-negative terms), in block order (an MPI
+  // rank's blocks count its own elements only: ElasticOperator's own_elements).
   double work = 0.0;
   for (const double e : block_energy_) work += e;
   energy.strain = 0.5 * work;
   energy.absorbed = absorbed_work_;
   energy.source_work = source_work_;
+  if (!halo_) {
+    energy.kinetic = operator_->kinetic_energy(integrator_->velocity().data());
+    return energy;
+  }
+  const std::vector<double>& v = integrator_->velocity();
+  const std::vector<double>& mass = operator_->mass();
+  const std::vector<std::uint8_t>& owned = halo_->owned_points();
+  double twice_kinetic = 0.0;
+  for (std::size_t g = 0; g < owned.size(); ++g) {
+    if (owned[g] != 0) twice_kinetic += mass[g] * (v[2 * g] * v[2 * g] + v[2 * g + 1] * v[2 * g + 1]);
+  }
+  const std::vector<double> total =
+      ranks_->sum(std::vector<double>{0.5 * twice_kinetic, energy.strain, energy.absorbed, energy.source_work});
+  energy.kinetic = total[0];
+  energy.strain = total[1];
+  energy.absorbed = total[2];
+  energy.source_work = total[3];
   return energy;
 }
 
@@ -585,7 +746,9 @@ void SemModel::check_state(double energy_bound) const {
     const auto n = static_cast<std::ptrdiff_t>(u.size());
 #pragma omp parallel for simd reduction(+ : probe) schedule(static) if (n > 200000)
     for (std::ptrdiff_t i = 0; i < n; ++i) probe += 0.0 * pu[i] + 0.0 * pv[i];
-    if (probe == 0.0) {
+    // MPI: every rank takes the same branch (energy() is a collective).
+    const bool all_finite = ranks_ == nullptr ? probe == 0.0 : ranks_->max(probe == 0.0 ? 0.0 : 1.0) == 0.0;
+    if (all_finite) {
       const SemEnergy e = energy();
       if (std::isfinite(e.total_mechanical()) && e.total_mechanical() <= energy_bound) return;
     }
@@ -606,6 +769,7 @@ void SemModel::check_state(double energy_bound) const {
       worst = i;
     }
   }
+  if (ranks_ != nullptr) finite = ranks_->min(finite ? 1.0 : 0.0) == 1.0;
   const SemEnergy e = finite ? energy() : SemEnergy{};
   const bool bounded = std::isfinite(e.total_mechanical()) && e.total_mechanical() <= energy_bound;
   if (finite && bounded) return;
@@ -632,6 +796,7 @@ std::size_t SemModel::memory_bytes() const {
 
 void SemModel::save_state(StateArchive& archive, const std::string& prefix) const {
   require(integrator_ != nullptr, "SemModel::save_state: call set_time_step() first");
+  require(ranks_ == nullptr, "SemModel::save_state: checkpoints of an MPI run are not implemented yet");
   archive.put(prefix + ".displacement", integrator_->displacement());
   archive.put(prefix + ".velocity", integrator_->velocity());
   archive.put(prefix + ".acceleration", integrator_->acceleration());
@@ -651,6 +816,7 @@ void SemModel::save_state(StateArchive& archive, const std::string& prefix) cons
 
 void SemModel::load_state(const StateArchive& archive, const std::string& prefix) {
   require(integrator_ != nullptr, "SemModel::load_state: call set_time_step() first");
+  require(ranks_ == nullptr, "SemModel::load_state: checkpoints of an MPI run are not implemented yet");
   const std::size_t n_dofs = integrator_->n_dofs();
   integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
   integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);

@@ -2,14 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/error.hpp"
 #include "cosim/sem/patch_coupling.hpp"
 
 namespace cosim::sem {
 
-SemParticipant::SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling)
-    : config_(config), role_(coupling.role), model_(config, coupling) {
+SemParticipant::SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling, const Communicator* ranks)
+    : config_(config), role_(coupling.role), model_(config, coupling, ranks) {
   if (role_ == protocol::Role::point_owner) {
     require(coupling.overlap.has_value(), "SemParticipant: a point owner needs the overlap ([coupling.overlap])");
     const RectangleMeshConfig& m = config.mesh;
@@ -110,6 +112,32 @@ void SemParticipant::record_receivers() {
     seismograms_[r].ux.push_back(u[0]);
     seismograms_[r].uz.push_back(u[1]);
   }
+}
+
+std::vector<Seismogram> SemParticipant::gathered_seismograms(const Communicator& ranks) const {
+  if (!model_.is_distributed()) return seismograms_;
+  // The receivers this rank records, ux then uz of each, in receiver order.
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < seismograms_.size(); ++i) {
+    if (model_.receiver_rank(i) != ranks.rank()) continue;
+    mine.insert(mine.end(), seismograms_[i].ux.begin(), seismograms_[i].ux.end());
+    mine.insert(mine.end(), seismograms_[i].uz.begin(), seismograms_[i].uz.end());
+  }
+  const std::vector<std::vector<double>> all = ranks.gather(mine, 0);
+  if (ranks.rank() != 0) return {};
+  std::vector<Seismogram> out = seismograms_;
+  std::vector<std::size_t> cursor(all.size(), 0);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto r = static_cast<std::size_t>(model_.receiver_rank(i));
+    const std::size_t n = out[i].time.size();
+    require(cursor[r] + 2 * n <= all[r].size(), "SemParticipant: rank " + std::to_string(r) +
+                                                     " sent fewer receiver samples than expected");
+    const auto begin = all[r].begin() + static_cast<std::ptrdiff_t>(cursor[r]);
+    out[i].ux.assign(begin, begin + static_cast<std::ptrdiff_t>(n));
+    out[i].uz.assign(begin + static_cast<std::ptrdiff_t>(n), begin + static_cast<std::ptrdiff_t>(2 * n));
+    cursor[r] += 2 * n;
+  }
+  return out;
 }
 
 const SemEnergy& SemParticipant::current_energy() const {

@@ -11,6 +11,7 @@
 #include <omp.h>
 #endif
 
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/config.hpp"
 #include "cosim/runtime/coupling_config.hpp"
 #include "cosim/common/log.hpp"
@@ -46,6 +47,11 @@ struct CoupledRun {
 
 RunResult run(const SemConfig& config, const RunOptions& options, const CoupledRun* coupled) {
   const std::string name = coupled ? coupled->name : std::string("sem");
+  // An MPI run (started by mpirun): rank 0 logs and writes the files; the others log warnings and errors only.
+  const Communicator& ranks = world();
+  const bool root = ranks.rank() == 0;
+  const Communicator* distributed = ranks.size() > 1 ? &ranks : nullptr;
+  if (!root) set_log_level(LogLevel::warning);
   const Logger logger(name);
 #ifdef COSIM_HAVE_OPENMP
   if (options.threads > 0) omp_set_num_threads(options.threads);
@@ -59,7 +65,7 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
     coupling_options.overlap = coupled->coupling->overlap;
     coupling_options.role = config.coupling_role;
   }
-  SemParticipant participant(config, coupling_options);
+  SemParticipant participant(config, coupling_options, distributed);
   participant.set_log_name(name);
   participant.report_progress(true);
   const SemModel& model = participant.model();
@@ -71,6 +77,22 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
         << " elements of degree " << mesh.degree() << ", " << mesh.n_points() << " GLL points, "
         << 2 * mesh.n_points() << " dofs; " << n_threads << " thread(s)";
     if (owner) out << "; " << participant.interface_nodes().size() << " GLL points carry multipliers";
+    if (distributed != nullptr) {
+      // Rank 0's part, and the whole run's: the elements each rank owns and the halo it sweeps as well.
+      const MeshPart& part = *model.mesh_part();
+      const HaloExchange& halo = *model.halo_exchange();
+      const auto own = static_cast<std::int64_t>(part.n_own());
+      const auto halo_elements = static_cast<std::int64_t>(part.own.size()) - own;
+      const std::int64_t total = ranks.sum(own), max_own = ranks.max(own), max_halo = ranks.max(halo_elements);
+      const std::int64_t max_sent = ranks.max(static_cast<std::int64_t>(halo.doubles_sent_per_array()));
+      out.str("");
+      out << "MPI run on " << ranks.size() << " ranks (" << ranks.description() << "), " << n_threads
+          << " thread(s) each: " << total << " elements of degree " << mesh.degree()
+          << ", strips of at most " << max_own << " own + " << max_halo
+          << " halo elements per rank; rank 0 holds " << mesh.n_points() << " GLL points ("
+          << halo.n_ghost_points() << " ghosts); each step sends at most " << max_sent * sizeof(double)
+          << " bytes per rank (the accelerations of the points other ranks hold as ghosts)";
+    }
     logger.info(out.str());
   }
 
@@ -108,10 +130,10 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
     runtime::run_time_loop(participant, nullptr, result.n_steps, 0, result.time_step);
   }
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  result.seismograms = participant.seismograms();
+  result.seismograms = participant.gathered_seismograms(ranks);
   result.energy = participant.energy_series();
 
-  if (options.write_files) {
+  if (options.write_files && root) {
     Attributes attributes{{"program", program},
                           {"configuration", config.text},
                           {"configuration_file", config.source_file},

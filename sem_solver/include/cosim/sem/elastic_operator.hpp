@@ -53,6 +53,10 @@ struct OperatorOptions {
   std::function<double(double x, double z)> weight;
   /// Fewest elements per thread range (0 = automatic, 2048): smaller sweeps run on fewer threads.
   int min_elements_per_thread = 0;
+  /// Empty, or one flag per element: the elements this rank owns (mesh_partition.hpp). The others are the halo
+  /// of an MPI run: swept for the forces they give the owned elements' points, but left out of the strain
+  /// energy (block_energy) and of the CFL spacing.
+  std::vector<std::uint8_t> own_elements;
 };
 
 class ElasticOperator {
@@ -69,6 +73,9 @@ class ElasticOperator {
   ~ElasticOperator();
   ElasticOperator(const ElasticOperator&) = delete;
   ElasticOperator& operator=(const ElasticOperator&) = delete;
+
+  /// Elements per block of the sweep (4 SIMD batches): the unit of an MPI rank's halo (mesh_partition.hpp).
+  static int block_elements();
 
   int degree() const { return degree_; }
   int n_points() const { return n_points_; }
@@ -162,6 +169,7 @@ class ElasticOperator {
   std::vector<int> block_batches_;   // batches of block b: [block_batches_[b], block_batches_[b+1])
   std::vector<std::uint32_t> block_points_;  // block b first touches the points [block_points_[b], block_points_[b+1])
   std::vector<double> coef_;         // lane-interleaved kernel coefficients (8 doubles per lane vector)
+  std::vector<double> energy_weight_;  // empty, or kLanes per batch: 1 for an own element's lane, 0 for a halo's
   std::vector<std::uint32_t> lane_index_;  // per batch: points_per_element × 8 point indices with flags
   std::vector<double> mass_, inverse_mass_, alpha_, damping_;
   double min_spacing_over_vp_ = 0.0;

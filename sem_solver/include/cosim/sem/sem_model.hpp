@@ -39,6 +39,7 @@
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/elastic_operator.hpp"
 #include "cosim/sem/mesh.hpp"
+#include "cosim/sem/mesh_partition.hpp"
 #include "cosim/common/material_model.hpp"
 #include "cosim/sem/sem_config.hpp"
 
@@ -75,7 +76,15 @@ class SemModel {
  public:
   /// Builds the mesh, the operator and the source/receiver interpolation. Throws cosim::Error for a source
   /// or receiver outside the mesh (or in the hole).
-  explicit SemModel(const SemConfig& config, const SemCouplingOptions& coupling = {});
+  ///
+  /// With `ranks` of more than one rank (an MPI run), this rank's model is its part of the mesh with a halo
+  /// (mesh_partition.hpp): every step ends by copying the ghost points from their owners, the energies and time
+  /// step limits are reduced over the ranks (collectives: every rank calls energy(), time_step_limits(),
+  /// check_state() at the same steps), the source is on the one rank that holds its elements, and each receiver
+  /// is recorded by one rank (receiver_rank()). The results equal the serial run's bit for bit (seismograms) and
+  /// to round-off (energies, summed in another order). Not yet with a coupling overlap, snapshots or checkpoints.
+  explicit SemModel(const SemConfig& config, const SemCouplingOptions& coupling = {},
+                    const Communicator* ranks = nullptr);
 
   /// The CFL reference step and the exact central-difference limit (power iteration, ~0.1–1 s to compute).
   [[nodiscard]] TimeStepLimits time_step_limits() const;
@@ -158,6 +167,15 @@ class SemModel {
   [[nodiscard]] const CentralDifference& integrator() const { return *integrator_; }
   [[nodiscard]] std::size_t memory_bytes() const;
 
+  // ---- MPI (see the constructor) -------------------------------------------------------------------------
+  /// True when this model is one rank's part of a decomposed mesh.
+  [[nodiscard]] bool is_distributed() const { return halo_ != nullptr; }
+  /// The rank that records receiver i (0 in a serial run); receiver_displacement() is only meaningful there.
+  [[nodiscard]] int receiver_rank(std::size_t receiver) const { return receiver_rank_.at(receiver); }
+  /// This rank's part and its ghost-point exchange (null in a serial run).
+  [[nodiscard]] const MeshPart* mesh_part() const { return part_.get(); }
+  [[nodiscard]] const HaloExchange* halo_exchange() const { return halo_.get(); }
+
  private:
   struct PointWeights {
     std::vector<std::pair<int, double>> weights;  ///< (global point, basis weight)
@@ -183,6 +201,17 @@ class SemModel {
 
   /// The source at t⁺ and the implicit Stacey damping, on a = −M⁻¹ K u⁺ (after the sweep).
   void add_point_terms(double time_next);
+  /// MPI: copies the ghost points' accelerations from their owners, before the velocity correction (nothing in a
+  /// serial run); their u and v then follow on this rank by the owner's arithmetic.
+  void exchange_ghost_accelerations();
+  /// MPI: λ_max(M⁻¹K) by power iteration over the decomposed mesh (sums over owned points, reduced).
+  [[nodiscard]] double distributed_max_eigenvalue(int iterations = 200) const;
+
+  const Communicator* ranks_ = nullptr;
+  std::unique_ptr<MeshPart> part_;
+  std::unique_ptr<HaloExchange> halo_;
+  std::vector<int> receiver_rank_;
+  std::vector<std::uint8_t> absorbing_owned_;  ///< per absorbing dof: counted in the absorbed work on this rank
 
   // Work bookkeeping on the absorbing and source dofs only.
   std::vector<int> absorbing_dofs_;

@@ -27,7 +27,8 @@ std::map<std::string, double> energy_terms(const SemEnergy& energy, double multi
 
 class SemParticipant final : public runtime::CoupledModel {
  public:
-  SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling);
+  /// `ranks`: this rank's part of an MPI run (SemModel's constructor); null, serial.
+  SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling, const Communicator* ranks = nullptr);
 
   [[nodiscard]] protocol::Role role() const override { return role_; }
   /// Point owner only: the coordinates of interface_nodes(), m.
@@ -76,6 +77,9 @@ class SemParticipant final : public runtime::CoupledModel {
   /// Point owner: the GLL points (global indices) that carry the multipliers; empty for a point receiver.
   [[nodiscard]] const std::vector<int>& interface_nodes() const { return interface_nodes_; }
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
+  /// MPI: every receiver's seismogram from the rank that records it, on rank 0 (elsewhere: empty). A collective.
+  /// Serial: seismograms().
+  [[nodiscard]] std::vector<Seismogram> gathered_seismograms(const Communicator& ranks) const;
   /// t, kinetic, strain, absorbed, source_work, multiplier_work, balance (J/m) at the recorded levels.
   [[nodiscard]] const TimeSeriesTable& energy_series() const { return energy_series_; }
 

@@ -80,6 +80,7 @@ struct SweepLayout {
   const double* coef = nullptr;
   const std::uint32_t* lane_index = nullptr;
   const double* derivative = nullptr;  ///< (N+1)² GLL derivative matrix, row-major D[i][k] = l_k'(ξ_i)
+  const double* energy_weight = nullptr;  ///< null, or kLanes per batch: the lanes counted in block_energy
 };
 
 /// The state the sweep updates, and one thread range's bookkeeping.
@@ -382,7 +383,15 @@ inline void sweep_block(const SweepLayout& layout, const SweepState& s, int b, c
   for (int bt = layout.block_batches[b]; bt < layout.block_batches[b + 1]; ++bt) {
     const ElasticOperator::Batch& batch = layout.batches[bt];
     const std::uint32_t* ib = layout.lane_index + batch.ibool_offset;
-    batch_forces<N>(batch, layout.coef, ib, D, s.u, fx, fz, energy);
+    if (layout.energy_weight == nullptr) {
+      batch_forces<N>(batch, layout.coef, ib, D, s.u, fx, fz, energy);
+    } else {  // an MPI rank's sweep: its halo elements' lanes do not count
+      vd batch_energy = {};
+      batch_forces<N>(batch, layout.coef, ib, D, s.u, fx, fz, batch_energy);
+      vd weight;
+      std::memcpy(&weight, layout.energy_weight + static_cast<std::size_t>(bt) * kLanes, sizeof(weight));
+      energy += weight * batch_energy;
+    }
     const int lanes = batch.n_lanes;
     auto add = [&](std::uint32_t entry, v2d pair) {
       const std::uint32_t g = entry & kPointMask;
