@@ -25,7 +25,8 @@ function(cosim_add_test_folder folder)
   catch_discover_tests(${target} TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
-cosim_add_test_folder(common cosim::common)
+# test_common writes material grids with the HDF5 C++ API (tests/support/material_grid_file.hpp).
+cosim_add_test_folder(common cosim::common hdf5::hdf5_cpp hdf5::hdf5)
 # test_common_runtime also writes raw MessagePack (as a participant in another language would) to test the decoder.
 if(TARGET msgpackc-cxx)
   cosim_add_test_folder(common/runtime cosim::runtime msgpackc-cxx)
@@ -42,7 +43,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 endif()
 cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
 # The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked.
-cosim_add_test_folder(dem_solver cosim::dem cosim::sem)
+cosim_add_test_folder(dem_solver cosim::dem cosim::sem hdf5::hdf5_cpp hdf5::hdf5)  # HDF5: material grids (support/material_grid_file.hpp)
 
 # Tests that run the executables (bad input, --help) need them built.
 add_dependencies(test_sem_solver sem_solver)
@@ -61,6 +62,8 @@ add_dependencies(test_coupler coupler sem_solver point_masses_participant)
 # python3-zmq and python3-msgpack (a pyenv or venv interpreter on PATH usually has not).
 set(COSIM_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Python (>= 3.11, with zmq and msgpack) for the Python participant's test")
 target_compile_definitions(test_coupler PRIVATE COSIM_TEST_PYTHON="${COSIM_TEST_PYTHON}")
+# The gridded example's test makes its grid with scripts/make_material_grid.py (python3-h5py, python3-numpy).
+target_compile_definitions(test_sem_solver PRIVATE COSIM_TEST_PYTHON="${COSIM_TEST_PYTHON}")
 add_dependencies(test_dem_solver dem_solver dem_calibrate)
 add_dependencies(test_coupler dem_solver)
 

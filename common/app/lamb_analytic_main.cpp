@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
 
     const cosim::Logger logger("lamb_analytic");
     const auto problem = cosim::analytic_app::read_problem(options);
+    if (problem.materials.has_grid()) {
+      throw cosim::Error(problem.materials.grid_source().origin + ": Lamb's solution is for a homogeneous half-space, "
+                         "not a gridded medium");
+    }
     if (!problem.materials.is_homogeneous()) {
       throw cosim::Error(problem.materials.regions().front().origin + ": Lamb's solution is for a homogeneous "
                          "half-space; for one layer over the [material] half-space use layered_analytic");

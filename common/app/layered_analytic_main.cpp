@@ -36,6 +36,10 @@ cosim::analytic::ElasticHalfSpace to_half_space(const cosim::Material& material)
 /// The configuration's medium as a layer over a half-space, or an error saying what the solution covers.
 cosim::analytic::LayerOverHalfSpace layer_over_half_space(const cosim::MaterialModel& model,
                                                           const std::string& config_file) {
+  if (model.has_grid()) {
+    throw cosim::Error(model.grid_source().origin + ": the layered analytic solution is for one horizontal layer on "
+                       "top of the [material] half-space, not a gridded medium");
+  }
   const auto half_space = to_half_space(model.background());
   if (model.is_homogeneous()) return {1000.0, half_space, half_space};  // any H: the interface is fictitious
   const auto refuse = [&](const std::string& why) {
@@ -46,6 +50,7 @@ cosim::analytic::LayerOverHalfSpace layer_over_half_space(const cosim::MaterialM
   if (model.regions().size() != 1)
     throw refuse("the file has " + std::to_string(model.regions().size()) + " regions");
   const cosim::MaterialRegion& region = model.regions().front();
+  if (region.is_physical_surface()) throw refuse(region.origin + " is a Gmsh physical surface, not a layer");
   if (!region.polygon.empty()) throw refuse(region.origin + " is a polygon, not a layer");
   if (!region.zmin || !(*region.zmin < 0.0))
     throw refuse(region.origin + " (" + region.describe() + ") has no finite bottom zmin < 0");

@@ -48,4 +48,25 @@ Material Material::from_young_poisson(double density, double young_modulus, doub
   return m;
 }
 
+Material Material::from_wave_speeds(double density, double p_wave_speed, double s_wave_speed) {
+  auto fail = [](const std::string& what) { throw Error("material: " + what); };
+  std::ostringstream values;
+  values.precision(17);
+  values << "density = " << density << " kg/m^3, p_wave_speed = " << p_wave_speed << " m/s, s_wave_speed = "
+         << s_wave_speed << " m/s";
+  if (!(std::isfinite(density) && std::isfinite(p_wave_speed) && std::isfinite(s_wave_speed))) {
+    fail(values.str() + ": expected finite values");
+  }
+  if (!(density > 0.0)) fail(values.str() + ": expected density > 0");
+  if (!(s_wave_speed > 0.0)) fail(values.str() + ": expected s_wave_speed > 0 (a fluid is not supported)");
+  // ν = (vp² − 2 vs²) / (2 (vp² − vs²)) > −1  ⇔  vp > 2 vs / √3; ν < 1/2 then holds (vp > vs, vs > 0).
+  if (!(p_wave_speed > 2.0 * s_wave_speed / std::sqrt(3.0))) {
+    fail(values.str() + ": expected p_wave_speed > 2 s_wave_speed / sqrt(3) (Poisson's ratio in (-1, 0.5))");
+  }
+  const double mu = density * s_wave_speed * s_wave_speed;
+  const double lambda = density * (p_wave_speed * p_wave_speed - 2.0 * s_wave_speed * s_wave_speed);
+  const double poisson_ratio = lambda / (2.0 * (lambda + mu));
+  return from_young_poisson(density, 2.0 * mu * (1.0 + poisson_ratio), poisson_ratio);
+}
+
 }  // namespace cosim

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 #include <utility>
 
@@ -49,6 +50,8 @@ std::vector<std::array<double, 2>> convex_counter_clockwise(std::vector<std::arr
 }  // namespace
 
 bool MaterialRegion::contains(double x, double z, double tolerance) const {
+  require(!is_physical_surface(), origin + ": the Gmsh physical surface '" + physical_surface +
+                                      "' is a set of elements, not a shape: only the SEM's mesh can say what it holds");
   if (polygon.empty()) {
     return (!zmin || z >= *zmin - tolerance) && (!zmax || z <= *zmax + tolerance);
   }
@@ -64,6 +67,7 @@ bool MaterialRegion::contains(double x, double z, double tolerance) const {
 }
 
 std::string MaterialRegion::describe() const {
+  if (is_physical_surface()) return "the Gmsh physical surface '" + physical_surface + "'";
   if (polygon.empty()) {
     if (zmin && zmax) return "the layer " + format_number(*zmin) + " <= z <= " + format_number(*zmax) + " m";
     return zmin ? "the layer z >= " + format_number(*zmin) + " m" : "the layer z <= " + format_number(*zmax) + " m";
@@ -76,7 +80,43 @@ std::string MaterialRegion::describe() const {
 MaterialModel::MaterialModel(Material background, std::string background_origin)
     : background_(background), background_origin_(std::move(background_origin)) {}
 
+MaterialModel::MaterialModel(MaterialGridSource grid, std::string background_origin)
+    : grid_(std::move(grid)), background_origin_(std::move(background_origin)) {
+  require(static_cast<bool>(grid_.grid), "MaterialModel: a gridded background needs its grid");
+}
+
+const Material& MaterialModel::background() const {
+  require(!grid_.grid, grid_.origin + ": the background is the grid, not one material (MaterialModel::background() "
+                                      "of a gridded model)");
+  return background_;
+}
+
+const MaterialGrid& MaterialModel::grid() const {
+  require(static_cast<bool>(grid_.grid), background_origin_ + ": no [material.grid]");
+  return *grid_.grid;
+}
+
+bool MaterialModel::has_physical_surfaces() const {
+  return std::any_of(regions_.begin(), regions_.end(), [](const MaterialRegion& r) { return r.is_physical_surface(); });
+}
+
+void MaterialModel::require_geometric(const char* what) const {
+  for (const MaterialRegion& region : regions_) {
+    if (region.is_physical_surface()) {
+      throw Error(region.physical_surface_origin + ": MaterialModel::" + what + " answers from (x, z) alone, but the "
+                  "region '" + region.name + "' is a Gmsh physical surface (a set of elements of the SEM's mesh)");
+    }
+  }
+}
+
 void MaterialModel::add_region(MaterialRegion region) {
+  if (region.is_physical_surface()) {
+    require(!region.zmin && !region.zmax && region.polygon.empty(),
+            "a region is a layer (zmin, zmax), a polygon (vertices) or a Gmsh physical surface (physical_surface), "
+            "not two of them");
+    regions_.push_back(std::move(region));
+    return;
+  }
   if (region.polygon.empty()) {
     require(region.zmin || region.zmax, "a layer needs zmin, zmax or both (a region with neither "
                                                         "is the whole plane: change [material] instead)");
@@ -93,24 +133,27 @@ void MaterialModel::add_region(MaterialRegion region) {
 }
 
 int MaterialModel::region_at(double x, double z) const {
+  require_geometric("region_at");
   for (std::size_t k = regions_.size(); k-- > 0;) {
     if (regions_[k].contains(x, z)) return static_cast<int>(k);
   }
   return -1;
 }
 
-const Material& MaterialModel::at(double x, double z) const {
+Material MaterialModel::at(double x, double z) const {
   const int k = region_at(x, z);
-  return k < 0 ? background_ : regions_[static_cast<std::size_t>(k)].material;
+  if (k >= 0) return regions_[static_cast<std::size_t>(k)].material;
+  return grid_.grid ? grid_.grid->material(x, z) : background_;
 }
 
 const std::string& MaterialModel::origin_at(double x, double z) const {
   const int k = region_at(x, z);
-  return k < 0 ? background_origin_ : regions_[static_cast<std::size_t>(k)].origin;
+  if (k >= 0) return regions_[static_cast<std::size_t>(k)].origin;
+  return grid_.grid ? grid_.origin : background_origin_;
 }
 
 double MaterialModel::max_p_wave_speed() const {
-  double vp = background_.p_wave_speed;
+  double vp = grid_.grid ? grid_.grid->p_wave_speed_range()[1] : background_.p_wave_speed;
   for (const MaterialRegion& region : regions_) vp = std::max(vp, region.material.p_wave_speed);
   return vp;
 }
@@ -137,14 +180,50 @@ Material parse_material_keys(ConfigTable& table) {
     throw table.error("p_wave_speed", "expected p_wave_speed > 2 s_wave_speed / sqrt(3) = " + format_number(vp_min) +
                                           " m/s (Poisson's ratio > -1), got " + format_number(vp) + " m/s");
   }
-  const double mu = density * vs * vs;
-  const double lambda = density * (vp * vp - 2.0 * vs * vs);
-  const double poisson_ratio = lambda / (2.0 * (lambda + mu));
-  return Material::from_young_poisson(density, 2.0 * mu * (1.0 + poisson_ratio), poisson_ratio);
+  return Material::from_wave_speeds(density, vp, vs);
 }
 
+namespace {
+
+// [material.grid]: file (relative to the configuration file's directory), read and checked here so that a bad
+// grid is reported at the key.
+MaterialGridSource parse_grid(ConfigTable table) {
+  MaterialGridSource source;
+  source.file = table.string("file");
+  if (source.file.empty()) throw table.error("file", "expected the path of an HDF5 material grid (docs/SEM.md)");
+  const std::filesystem::path file(source.file);
+  const std::string path = file.is_absolute()
+                               ? file.string()
+                               : (std::filesystem::path(table.file()).parent_path() / file).lexically_normal().string();
+  source.origin = table.location_of("file") + ": key '" + table.path() + ".file' = \"" + source.file + "\"";
+  table.finish();
+  try {
+    source.grid = std::make_shared<const MaterialGrid>(read_material_grid(path));
+  } catch (const Error& error) {
+    throw table.error("file", error.what());
+  }
+  return source;
+}
+
+// The keys of one material (parse_material_keys), for refusing them where the grid is the background.
+const char* const kMaterialKeys[] = {"density", "young_modulus", "poisson_ratio", "p_wave_speed", "s_wave_speed"};
+
+}  // namespace
+
 MaterialModel parse_material_model(ConfigTable table, const std::string& origin) {
-  MaterialModel model(parse_material_keys(table), origin);
+  MaterialModel model;
+  if (table.has("grid")) {
+    for (const char* key : kMaterialKeys) {
+      if (table.has(key)) {
+        throw table.error(key, "with [" + (table.path().empty() ? std::string() : table.path() + ".") +
+                                   "grid] the grid is the background: remove the background's own material keys (the "
+                                   "regions keep theirs)");
+      }
+    }
+    model = MaterialModel(parse_grid(table.table("grid")), origin);
+  } else {
+    model = MaterialModel(parse_material_keys(table), origin);
+  }
   std::vector<ConfigTable> regions = table.table_array("regions", false);
   for (std::size_t k = 0; k < regions.size(); ++k) {
     ConfigTable& entry = regions[k];
@@ -155,9 +234,26 @@ MaterialModel parse_material_model(ConfigTable table, const std::string& origin)
     if (entry.has("zmin")) region.zmin = entry.number("zmin", Range::any(), "m");
     if (entry.has("zmax")) region.zmax = entry.number("zmax", Range::any(), "m");
     if (entry.has("vertices")) region.polygon = parse_vertices(entry);
+    if (entry.has("physical_surface")) {
+      region.physical_surface = entry.string("physical_surface");
+      if (region.physical_surface.empty()) {
+        throw entry.error("physical_surface", "expected the name (or the tag) of a 2-D physical group of the [mesh] "
+                                              "Gmsh file");
+      }
+      region.physical_surface_origin = entry.location_of("physical_surface") + ": key '" + entry.path() +
+                                       ".physical_surface' = \"" + region.physical_surface + "\"";
+      for (const char* geometry : {"zmin", "zmax", "vertices"}) {
+        if (entry.has(geometry)) {
+          throw entry.error("physical_surface", std::string("a region is a Gmsh physical surface or a shape, not both: "
+                                                            "remove '") + geometry + "' or 'physical_surface'");
+        }
+      }
+    }
     region.material = parse_material_keys(entry);
     entry.finish();
-    const std::string key = !region.polygon.empty() ? "vertices" : (region.zmax ? "zmax" : "zmin");
+    const std::string key = region.is_physical_surface() ? "physical_surface"
+                            : !region.polygon.empty()     ? "vertices"
+                                                          : (region.zmax ? "zmax" : "zmin");
     try {
       model.add_region(std::move(region));
     } catch (const Error& error) {
@@ -170,11 +266,21 @@ MaterialModel parse_material_model(ConfigTable table, const std::string& origin)
 
 std::string to_toml(const MaterialModel& model) {
   std::ostringstream out;
-  out << to_toml(model.background());
+  if (model.has_grid()) {
+    const MaterialGrid& grid = model.grid();
+    const auto box = grid.bounding_box();
+    out << "[material]\n\n[material.grid]\nfile = \"" << std::filesystem::absolute(grid.source()).string()
+        << "\"  # as written: " << model.grid_source().file << "; " << grid.n_x() << " x " << grid.n_z()
+        << " nodes, x in [" << format_number(box[0]) << ", " << format_number(box[1]) << "], z in ["
+        << format_number(box[2]) << ", " << format_number(box[3]) << "] m\n";
+  } else {
+    out << to_toml(model.background());
+  }
   for (const MaterialRegion& region : model.regions()) {
     const Material& m = region.material;
     out << "\n[[material.regions]]\n"
         << "name = \"" << region.name << "\"\n";
+    if (region.is_physical_surface()) out << "physical_surface = \"" << region.physical_surface << "\"\n";
     if (region.zmin) out << "zmin = " << format_number(*region.zmin) << "  # m\n";
     if (region.zmax) out << "zmax = " << format_number(*region.zmax) << "  # m\n";
     out << "density = " << format_number(m.density) << "  # kg/m^3\n"

@@ -202,6 +202,21 @@ DemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
   config.table_prefix = root.path().empty() ? "" : root.path() + ".";
   config.material_origin = root.table("material").location_of() + " [" + config.table_prefix + "material]";
   const MaterialModel materials = parse_material_model(root.table("material"), config.material_origin);
+  // What the DEM cannot model yet, refused before anything reads the background: a gridded medium (the lattice's
+  // particles could sample it, but the link laws, the lattice's Poisson-ratio check and the time step are per
+  // material) and Gmsh physical surfaces (the DEM has no Gmsh mesh).
+  if (materials.has_grid()) {
+    throw Error(materials.grid_source().origin + ": [" + config.table_prefix + "material.grid] is not supported by "
+                "the DEM (a gridded medium is the SEM's only): give the DEM its [" + config.table_prefix + "material] "
+                "and [[" + config.table_prefix + "material.regions]] (layers, polygons)");
+  }
+  for (const MaterialRegion& region : materials.regions()) {
+    if (region.is_physical_surface()) {
+      throw Error(region.physical_surface_origin + ": the DEM has no Gmsh mesh, so a region cannot be a physical "
+                  "surface there: give the DEM's region as a layer (zmin, zmax) or a polygon "
+                  "([[material.regions.vertices]])");
+    }
+  }
   config.material = materials.background();
   config.material_regions = materials.regions();
   config.packing = parse_packing(root.table("packing"), standalone);

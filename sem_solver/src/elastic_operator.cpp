@@ -123,6 +123,12 @@ ElasticOperator::ElasticOperator(const SpectralMesh& mesh, const MaterialField& 
       options);
 }
 
+ElasticOperator::ElasticOperator(const SpectralMesh& mesh, const ElementPointMaterial& material,
+                                 const OperatorOptions& options) {
+  require(static_cast<bool>(material), "ElasticOperator: empty material function");
+  build(mesh, material, options);
+}
+
 ElasticOperator::ElasticOperator(const SpectralMesh& mesh, const Material& material, const OperatorOptions& options) {
   build(mesh, [&](int, int) { return material; }, options);
 }

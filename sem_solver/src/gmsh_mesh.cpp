@@ -108,6 +108,7 @@ struct RawMsh {
   std::map<std::pair<int, int>, std::string> names;          // (dimension, tag) → name
   std::set<std::pair<int, int>> groups;                       // (dimension, tag) of every physical group seen
   std::unordered_map<int, std::vector<int>> curve_groups;     // curve entity → physical tags
+  std::unordered_map<int, std::vector<int>> surface_groups;   // surface entity → physical tags
   bool has_entities = false;
   std::unordered_map<std::int64_t, std::size_t> node_index;   // node tag → index into coordinates
   std::vector<std::array<double, 3>> coordinates;
@@ -304,6 +305,7 @@ void read_entities(MshReader& in, RawMsh& msh) {
         msh.groups.insert({dim, physical.back()});
       }
       if (dim == 1) msh.curve_groups[tag] = physical;
+      if (dim == 2) msh.surface_groups[tag] = physical;
       if (dim > 0) {
         const std::size_t n_bounding = in.count("number of bounding entities");
         for (std::size_t b = 0; b < n_bounding; ++b) in.int_value("bounding entity tag");
@@ -723,11 +725,77 @@ GmshMesh build_mesh(const RawMsh& raw, const std::string& source, const GmshBoun
     }
     out.curves.push_back(curve);
   }
+
+  // Physical surfaces: every 2-D group of the file, and per quadrangle those of its surface entity.
+  std::map<int, int> surface_index;  // physical tag → index into out.surfaces
+  for (const auto& [dim, tag] : raw.groups) {
+    if (dim != 2) continue;
+    GmshPhysicalSurface surface;
+    surface.tag = tag;
+    auto name = raw.names.find({2, tag});
+    surface.name = name != raw.names.end() ? name->second : std::to_string(tag);
+    surface_index[tag] = static_cast<int>(out.surfaces.size());
+    out.surfaces.push_back(surface);
+  }
+  out.surface_offsets.assign(1, 0);
+  for (const RawElement& q : raw.quads) {
+    auto entity = raw.surface_groups.find(q.entity);
+    std::vector<int> members;
+    if (entity != raw.surface_groups.end()) {
+      for (const int tag : entity->second) members.push_back(surface_index.at(tag));
+    }
+    std::sort(members.begin(), members.end());
+    members.erase(std::unique(members.begin(), members.end()), members.end());
+    for (const int s : members) {
+      out.surface_members.push_back(s);
+      ++out.surfaces[static_cast<std::size_t>(s)].n_elements;
+    }
+    out.surface_offsets.push_back(static_cast<int>(out.surface_members.size()));
+  }
   mesh.validate();
   return out;
 }
 
 }  // namespace
+
+std::vector<int> GmshMesh::surfaces_of(int element) const {
+  const auto e = static_cast<std::size_t>(element);
+  require(element >= 0 && e + 1 < surface_offsets.size(), "GmshMesh::surfaces_of: no element " + std::to_string(element));
+  return {surface_members.begin() + surface_offsets[e], surface_members.begin() + surface_offsets[e + 1]};
+}
+
+bool GmshMesh::in_surface(int element, int surface) const {
+  const std::vector<int> members = surfaces_of(element);
+  return std::binary_search(members.begin(), members.end(), surface);
+}
+
+int find_physical_surface(const GmshMesh& mesh, const std::string& name) {
+  for (std::size_t s = 0; s < mesh.surfaces.size(); ++s) {
+    if (mesh.surfaces[s].name == name) return static_cast<int>(s);
+  }
+  const bool is_number = !name.empty() && name.size() < 10 &&
+                         std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!is_number) return -1;
+  const int tag = std::stoi(name);
+  for (std::size_t s = 0; s < mesh.surfaces.size(); ++s) {
+    if (mesh.surfaces[s].tag == tag) return static_cast<int>(s);
+  }
+  return -1;
+}
+
+std::string describe_physical_groups(const GmshMesh& mesh) {
+  std::string text;
+  for (const GmshPhysicalSurface& s : mesh.surfaces) {
+    text += (text.empty() ? "" : ", ") + ("'" + s.name + "' (tag " + std::to_string(s.tag) + ", " +
+                                          std::to_string(s.n_elements) + " quadrangles)");
+  }
+  text = text.empty() ? std::string("it has no physical surface (define them with Physical Surface(\"name\") = {...};)")
+                      : "its physical surfaces are " + text;
+  std::string curves;
+  for (const GmshPhysicalCurve& c : mesh.curves) curves += (curves.empty() ? "" : ", ") + ("'" + c.name + "'");
+  if (!curves.empty()) text += "; its physical curves (boundaries, not materials) are " + curves;
+  return text;
+}
 
 GmshMesh parse_gmsh_mesh(const std::string& bytes, const std::string& source, const GmshBoundaryGroups& groups,
                          int degree) {

@@ -46,6 +46,24 @@ RectangleMeshConfig parse_mesh(ConfigTable table, std::optional<GmshMeshConfig>&
   return mesh;
 }
 
+// Every [[material.regions]] physical_surface names a 2-D physical group of the Gmsh mesh (SemModel then gives its
+// elements the region's material).
+void check_physical_surfaces(const SemConfig& config) {
+  for (const MaterialRegion& region : config.material.regions()) {
+    if (!region.is_physical_surface()) continue;
+    if (!config.gmsh_mesh) {
+      throw ConfigError(region.physical_surface_origin + ": a region given by a Gmsh physical surface needs a Gmsh "
+                        "mesh ([mesh] type = \"gmsh\"); the built-in structured mesh has no physical groups: give the "
+                        "region as a layer (zmin, zmax) or a polygon ([[material.regions.vertices]])");
+    }
+    const GmshMesh& mesh = *config.gmsh_mesh->mesh;
+    if (find_physical_surface(mesh, region.physical_surface) < 0) {
+      throw ConfigError(region.physical_surface_origin + ": not a physical surface (2-D physical group) of " +
+                        config.gmsh_mesh->path + "; " + describe_physical_groups(mesh));
+    }
+  }
+}
+
 }  // namespace
 
 namespace {
@@ -59,6 +77,7 @@ SemConfig parse_tables(ConfigTable& root, const ConfigDocument& document, bool s
       root.table("material").location_of() + " [" + (root.path().empty() ? "" : root.path() + ".") + "material]";
   config.material = parse_material_model(root.table("material"), material_origin);
   config.mesh = parse_mesh(root.table("mesh"), config.gmsh_mesh);
+  check_physical_surfaces(config);
   if (auto source_table = root.optional_table("source")) config.source = parse_source(std::move(*source_table));
   config.receivers = parse_receivers(root.table_array("receivers", false));
   if (standalone) config.time = parse_time(root.table("time"));

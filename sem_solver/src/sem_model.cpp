@@ -23,18 +23,59 @@ BoundaryTag tag_from_name(const std::string& name) {
   throw Error("unknown boundary name '" + name + "'");
 }
 
+// What a physical-surface region holds: the Gmsh mesh, the Gmsh index of each element of the SEM's mesh (the hole
+// of a coupled run renumbers them) and, per region, the index of its physical surface (−1: a layer or polygon).
+struct SurfaceMembership {
+  const GmshMesh* gmsh = nullptr;
+  std::vector<int> gmsh_element;
+  std::vector<int> region_surface;
+  [[nodiscard]] bool holds(int region, int element) const {
+    const int surface = region_surface[static_cast<std::size_t>(region)];
+    return surface >= 0 && gmsh->in_surface(gmsh_element[static_cast<std::size_t>(element)], surface);
+  }
+};
+
+// The region deciding the material of element e at its point (x, z): the last one holding it (a layer or polygon
+// containing the point, a physical surface containing the element), −1 for the background.
+int region_of(const MaterialModel& materials, const SurfaceMembership& surfaces, int element, double x, double z) {
+  const auto& regions = materials.regions();
+  for (std::size_t k = regions.size(); k-- > 0;) {
+    const MaterialRegion& region = regions[k];
+    if (region.is_physical_surface() ? surfaces.holds(static_cast<int>(k), element) : region.contains(x, z)) {
+      return static_cast<int>(k);
+    }
+  }
+  return -1;
+}
+
+// "rho = 2000 kg/m^3, vp = ..." or, for a grid, the ranges of its node values.
+std::string material_text(const Material& m) {
+  return "rho = " + format_number(m.density) + " kg/m^3, vp = " + format_number(m.p_wave_speed) + " m/s, vs = " +
+         format_number(m.s_wave_speed) + " m/s";
+}
+std::string grid_text(const MaterialGrid& grid) {
+  auto range = [](const std::array<double, 2>& r, const char* unit) {
+    return "[" + format_number(r[0]) + ", " + format_number(r[1]) + "] " + unit;
+  };
+  return "rho in " + range(grid.density_range(), "kg/m^3") + ", vp in " + range(grid.p_wave_speed_range(), "m/s") +
+         ", vs in " + range(grid.s_wave_speed_range(), "m/s");
+}
+
 // Per element, the region of `materials` at its centre (−1: the background). The SEM takes one material per
-// element, as SPECFEM does: a region boundary through an element becomes a staircase of element edges. An element
-// is counted as cut when a point just inside one of its corners or edge midpoints lies in another region; the log
-// says how many, per region, so that a user who wants the boundary on element edges can see it is not.
-std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& materials) {
+// element for a region, as SPECFEM does: a region boundary through an element becomes a staircase of element
+// edges. An element is counted as cut when a point just inside one of its corners or edge midpoints lies in
+// another region; the log says how many, per region, so that a user who wants the boundary on element edges can
+// see it is not. (A physical surface is a set of whole elements: it cuts none, though a later layer or polygon may
+// cut its elements.)
+std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& materials,
+                                 const SurfaceMembership& surfaces) {
   std::vector<int> region(static_cast<std::size_t>(mesh.n_elements()), -1);
   if (materials.is_homogeneous()) return region;
   constexpr double kInside = 1.0 - 1e-6;  // reference coordinate of the probes, just inside the element
   std::vector<long> n_elements(materials.regions().size() + 1, 0), n_cut(materials.regions().size() + 1, 0);
   for (int e = 0; e < mesh.n_elements(); ++e) {
     const auto centre = mesh.map_to_physical(e, 0.0, 0.0);
-    const int k = materials.region_at(centre[0], centre[1]);
+    const int k = region_of(materials, surfaces, e, centre[0], centre[1]);
     region[static_cast<std::size_t>(e)] = k;
     const std::size_t slot = k < 0 ? 0 : static_cast<std::size_t>(k) + 1;  // 0: the background
     ++n_elements[slot];
@@ -42,19 +83,28 @@ std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& 
     for (const double xi : {-kInside, 0.0, kInside}) {
       for (const double eta : {-kInside, 0.0, kInside}) {
         const auto p = mesh.map_to_physical(e, xi, eta);
-        cut = cut || materials.region_at(p[0], p[1]) != k;
+        cut = cut || region_of(materials, surfaces, e, p[0], p[1]) != k;
       }
     }
     if (cut) ++n_cut[slot];
   }
   const Logger logger("sem");
   for (std::size_t k = 0; k < n_elements.size(); ++k) {
-    const Material& material = k == 0 ? materials.background() : materials.regions()[k - 1].material;
-    std::string line = (k == 0 ? std::string("background [material]") : "region '" + materials.regions()[k - 1].name +
-                                                                             "' (" + materials.regions()[k - 1].describe() + ")") +
-                       ": " + std::to_string(n_elements[k]) + " elements, rho = " + format_number(material.density) +
-                       " kg/m^3, vp = " + format_number(material.p_wave_speed) + " m/s, vs = " +
-                       format_number(material.s_wave_speed) + " m/s";
+    std::string line;
+    if (k == 0 && materials.has_grid()) {
+      const MaterialGrid& grid = materials.grid();
+      line = "background [material.grid] " + materials.grid_source().file + " (" + std::to_string(grid.n_x()) + " x " +
+             std::to_string(grid.n_z()) + " nodes, " + std::to_string(grid.n_interfaces_x() + grid.n_interfaces_z()) +
+             " interfaces): " + std::to_string(n_elements[k]) + " elements, evaluated at their GLL points; " +
+             grid_text(grid);
+    } else if (k == 0) {
+      line = "background [material]: " + std::to_string(n_elements[k]) + " elements, " +
+             material_text(materials.background());
+    } else {
+      const MaterialRegion& r = materials.regions()[k - 1];
+      line = "region '" + r.name + "' (" + r.describe() + "): " + std::to_string(n_elements[k]) + " elements, " +
+             material_text(r.material);
+    }
     if (n_cut[k] > 0) {
       line += "; " + std::to_string(n_cut[k]) + " of them are cut by another region's boundary and take the material "
               "at their centre";
@@ -64,19 +114,45 @@ std::vector<int> element_regions(const SpectralMesh& mesh, const MaterialModel& 
   return region;
 }
 
+// Where element e lies as seen from a point of its closure: towards its centre, per axis (−1 or +1; +1 when the
+// point is level with the centre). A point on a grid interface takes the values of this side.
+std::array<int, 2> side_towards_centre(const std::array<double, 2>& centre, double x, double z) {
+  return {centre[0] < x ? -1 : 1, centre[1] < z ? -1 : 1};
+}
+
 }  // namespace
 
 const Material& SemModel::element_material(int element) const {
-  const int k = element_region_.at(static_cast<std::size_t>(element));
-  return k < 0 ? materials_.background() : materials_.regions()[static_cast<std::size_t>(k)].material;
+  return element_materials_.at(static_cast<std::size_t>(element));
 }
 
-std::pair<const Material*, const std::string*> SemModel::material_at(double x, double z) const {
+Material SemModel::material_in_element(int element, double x, double z, GridMaterialCache* cache) const {
+  const int k = element_region_[static_cast<std::size_t>(element)];
+  if (k >= 0) return materials_.regions()[static_cast<std::size_t>(k)].material;
+  if (!materials_.has_grid()) return materials_.background();
+  const auto side = side_towards_centre(element_centres_[static_cast<std::size_t>(element)], x, z);
+  const MaterialGrid& grid = materials_.grid();
+  const GridSample sample = grid.sample(x, z, side[0], side[1]);
+  if (cache == nullptr) return grid.to_material(sample, x, z);
+  // The same sample gives the same material: the element points of a row share their z (and their values, in a
+  // grid that varies in z only), and the Rayleigh-speed bisection of each conversion is most of the cost.
+  if (!cache->valid || !(cache->sample == sample)) {
+    cache->material = grid.to_material(sample, x, z);
+    cache->sample = sample;
+    cache->valid = true;
+  }
+  return cache->material;
+}
+
+std::pair<Material, std::string> SemModel::material_at(double x, double z) const {
   const int e = mesh_->locate(x, z).element;
   const int k = element_region_.at(static_cast<std::size_t>(e));
-  if (k < 0) return {&materials_.background(), &materials_.background_origin()};
-  const MaterialRegion& region = materials_.regions()[static_cast<std::size_t>(k)];
-  return {&region.material, &region.origin};
+  if (k >= 0) {
+    const MaterialRegion& region = materials_.regions()[static_cast<std::size_t>(k)];
+    return {region.material, region.origin};
+  }
+  return {material_in_element(e, x, z),
+          materials_.has_grid() ? materials_.grid_source().origin : materials_.background_origin()};
 }
 
 SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
@@ -84,8 +160,11 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   const RectangleMeshConfig& m = config.mesh;
   OperatorOptions options;
   QuadMesh quad;
+  std::vector<int> gmsh_element;  // the Gmsh mesh's index of each element (physical surfaces)
   if (config.gmsh_mesh) {  // gmsh_mesh.hpp: edges already classified by their physical curves
     quad = config.gmsh_mesh->mesh->mesh;
+    gmsh_element.resize(static_cast<std::size_t>(quad.n_elements()));
+    for (std::size_t e = 0; e < gmsh_element.size(); ++e) gmsh_element[e] = static_cast<int>(e);
     options.absorbing = {BoundaryTag::absorbing};
   } else {
     quad = make_rectangle_mesh(m.xmin, m.xmax, m.zmin, m.zmax, m.n_elements_x, m.n_elements_z);
@@ -117,6 +196,13 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
                                " m) contains no whole SEM element; widen the DEM patch, narrow the band or refine "
                                "the SEM mesh");
     quad = remove_elements(quad, removed);
+    if (!gmsh_element.empty()) {  // remove_elements keeps the other elements in their order
+      std::vector<int> kept;
+      for (std::size_t e = 0; e < removed.size(); ++e) {
+        if (!removed[e]) kept.push_back(gmsh_element[e]);
+      }
+      gmsh_element = std::move(kept);
+    }
     // α1 at every GLL point; points of Q (the hole's edge, and the part of Q in the elements that straddle Γ1)
     // take the band's inner value, never 0. (The operator integrates each element with its own side's α at its
     // edge points: on Γ2 the outside elements keep α1 = 1.)
@@ -127,14 +213,21 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   }
   mesh_ = std::make_unique<SpectralMesh>(std::move(quad), m.degree);
   materials_ = config.material;
-  element_region_ = element_regions(*mesh_, materials_);
+  build_materials(config, gmsh_element);
   if (materials_.is_homogeneous()) {
     operator_ = std::make_unique<ElasticOperator>(*mesh_, materials_.background(), options);
+  } else if (!materials_.has_grid()) {
+    operator_ = std::make_unique<ElasticOperator>(*mesh_, element_materials_, options);
   } else {
-    std::vector<Material> per_element;
-    per_element.reserve(element_region_.size());
-    for (int e = 0; e < mesh_->n_elements(); ++e) per_element.push_back(element_material(e));
-    operator_ = std::make_unique<ElasticOperator>(*mesh_, per_element, options);
+    // The grid at every GLL point, each element evaluating its own side of an interface; region elements keep
+    // their region's material (material_in_element, which material_at() also answers with).
+    const int npe = mesh_->points_per_element();
+    GridMaterialCache cache;
+    const ElasticOperator::ElementPointMaterial at_point = [this, npe, &cache](int e, int q) {
+      const auto g = static_cast<std::size_t>(mesh_->ibool()[static_cast<std::size_t>(e) * npe + q]);
+      return material_in_element(e, mesh_->x()[g], mesh_->z()[g], &cache);
+    };
+    operator_ = std::make_unique<ElasticOperator>(*mesh_, at_point, options);
   }
 
   auto locate = [&](double x, double z, const std::string& what) {
@@ -177,6 +270,47 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling)
   }
   absorbing_force_previous_.assign(absorbing_dofs_.size(), 0.0);
   absorbing_increment_.assign(absorbing_dofs_.size(), 0.0);
+}
+
+void SemModel::build_materials(const SemConfig& config, const std::vector<int>& gmsh_element) {
+  SurfaceMembership surfaces;
+  if (config.gmsh_mesh) {
+    surfaces.gmsh = config.gmsh_mesh->mesh.get();
+    surfaces.gmsh_element = gmsh_element;
+  }
+  for (const MaterialRegion& region : materials_.regions()) {
+    int surface = -1;
+    if (region.is_physical_surface()) {
+      // sem_config.cpp checked the name; a model built from another configuration is checked here too.
+      require(surfaces.gmsh != nullptr, region.physical_surface_origin + ": a physical surface needs a Gmsh mesh");
+      surface = find_physical_surface(*surfaces.gmsh, region.physical_surface);
+      require(surface >= 0, region.physical_surface_origin + ": not a physical surface of " + config.gmsh_mesh->path +
+                                "; " + describe_physical_groups(*surfaces.gmsh));
+    }
+    surfaces.region_surface.push_back(surface);
+  }
+  if (materials_.has_grid()) {
+    // The grid is evaluated at every GLL point: it must cover them all (their bounding box).
+    const MaterialGrid& grid = materials_.grid();
+    const auto box = mesh_->bounding_box();
+    if (!grid.covers(box)) {
+      const auto g = grid.bounding_box();
+      auto text = [](const std::array<double, 4>& b) {
+        return "x in [" + format_number(b[0]) + ", " + format_number(b[1]) + "], z in [" + format_number(b[2]) + ", " +
+               format_number(b[3]) + "] m";
+      };
+      throw Error(materials_.grid_source().origin + ": the grid (" + text(g) + ") does not cover the mesh's bounding "
+                  "box (" + text(box) + "), where the SEM evaluates it: extend the grid to the whole mesh");
+    }
+  }
+  element_region_ = element_regions(*mesh_, materials_, surfaces);
+  element_centres_.resize(static_cast<std::size_t>(mesh_->n_elements()));
+  element_materials_.resize(static_cast<std::size_t>(mesh_->n_elements()));
+  for (int e = 0; e < mesh_->n_elements(); ++e) {
+    const auto centre = mesh_->map_to_physical(e, 0.0, 0.0);
+    element_centres_[static_cast<std::size_t>(e)] = centre;
+    element_materials_[static_cast<std::size_t>(e)] = material_in_element(e, centre[0], centre[1]);
+  }
 }
 
 TimeStepLimits SemModel::time_step_limits() const {

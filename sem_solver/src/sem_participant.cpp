@@ -52,7 +52,7 @@ runtime::InterfaceMaterial SemParticipant::interface_material() const {
   out.origin = config_.material.background_origin();
   for (std::size_t i = 0; i < interface_x_.size(); ++i) {
     const auto [material, origin] = model_.material_at(interface_x_[i], interface_z_[i]);
-    out.add_point(*material, *origin);
+    out.add_point(material, origin);
   }
   return out;
 }

@@ -160,3 +160,55 @@ TEST_CASE("material model: bad regions are refused with the file, line, key and 
     CHECK(contains(message, "thickness"));
   }
 }
+
+TEST_CASE("material model: a region by Gmsh physical surface, and what it cannot be", "[unit][config]") {
+  const cosim::MaterialModel model = parse(std::string(kBackground) + R"(
+[[material.regions]]
+name = "basin"
+physical_surface = "basin"
+density = 1800.0
+p_wave_speed = 2000.0
+s_wave_speed = 1000.0
+)");
+  REQUIRE(model.regions().size() == 1);
+  const cosim::MaterialRegion& region = model.regions().front();
+  CHECK(region.is_physical_surface());
+  CHECK(region.physical_surface == "basin");
+  CHECK(region.describe() == "the Gmsh physical surface 'basin'");
+  CHECK(contains(region.physical_surface_origin, "test.toml:9:20: key 'material.regions[0].physical_surface' = \"basin\""));
+  CHECK(model.has_physical_surfaces());
+  // A set of elements has no shape: questions from (x, z) alone are refused (the SEM answers them from its mesh).
+  CHECK_THROWS_WITH(model.region_at(0.0, 0.0), Catch::Contains("is a Gmsh physical surface"));
+  CHECK_THROWS_AS(model.at(0.0, 0.0), cosim::Error);
+  // The resolved TOML keeps it.
+  const cosim::MaterialModel again = parse(cosim::to_toml(model));
+  REQUIRE(again.regions().size() == 1);
+  CHECK(again.regions().front().physical_surface == "basin");
+  CHECK(again.regions().front().material.mu == region.material.mu);
+}
+
+TEST_CASE("material model: a physical-surface region with a geometry too, or without a name, is refused",
+          "[unit][config][bad_input]") {
+  const std::string base = std::string(kBackground) + "[[material.regions]]\ndensity = 2000.0\nyoung_modulus = 1e9\n"
+                                                      "poisson_ratio = 0.25\n";
+  SECTION("a physical surface and a layer") {
+    const std::string message = error_of(base + "physical_surface = \"basin\"\nzmax = -10.0\n");
+    CHECK(contains(message, "test.toml:10:20: key 'material.regions[0].physical_surface' = \"basin\""));
+    CHECK(contains(message, "a Gmsh physical surface or a shape, not both: remove 'zmax' or 'physical_surface'"));
+  }
+  SECTION("a physical surface and a polygon") {
+    std::string text = base + "physical_surface = \"2\"\n";
+    for (const char* vertex : {"0.0\nz = 0.0", "100.0\nz = 0.0", "0.0\nz = -100.0"}) {
+      text += std::string("[[material.regions.vertices]]\nx = ") + vertex + "\n";
+    }
+    CHECK(contains(error_of(text), "remove 'vertices' or 'physical_surface'"));
+  }
+  SECTION("an empty name") {
+    const std::string message = error_of(base + "physical_surface = \"\"\n");
+    CHECK(contains(message, "key 'material.regions[0].physical_surface'"));
+    CHECK(contains(message, "2-D physical group"));
+  }
+  SECTION("not a string") {
+    CHECK(contains(error_of(base + "physical_surface = 3\n"), "physical_surface"));
+  }
+}

@@ -8,9 +8,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
+#include "../support/material_grid_file.hpp"
 #include "../support/results_record.hpp"
 #include "cosim/common/config.hpp"
 #include "cosim/common/material_model.hpp"
@@ -217,5 +219,43 @@ dt = "auto"
     REQUIRE(config.material_regions.size() == 1);
     CHECK(cosim::dem::fastest_material(config).density == 2200.0);
     CHECK(cosim::dem::material_model(config).at(10.0, -60.0).young_modulus == 18.8e9);
+  }
+}
+
+TEST_CASE("DEM material regions: a gridded medium and Gmsh physical surfaces (the SEM's only) are refused",
+          "[unit][regions][bad_input]") {
+  const std::string packing = R"(
+[packing]
+type = "triangular_lattice"
+spacing = 5.0
+[packing.region]
+type = "rectangle"
+xmin = 0.0
+xmax = 100.0
+zmin = -100.0
+zmax = 0.0
+[time]
+duration = 0.1
+dt = "auto"
+)";
+  SECTION("[material.grid]") {
+    const std::filesystem::path dir = std::filesystem::path(COSIM_BINARY_DIR) / "test_material_regions";
+    std::filesystem::create_directories(dir);
+    cosim::testing::GridFile grid;
+    grid.x = {0.0, 100.0};
+    grid.z = {-100.0, 0.0};
+    grid.fill([](double, double) { return cosim::GridSample{2000.0, 2400.0, 1385.6406}; });
+    grid.write((dir / "grid.h5").string());
+    const std::string message =
+        error_of("[material]\n[material.grid]\nfile = \"" + (dir / "grid.h5").string() + "\"\n" + packing);
+    CHECK(contains(message, "regions.toml:3:8: key 'material.grid.file'"));
+    CHECK(contains(message, "[material.grid] is not supported by the DEM"));
+  }
+  SECTION("a physical surface") {
+    const std::string message = error_of("[material]\ndensity = 2000.0\nyoung_modulus = 9.6e9\npoisson_ratio = 0.25\n"
+                                         "[[material.regions]]\nphysical_surface = \"basin\"\ndensity = 2200.0\n"
+                                         "young_modulus = 18.8e9\npoisson_ratio = 0.25\n" + packing);
+    CHECK(contains(message, "regions.toml:6:20: key 'material.regions[0].physical_surface' = \"basin\""));
+    CHECK(contains(message, "the DEM has no Gmsh mesh"));
   }
 }

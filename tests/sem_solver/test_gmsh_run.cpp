@@ -303,3 +303,183 @@ absorbing = ["left", "right", "bottom"]
     }
   }
 }
+
+namespace {
+
+// A flat box of two Gmsh surfaces, rock (z < -200 m, physical tag 11) under sediments (tag 12), 40 m transfinite
+// quadrangles (100 in each), generated into kDir.
+fs::path two_surfaces_mesh() {
+  fs::create_directories(kDir);
+  const fs::path geo = kDir / "two_surfaces.geo";
+  std::ofstream(geo) << "Point(1) = {0, -400, 0}; Point(2) = {800, -400, 0}; Point(3) = {800, -200, 0};\n"
+                        "Point(4) = {0, -200, 0}; Point(5) = {800, 0, 0}; Point(6) = {0, 0, 0};\n"
+                        "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};\n"
+                        "Line(5) = {3, 5}; Line(6) = {5, 6}; Line(7) = {6, 4};\n"
+                        "Curve Loop(1) = {1, 2, 3, 4}; Plane Surface(1) = {1};\n"
+                        "Curve Loop(2) = {-3, 5, 6, 7}; Plane Surface(2) = {2};\n"
+                        "Transfinite Curve{1, 3, 6} = 21; Transfinite Curve{2, 4, 5, 7} = 6;\n"
+                        "Transfinite Surface{1, 2}; Recombine Surface{1, 2};\n"
+                        "Physical Curve(\"absorbing\") = {1, 2, 4, 5, 7}; Physical Curve(\"top\") = {6};\n"
+                        "Physical Surface(\"rock\", 11) = {1}; Physical Surface(\"sediments\", 12) = {2};\n";
+  const fs::path msh = kDir / "two_surfaces.msh";
+  run_gmsh(geo, msh);
+  return msh;
+}
+
+const char* kTwoSurfacesRun = R"(
+[mesh]
+type = "gmsh"
+file = "two_surfaces.msh"
+degree = 4
+absorbing = ["absorbing"]
+free_surface = ["top"]
+
+[source]
+x = 330.0
+z = -130.0
+direction = [0.6, -0.8]
+amplitude = 2.0e5
+central_frequency = 10.0
+delay = 0.1
+
+[time]
+duration = 0.3
+dt = 4.0e-4
+
+[[receivers]]
+name = "surface"
+x = 610.0
+z = 0.0
+
+[[receivers]]
+name = "below"
+x = 123.0
+z = -271.0
+)";
+
+// The sediments' material, then `where`: the region's physical_surface or its geometry.
+std::string sediments(const std::string& where) {
+  return "[[material.regions]]\nname = \"sediments\"\n" + where +
+         "\ndensity = 2000.0\np_wave_speed = 2400.0\ns_wave_speed = 1385.6406\n";
+}
+
+std::string config_error(const fs::path& file, const std::string& text) {
+  try {
+    (void)config_in(file, text);
+  } catch (const cosim::Error& error) {
+    std::printf("  message: %s\n", error.what());
+    return error.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("Gmsh physical surfaces as materials: each element its surface's region, the same run as the geometric "
+          "region",
+          "[integration][gmsh][regions]") {
+  const fs::path msh = two_surfaces_mesh();
+  (void)msh;
+  const cosim::sem::SemConfig by_name =
+      config_in(kDir / "surfaces_by_name.toml", std::string(kMaterial) + sediments("physical_surface = \"sediments\"") +
+                                                    kTwoSurfacesRun);
+  const cosim::sem::GmshMesh& mesh = *by_name.gmsh_mesh->mesh;
+  REQUIRE(mesh.surfaces.size() == 2);
+  CHECK(mesh.surfaces[0].name == "rock");
+  CHECK(mesh.surfaces[0].tag == 11);
+  CHECK(mesh.surfaces[1].name == "sediments");
+  CHECK(mesh.surfaces[1].tag == 12);
+  // Each quadrangle is in the surface its centre says.
+  int n_misplaced = 0;
+  for (int e = 0; e < mesh.mesh.n_elements(); ++e) {
+    const auto surfaces = mesh.surfaces_of(e);
+    const auto centre = mesh.mesh.map(e, 0.0, 0.0);
+    n_misplaced += !(surfaces.size() == 1 && surfaces[0] == (centre.z > -200.0 ? 1 : 0));
+  }
+  std::printf("two_surfaces.msh: 'rock' (tag %d) %d quadrangles, 'sediments' (tag %d) %d; %d misplaced\n",
+              mesh.surfaces[0].tag, mesh.surfaces[0].n_elements, mesh.surfaces[1].tag, mesh.surfaces[1].n_elements,
+              n_misplaced);
+  CHECK(mesh.surfaces[0].n_elements == 100);
+  CHECK(mesh.surfaces[1].n_elements == 100);
+  CHECK(n_misplaced == 0);
+
+  // The SEM's elements: 100 of the sediments' material, 100 of the background.
+  auto count = [](const cosim::sem::SemModel& model, double density) {
+    int n = 0;
+    for (int e = 0; e < model.mesh().n_elements(); ++e) n += model.element_material(e).density == density;
+    return n;
+  };
+  const cosim::sem::SemModel model(by_name);
+  CHECK(count(model, 2000.0) == 100);
+  CHECK(count(model, 2200.0) == 100);
+  CHECK(model.material_at(400.0, -100.0).second.find("'sediments'") != std::string::npos);
+
+  // Later regions override earlier ones, whichever their kind: a layer over everything, the sediments' surface
+  // over it, and a thin top layer (its 2 element rows, centres at z = -20 and -60 m) over that.
+  const cosim::sem::SemConfig stacked = config_in(
+      kDir / "surfaces_stacked.toml",
+      std::string(kMaterial) +
+          "[[material.regions]]\nname = \"all\"\nzmax = 0.0\ndensity = 2100.0\nyoung_modulus = 18.8e9\n"
+          "poisson_ratio = 0.25\n" +
+          sediments("physical_surface = \"12\"") +
+          "[[material.regions]]\nname = \"top\"\nzmin = -80.0\ndensity = 1900.0\nyoung_modulus = 4e9\n"
+          "poisson_ratio = 0.25\n" +
+          kTwoSurfacesRun);
+  const cosim::sem::SemModel stacked_model(stacked);
+  std::printf("stacked: %d elements 'all', %d 'sediments' (by tag \"12\"), %d 'top'\n", count(stacked_model, 2100.0),
+              count(stacked_model, 2000.0), count(stacked_model, 1900.0));
+  CHECK(count(stacked_model, 2100.0) == 100);
+  CHECK(count(stacked_model, 2000.0) == 60);
+  CHECK(count(stacked_model, 1900.0) == 40);
+
+  // The same medium as a geometric layer (the surfaces' boundary is on element edges): the same run, bit for bit.
+  const cosim::sem::SemConfig by_layer = config_in(
+      kDir / "surfaces_by_layer.toml", std::string(kMaterial) + sediments("zmin = -200.0") + kTwoSurfacesRun);
+  cosim::sem::RunOptions options;
+  options.write_files = false;
+  const auto a = cosim::sem::run_sem(by_name, options);
+  const auto b = cosim::sem::run_sem(by_layer, options);
+  REQUIRE(a.seismograms.size() == b.seismograms.size());
+  for (std::size_t r = 0; r < a.seismograms.size(); ++r) {
+    long n_different = 0;
+    double peak = 0.0;
+    for (std::size_t k = 0; k < a.seismograms[r].uz.size(); ++k) {
+      n_different += (a.seismograms[r].ux[k] != b.seismograms[r].ux[k]) + (a.seismograms[r].uz[k] != b.seismograms[r].uz[k]);
+      peak = std::max(peak, std::abs(a.seismograms[r].uz[k]));
+    }
+    std::printf("receiver %-8s physical surface vs layer: %ld of %zu samples differ (peak |uz| %.3e m)\n",
+                a.seismograms[r].name.c_str(), n_different, 2 * a.seismograms[r].uz.size(), peak);
+    CHECK(n_different == 0);
+    CHECK(peak > 0.0);
+  }
+}
+
+TEST_CASE("Gmsh physical surfaces as materials: bad names and meshes are refused with the key and the groups",
+          "[integration][gmsh][regions][bad_input]") {
+  two_surfaces_mesh();
+  SECTION("a name the file does not have: the physical surfaces it has") {
+    const std::string message = config_error(
+        kDir / "surfaces_unknown.toml",
+        std::string(kMaterial) + sediments("physical_surface = \"basin\"") + kTwoSurfacesRun);
+    CHECK(message.find("surfaces_unknown.toml:8:20: key 'material.regions[0].physical_surface' = \"basin\"") !=
+          std::string::npos);
+    CHECK(message.find("not a physical surface (2-D physical group) of") != std::string::npos);
+    CHECK(message.find("its physical surfaces are 'rock' (tag 11, 100 quadrangles), 'sediments' (tag 12, 100 "
+                       "quadrangles)") != std::string::npos);
+  }
+  SECTION("a physical curve's name") {
+    const std::string message = config_error(
+        kDir / "surfaces_curve.toml", std::string(kMaterial) + sediments("physical_surface = \"top\"") + kTwoSurfacesRun);
+    CHECK(message.find("not a physical surface") != std::string::npos);
+    CHECK(message.find("its physical curves (boundaries, not materials) are 'absorbing', 'top'") != std::string::npos);
+  }
+  SECTION("the built-in structured mesh") {
+    const std::string message = config_error(kDir / "surfaces_structured.toml",
+                                             std::string(kMaterial) + sediments("physical_surface = \"sediments\"") +
+                                                 "[mesh]\nxmin = 0.0\nxmax = 800.0\nzmin = -400.0\nzmax = 0.0\n"
+                                                 "element_size = 40.0\n[time]\nduration = 0.1\ndt = \"auto\"\n");
+    CHECK(message.find("key 'material.regions[0].physical_surface' = \"sediments\"") != std::string::npos);
+    CHECK(message.find("needs a Gmsh mesh ([mesh] type = \"gmsh\"); the built-in structured mesh has no physical "
+                       "groups") != std::string::npos);
+  }
+}

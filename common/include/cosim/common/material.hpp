@@ -25,6 +25,11 @@ struct Material {
   /// Validates the physical range (ρ > 0, E > 0, −1 < ν < 0.5) and derives the rest. Throws cosim::Error
   /// naming the bad value.
   static Material from_young_poisson(double density, double young_modulus, double poisson_ratio);
+  /// From density ρ (kg/m³) and the wave speeds vp, vs (m/s): μ = ρ vs², λ = ρ (vp² − 2 vs²), then ν and E and
+  /// from_young_poisson (the one derivation of every material given by its speeds, so that a [[material.regions]]
+  /// entry and a grid node of the same ρ, vp, vs give the same bits). Throws cosim::Error unless ρ > 0, vs > 0 and
+  /// vp > 2 vs/√3 (ν > −1; vp < vs would be ν > 1/2), all finite.
+  static Material from_wave_speeds(double density, double p_wave_speed, double s_wave_speed);
 };
 
 /// Root in (0, vs) of the Rayleigh equation for the given body-wave speeds (m/s), by bisection to round-off.

@@ -58,12 +58,18 @@ struct OperatorOptions {
 class ElasticOperator {
  public:
   using MaterialField = std::function<Material(double x, double z)>;
+  /// The material element `element` models at its local GLL point `local_point` (j*(N+1) + i): a point on an
+  /// edge may take a different material in each element holding it (each element's own side of an interface).
+  using ElementPointMaterial = std::function<Material(int element, int local_point)>;
 
   /// One material per element of the mesh (element_materials.size() == mesh.n_elements()).
   ElasticOperator(const SpectralMesh& mesh, const std::vector<Material>& element_materials,
                   const OperatorOptions& options = {});
   /// Material evaluated at each GLL point (at the global point coordinates).
   ElasticOperator(const SpectralMesh& mesh, const MaterialField& material_at, const OperatorOptions& options = {});
+  /// Material per element and local GLL point (called for every element point, again for the Stacey edges'
+  /// elements: it must return the same value every time).
+  ElasticOperator(const SpectralMesh& mesh, const ElementPointMaterial& material, const OperatorOptions& options = {});
   /// Homogeneous material.
   ElasticOperator(const SpectralMesh& mesh, const Material& material, const OperatorOptions& options = {});
   ~ElasticOperator();
@@ -146,7 +152,7 @@ class ElasticOperator {
   };
 
  private:
-  using PointMaterial = std::function<Material(int element, int local_point)>;
+  using PointMaterial = ElementPointMaterial;
   struct Partition;
   enum class Mode { stiffness, acceleration, step };
   void build(const SpectralMesh& mesh, const PointMaterial& material, const OperatorOptions& options);

@@ -18,6 +18,10 @@
 //   file is named in one of them, every line of those curves is a boundary edge of the quadrangles, and every
 //   boundary edge belongs to exactly one of the two lists (no edge is left unclassified).
 //
+// Physical surfaces (2-D physical groups) are recorded, not required: each quadrangle knows the physical surfaces
+// its surface entity belongs to (GmshMesh::surfaces_of; usually one, none when the file defines none), which
+// [[material.regions]] physical_surface = "name" uses (material_model.hpp; resolved by find_physical_surface).
+//
 // Example (the keys of [mesh] for a Gmsh mesh; `file` is relative to the configuration file):
 //   [mesh]
 //   type = "gmsh"
@@ -51,6 +55,13 @@ struct GmshPhysicalCurve {
   BoundaryTag role = BoundaryTag::free_surface;
 };
 
+/// A 2-D physical group of the file and the quadrangles in it.
+struct GmshPhysicalSurface {
+  int tag = 0;
+  std::string name;     ///< the $PhysicalNames name, or the tag as text when it has none
+  int n_elements = 0;   ///< quadrangles in it
+};
+
 /// A Gmsh mesh as the SEM uses it.
 struct GmshMesh {
   QuadMesh mesh;                          ///< boundary edges tagged BoundaryTag::absorbing / free_surface
@@ -58,7 +69,25 @@ struct GmshMesh {
   int order = 1;                          ///< 1: 4-node quadrangles, 2: 9-node quadrangles
   bool binary = false;
   std::vector<GmshPhysicalCurve> curves;
+  /// Every 2-D physical group of the file, in increasing tag order (also those holding no quadrangle).
+  std::vector<GmshPhysicalSurface> surfaces;
+  /// Per element, the physical surfaces holding it, as indices into `surfaces` in increasing order:
+  /// element e's are surface_members[surface_offsets[e] .. surface_offsets[e + 1]).
+  std::vector<int> surface_offsets;
+  std::vector<int> surface_members;
+
+  /// The indices into `surfaces` of the physical surfaces holding element e (its surface entity's groups).
+  [[nodiscard]] std::vector<int> surfaces_of(int element) const;
+  /// Whether element e lies in physical surface `surface` (an index into `surfaces`).
+  [[nodiscard]] bool in_surface(int element, int surface) const;
 };
+
+/// The index into mesh.surfaces of the physical surface named `name` (its $PhysicalNames name, or its tag as a
+/// decimal string), or −1. A name is matched before a tag.
+[[nodiscard]] int find_physical_surface(const GmshMesh& mesh, const std::string& name);
+/// "its physical surfaces are 'rock' (tag 1, 400 quadrangles), 'sediments' (tag 2, 400 quadrangles)", or that it
+/// has none, and its physical curves: what a message about a bad physical_surface name lists.
+[[nodiscard]] std::string describe_physical_groups(const GmshMesh& mesh);
 
 /// A bad physical-group name: `key` is "absorbing" or "free_surface", the configuration key to blame.
 class GmshGroupError : public Error {

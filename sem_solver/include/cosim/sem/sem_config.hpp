@@ -18,8 +18,10 @@
 //   absorbing = ["absorbing"]     # physical curves with Stacey edges
 //   free_surface = ["free_surface"]
 //
-// plus [material] with its optional layers and polygons (common/include/cosim/common/material_model.hpp) and the
-// shared [source] (optional), [time], [[receivers]], [output] tables (common/include/cosim/common/problem_config.hpp).
+// plus [material] with its optional layers, polygons and Gmsh physical surfaces, or a gridded background
+// [material.grid] (common/include/cosim/common/material_model.hpp, material_grid.hpp), and the shared [source]
+// (optional), [time], [[receivers]], [output] tables (common/include/cosim/common/problem_config.hpp). A region by
+// physical_surface needs [mesh] type = "gmsh" and must name a 2-D physical group of its file (checked here).
 
 #include <optional>
 #include <string>
@@ -44,8 +46,9 @@ struct RectangleMeshConfig {
 struct SemConfig {
   std::string source_file;         ///< where it was read from (for messages and provenance)
   std::string text;                ///< the configuration text as read
-  /// [material]: the background and its [[material.regions]] (material_model.hpp); each element takes the
-  /// material at its centre.
+  /// [material]: the background (one material or [material.grid]) and its [[material.regions]]
+  /// (material_model.hpp); each element in a region takes the region's material, the others the background's
+  /// (a grid's at every GLL point: sem_model.hpp).
   MaterialModel material;
   RectangleMeshConfig mesh;  ///< the structured mesh; with gmsh_mesh set, only its degree is meaningful
   std::optional<GmshMeshConfig> gmsh_mesh;  ///< [mesh] type = "gmsh"

@@ -150,11 +150,14 @@ class SemModel {
 
   [[nodiscard]] const SpectralMesh& mesh() const { return *mesh_; }
   [[nodiscard]] const ElasticOperator& elastic_operator() const { return *operator_; }
-  /// The material of element e (the configuration's material at the element's centre).
+  /// The material of element e at its centre: its region's, or the background's (with [material.grid], the
+  /// grid's value at the centre; the operator evaluates the grid at every GLL point). What snapshots show.
   [[nodiscard]] const Material& element_material(int element) const;
-  /// The material the SEM models at (x, z): that of the element holding the point (on an edge, the lowest
-  /// element index, SpectralMesh::locate), and where it is configured. Throws if (x, z) is outside the mesh.
-  [[nodiscard]] std::pair<const Material*, const std::string*> material_at(double x, double z) const;
+  /// The material the SEM models at (x, z), exactly as the operator uses it there: that of the element holding
+  /// the point (on an edge, the lowest element index, SpectralMesh::locate): its region's, or the background's
+  /// (the grid's bilinear value at (x, z), on a grid interface the element's side), and where it is configured.
+  /// Throws if (x, z) is outside the mesh.
+  [[nodiscard]] std::pair<Material, std::string> material_at(double x, double z) const;
   [[nodiscard]] const CentralDifference& integrator() const { return *integrator_; }
   [[nodiscard]] std::size_t memory_bytes() const;
 
@@ -169,8 +172,24 @@ class SemModel {
 
   std::unique_ptr<SpectralMesh> mesh_;
   std::unique_ptr<ElasticOperator> operator_;
+  /// The regions per element (physical surfaces resolved through the Gmsh mesh), the elements' centres and
+  /// their materials there; checks that a grid covers the mesh.
+  void build_materials(const SemConfig& config, const std::vector<int>& gmsh_element);
+  /// The last grid sample converted to a Material (material_in_element), while the operator is built.
+  struct GridMaterialCache {
+    bool valid = false;
+    GridSample sample;
+    Material material;
+  };
+  /// The material element e models at (x, z) of its closure: its region's, or the background (a grid's value,
+  /// taking e's side of an interface). `cache`, when given, saves the conversion of repeated samples.
+  [[nodiscard]] Material material_in_element(int element, double x, double z,
+                                             GridMaterialCache* cache = nullptr) const;
+
   MaterialModel materials_;
   std::vector<int> element_region_;  ///< per element: the index of its region in materials_, −1 the background
+  std::vector<std::array<double, 2>> element_centres_;  ///< per element: the map of (0, 0), m
+  std::vector<Material> element_materials_;             ///< per element: the material at its centre
   std::unique_ptr<CentralDifference> integrator_;
   std::optional<PointSource> source_;
   PointWeights source_weights_;             ///< point force: φ_g(x_s)
