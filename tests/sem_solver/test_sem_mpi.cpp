@@ -2,7 +2,7 @@
 // configuration under `mpirun -np 1, 2, 4` gives the serial run's seismograms bit for bit (each rank computes its
 // own elements' points with the serial run's arithmetic, in the serial order) and its energies to round-off (the
 // sums over the mesh are grouped by rank). Cases: a surface force (Lamb), a moment source on an element edge
-// (its elements are kept on one rank), a layered medium, and a curved Gmsh mesh. Then what an MPI run refuses,
+// (its elements are kept on one rank), a layered medium, a gridded medium, and a curved Gmsh mesh. Then what an MPI run refuses,
 // and a rank killed mid-run. Needs mpirun (Debian's openmpi-bin): without it these tests fail, they never skip.
 
 #include <catch2/catch.hpp>
@@ -85,8 +85,8 @@ void check_ranks_against_serial(const fs::path& config, const std::string& label
 
 }  // namespace
 
-TEST_CASE("SEM under mpirun -np 1, 2 and 4: a surface force, a moment source on an element edge and a layered medium "
-          "give the serial seismograms bit for bit and its energies to round-off",
+TEST_CASE("SEM under mpirun -np 1, 2 and 4: a surface force, a moment source on an element edge, a layered and a "
+          "gridded medium give the serial seismograms bit for bit and its energies to round-off",
           "[integration][mpi]") {
   SECTION("Lamb's problem, a surface force (configs/lamb_sem_small.toml, 0.4 s)") {
     check_ranks_against_serial(shortened_config("lamb_sem_small", 0.4), "lamb_small");
@@ -96,6 +96,17 @@ TEST_CASE("SEM under mpirun -np 1, 2 and 4: a surface force, a moment source on 
   }
   SECTION("a layer over a half-space (configs/layered_sem_small.toml, 0.4 s)") {
     check_ranks_against_serial(shortened_config("layered_sem_small", 0.4), "layered_small");
+  }
+  SECTION("a gridded medium, evaluated at the GLL points (configs/gridded_sem_small.toml, 0.4 s)") {
+    // Its grid, made by the command in the example's header, next to the shortened copy.
+    const std::string header = read_text(fs::path(COSIM_SOURCE_DIR) / "configs" / "gridded_sem_small.toml");
+    std::smatch command;
+    REQUIRE(std::regex_search(header, command, std::regex(R"(/usr/bin/python3 (scripts/make_material_grid.py) configs/gridded_sem_small.h5([^\n]*))")));
+    const fs::path config = shortened_config("gridded_sem_small", 0.4);
+    REQUIRE(cosim::testing::run_command("/usr/bin/python3 " + std::string(COSIM_SOURCE_DIR) + "/" + command[1].str() +
+                                            " '" + (kDir / "gridded_sem_small.h5").string() + "'" + command[2].str(),
+                                        (kDir / "make_grid.log").string()) == 0);
+    check_ranks_against_serial(config, "gridded_small");
   }
 }
 
@@ -187,8 +198,9 @@ TEST_CASE("A SEM rank killed mid-run stops the whole MPI run within 5 s, naming 
   std::printf("[sem mpi] killed one rank: the run stopped after %.2f s, mpirun exited %s and said:\n%s\n",
               stopped_after, fs::exists(exit_file) ? read_text(exit_file).c_str() : "(not yet)", said.c_str());
   if (count_ranks() > 0) std::system((ranks + " | xargs -r kill -9").c_str());
+  // A wall time (it varies with the machine's load): the table shows only that it meets the target.
   record_result("mpi.sem.killed_rank.stop_seconds", stopped_after, at_most(5.0), Unit::ratio,
-                "seconds from SIGKILL of one of 2 SEM ranks to the whole run stopped");
+                "seconds from SIGKILL of one of 2 SEM ranks to the whole run stopped", Shown::round_off);
   CHECK(stopped_after <= 5.0);
   CHECK(std::stoi(read_text(exit_file)) != 0);
   CHECK(cosim::testing::contains(said, "rank"));
