@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark of the MPI solvers (issue 17): one rank against two, one thread per rank, alternated rounds so that the
-# machine's load affects both alike; medians of the time loop's wall time (the solver's "finished N steps ... in
-# T s" line: the set-up, the stability estimate and the output files are left out) and of the whole run, the
+# machine's load affects both alike; medians of the time loop's wall time (the solver's "finished N steps ... (T s
+# of wall time)" line: the set-up, the stability estimate and the output files are left out) and of the whole run, the
 # speed-up as their ratio, and the halo traffic the run logs. Targets: SEM >= 1.9x on the 20 000-element
 # reference mesh (configs/lamb_sem.toml).
 #
@@ -28,7 +28,7 @@ run() {  # run NAME COMMAND...: prints "loop_seconds wall_seconds"
   "$@" > "$log" 2>&1 || { echo "bench_mpi.sh: failed: $* (log: $log)" >&2; tail -5 "$log" >&2; exit 1; }
   local wall loop
   wall=$(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { print b - a }')
-  loop=$(sed -n 's/.*finished [0-9]* steps.* in \([0-9.]*\) s.*/\1/p' "$log" | tail -1)
+  loop=$(sed -n 's/.*finished [0-9]* steps.* (\([0-9.]*\) s of wall time).*/\1/p' "$log" | tail -1)
   echo "${loop:-nan} $wall"
 }
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores; $solver $config"

@@ -72,7 +72,7 @@ void ProgressReporter::finish(long step, double time_s) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   std::ostringstream out;
   out << "finished " << step << " steps, t = " << std::setprecision(6) << time_s << " s, in "
-      << format_duration(elapsed);
+      << format_duration(elapsed) << " (" << std::fixed << std::setprecision(3) << elapsed << " s of wall time)";
   logger_.info(out.str());
 }
 
