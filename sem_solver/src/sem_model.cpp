@@ -227,9 +227,6 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, 
   if (ranks_ != nullptr) {
     require(!coupling.overlap, config.source_file + ": a coupled SEM participant runs on one rank (an MPI SEM "
                                                     "participant is not implemented yet): start it without mpirun");
-    require(config.snapshots.every == 0,
-            config.source_file + ": key 'snapshots.every': snapshots of an MPI run are not implemented yet; set "
-                                 "snapshots.every = 0 or run on one rank");
     std::vector<std::array<double, 2>> keep_together;
     if (source_) keep_together.push_back({source_->x, source_->z});
     const int block = ElasticOperator::block_elements();

@@ -115,9 +115,12 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
   const std::string program = coupled ? "sem_solver (coupled participant '" + name + "')" : std::string("sem_solver");
   std::unique_ptr<SnapshotWriter> snapshots;
   if (options.write_files && config.snapshots.every > 0) {
+    SnapshotWriter::Part part;  // MPI: this rank's own elements (snapshot.hpp)
+    if (distributed != nullptr) part = {distributed, model.mesh_part()->own, model.mesh_part()->global_element};
     snapshots = std::make_unique<SnapshotWriter>(
         options.output_directory, mesh, [&model](int e) -> const Material& { return model.element_material(e); },
-        Attributes{{"program", program}, {"configuration", config.text}, {"configuration_file", config.source_file}});
+        Attributes{{"program", program}, {"configuration", config.text}, {"configuration_file", config.source_file}},
+        &part);
     participant.set_snapshots(snapshots.get(), config.snapshots.every);
   }
   if (coupled) {

@@ -2,12 +2,17 @@
 // configuration under `mpirun -np 1, 2, 4` gives the serial run's seismograms bit for bit (each rank computes its
 // own elements' points with the serial run's arithmetic, in the serial order) and its energies to round-off (the
 // sums over the mesh are grouped by rank). Cases: a surface force (Lamb), a moment source on an element edge
-// (its elements are kept on one rank), a layered medium, a gridded medium, and a curved Gmsh mesh. Then what an MPI run refuses,
+// (its elements are kept on one rank), a layered medium, a gridded medium, and a curved Gmsh mesh; the snapshots
+// (one file per rank, one XDMF for all). Then what an MPI run refuses,
 // and a rank killed mid-run. Needs mpirun (Debian's openmpi-bin): without it these tests fail, they never skip.
 
 #include <catch2/catch.hpp>
 
+#include <H5Cpp.h>
+
+#include <algorithm>
 #include <chrono>
+#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -122,7 +127,73 @@ TEST_CASE("SEM under mpirun -np 1, 2 and 4 on a curved Gmsh mesh: the serial sei
   check_ranks_against_serial(shortened_config("gmsh_topography", 0.5), "gmsh_topography");
 }
 
-TEST_CASE("An MPI SEM run refuses what it cannot do yet and bad input, on every rank, with the key",
+namespace {
+
+std::vector<double> read_dataset(H5::H5File& file, const std::string& name) {
+  H5::DataSet data = file.openDataSet(name);
+  std::vector<double> values(static_cast<std::size_t>(data.getSpace().getSimpleExtentNpoints()));
+  data.read(values.data(), H5::PredType::NATIVE_DOUBLE);
+  return values;
+}
+
+}  // namespace
+
+TEST_CASE("SEM snapshots on 2 and 3 ranks: one XDMF of every rank's elements, the serial run's fields bit for bit",
+          "[integration][mpi][snapshots]") {
+  std::string text = read_text(shortened_config("lamb_sem_small", 0.2));
+  text += "\n[snapshots]\nevery = 200\n";
+  const fs::path config = kDir / "snapshots.toml";
+  std::ofstream(config) << text;
+  const fs::path out = kDir / "snapshots";
+  fs::create_directories(out);
+  const std::string serial = (out / "serial").string();
+  REQUIRE(cosim::testing::run_command(solver() + " '" + config.string() + "' -q -o '" + serial + "'", serial + ".log") == 0);
+  H5::H5File serial_file(serial + "/snapshots.h5", H5F_ACC_RDONLY);
+  const std::vector<double> serial_points = read_dataset(serial_file, "/mesh/points");
+  const std::string last_step = "/step_00000600/displacement";  // 0.2 s at dt 3.24e-4 s: 619 steps, every 200
+  const std::vector<double> serial_u = read_dataset(serial_file, last_step);
+  std::map<std::pair<double, double>, std::size_t> serial_index;
+  for (std::size_t i = 0; i < serial_points.size() / 2; ++i) serial_index[{serial_points[2 * i], serial_points[2 * i + 1]}] = i;
+  hsize_t serial_cells[2] = {0, 0};
+  serial_file.openDataSet("/mesh/cells").getSpace().getSimpleExtentDims(serial_cells);
+  for (const int n_ranks : {2, 3}) {
+    const std::string run = (out / ("np" + std::to_string(n_ranks))).string();
+    REQUIRE(cosim::testing::run_command(cosim::testing::mpirun_command(n_ranks) + " " + solver() + " '" +
+                                            config.string() + "' -q -o '" + run + "'",
+                                        run + ".log") == 0);
+    CHECK(cosim::testing::check_xdmf(run + "/snapshots.xdmf") == 0);
+    std::size_t cells = 0, compared = 0, differing = 0, unknown = 0;
+    std::vector<char> seen(serial_u.size() / 3, 0);
+    for (int r = 0; r < n_ranks; ++r) {
+      H5::H5File file(run + "/snapshots_rank" + std::to_string(r) + ".h5", H5F_ACC_RDONLY);
+      hsize_t dims[2] = {0, 0};
+      file.openDataSet("/mesh/cells").getSpace().getSimpleExtentDims(dims);
+      cells += dims[0];
+      const std::vector<double> points = read_dataset(file, "/mesh/points");
+      const std::vector<double> u = read_dataset(file, last_step);
+      for (std::size_t i = 0; i < points.size() / 2; ++i) {
+        const auto found = serial_index.find({points[2 * i], points[2 * i + 1]});
+        if (found == serial_index.end()) {
+          ++unknown;
+          continue;
+        }
+        seen[found->second] = 1;
+        ++compared;
+        for (std::size_t c = 0; c < 3; ++c) differing += u[3 * i + c] != serial_u[3 * found->second + c] ? 1 : 0;
+      }
+    }
+    const auto missing = static_cast<std::size_t>(std::count(seen.begin(), seen.end(), 0));
+    std::printf("[sem mpi] snapshots on %d ranks: %zu cells (serial %llu), %zu points compared, %zu values differ, "
+                "%zu points not in the serial mesh, %zu serial points in no rank's file\n",
+                n_ranks, cells, static_cast<unsigned long long>(serial_cells[0]), compared, differing, unknown, missing);
+    CHECK(cells == serial_cells[0]);
+    CHECK(differing == 0);
+    CHECK(unknown == 0);
+    CHECK(missing == 0);
+  }
+}
+
+TEST_CASE("An MPI SEM run refuses bad input on every rank, with the key",
           "[bad_input][mpi]") {
   fs::create_directories(kDir);
   const std::string base = read_text(shortened_config("lamb_sem_small", 0.05));
@@ -138,11 +209,6 @@ TEST_CASE("An MPI SEM run refuses what it cannot do yet and bad input, on every 
     CHECK(code != 0);
     return said;
   };
-  SECTION("snapshots") {
-    const std::string said = run("mpi_snapshots", base + "\n[snapshots]\nevery = 10\n", 2);
-    CHECK(cosim::testing::contains(said, "snapshots.every"));
-    CHECK(cosim::testing::contains(said, "error on rank"));
-  }
   SECTION("more ranks than element blocks") {
     std::string text = std::regex_replace(base, std::regex(R"(\nelement_size = [0-9.]+)"), "\nelement_size = 200.0");
     const std::string said = run("mpi_too_many_ranks", text, 4);
@@ -152,6 +218,7 @@ TEST_CASE("An MPI SEM run refuses what it cannot do yet and bad input, on every 
     const std::string said = run("mpi_receiver_outside", base + "\n[[receivers]]\nname = \"far\"\nx = 5000.0\nz = 0.0\n", 2);
     CHECK(cosim::testing::contains(said, "receiver 'far'"));
     CHECK(cosim::testing::contains(said, "outside the mesh"));
+    CHECK(cosim::testing::contains(said, "error on rank"));  // every rank stops, saying which it is
   }
 }
 

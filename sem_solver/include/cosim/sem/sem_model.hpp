@@ -82,7 +82,7 @@ class SemModel {
   /// step limits are reduced over the ranks (collectives: every rank calls energy(), time_step_limits(),
   /// check_state() at the same steps), the source is on the one rank that holds its elements, and each receiver
   /// is recorded by one rank (receiver_rank()). The results equal the serial run's bit for bit (seismograms) and
-  /// to round-off (energies, summed in another order). Not yet with a coupling overlap, snapshots or checkpoints.
+  /// to round-off (energies, summed in another order). Not yet with a coupling overlap or checkpoints.
   explicit SemModel(const SemConfig& config, const SemCouplingOptions& coupling = {},
                     const Communicator* ranks = nullptr);
 

@@ -11,15 +11,27 @@
 //   /step_NNNNNNNN/      attributes time (s), step
 //     displacement       float64 [n × 3]        (ux, uz, 0), m
 //     velocity           float64 [n × 3]        (vx, vz, 0), m/s
+//
+// An MPI run (SnapshotWriter::Part): each rank writes DIR/snapshots_rank<R>.h5 (+ its own .xdmf) with its own
+// elements only (their cells, the points they use, renumbered; /mesh/element holds the global element numbers),
+// and rank 0 writes DIR/snapshots.xdmf, one temporal collection per rank ("sem_rank<R>"): ParaView opens it as one
+// dataset of P blocks, the whole mesh. A writer is then a collective: every rank constructs it and writes the same
+// steps.
 
+#include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cosim/common/material.hpp"
 #include "cosim/common/output.hpp"
 #include "cosim/common/snapshot_series.hpp"
 #include "cosim/sem/mesh.hpp"
+
+namespace cosim {
+class Communicator;
+}
 
 namespace cosim::sem {
 
@@ -28,8 +40,15 @@ class SnapshotWriter {
   /// The material of element e (SemModel::element_material), written once with the mesh; it must outlive the
   /// writer's first snapshot.
   using ElementMaterial = std::function<const Material&(int element)>;
+  /// An MPI rank's share: its own elements (one flag per element of `mesh`, the rank's part), their global
+  /// numbers, and the ranks.
+  struct Part {
+    const Communicator* ranks = nullptr;
+    std::vector<std::uint8_t> own_elements;
+    std::vector<int> global_element;
+  };
   SnapshotWriter(const std::string& directory, const SpectralMesh& mesh, ElementMaterial element_material,
-                 Attributes attributes);
+                 Attributes attributes, const Part* part = nullptr);
 
   /// A resumed run: keeps the snapshots up to `step` of the file the interrupted run wrote (if it wrote one).
   void resume_after(long step);
@@ -40,10 +59,20 @@ class SnapshotWriter {
  private:
   void create_file();
 
+  void write_combined_index();
+
   const SpectralMesh& mesh_;
   ElementMaterial element_material_;
   Attributes attributes_;
+  std::string directory_;
+  std::vector<int> elements_;        ///< the elements written (all, or this rank's own), in order
+  std::vector<int> element_number_;  ///< the number written for each (its global number in an MPI run)
+  std::vector<int> points_;          ///< the mesh points written, in the file's order
   std::size_t n_cells_ = 0;
+  // MPI: the ranks, every rank's point and cell counts, and the snapshots so far (for snapshots.xdmf on rank 0).
+  const Communicator* ranks_ = nullptr;
+  std::vector<std::int64_t> rank_sizes_;
+  std::vector<std::pair<std::string, double>> written_;
   SnapshotSeries series_;
 };
 
