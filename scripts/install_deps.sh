@@ -18,7 +18,7 @@ packages=(
   python3-zmq python3-msgpack                   # the Python participant (tests/coupler/point_masses_participant.py)
   clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz_protocol.sh)
   gmsh                                          # the Gmsh mesh tests (tests/sem_solver/test_gmsh_run.cpp)
-  libopenmpi-dev openmpi-bin                    # MPI-parallel solvers (COSIM_MPI) and their mpirun tests
+  libopenmpi-dev openmpi-bin libmetis-dev       # MPI-parallel solvers (COSIM_MPI), their mpirun tests, METIS
 )
 
 missing=()

@@ -10,6 +10,10 @@
 #include "cosim/common/communicator.hpp"
 #include "cosim/common/error.hpp"
 
+#ifdef COSIM_HAVE_METIS
+#include <metis.h>
+#endif
+
 namespace cosim::sem {
 
 namespace {
@@ -55,8 +59,54 @@ std::array<double, 4> element_box(const QuadMesh& mesh, int e) {
 
 }  // namespace
 
+namespace {
+
+#ifdef COSIM_HAVE_METIS
+/// The blocks' parts from METIS (k-way, on the graph of blocks that share a vertex, weighted by their elements).
+std::vector<int> graph_partition(const QuadMesh& mesh, int n_parts, int block_elements, int n_blocks) {
+  std::vector<std::vector<int>> blocks_of_vertex(static_cast<std::size_t>(mesh.n_vertices()));
+  for (int e = 0; e < mesh.n_elements(); ++e) {
+    for (const int v : mesh.elements[static_cast<std::size_t>(e)]) {
+      auto& list = blocks_of_vertex[static_cast<std::size_t>(v)];
+      const int b = e / block_elements;
+      if (list.empty() || list.back() != b) list.push_back(b);
+    }
+  }
+  std::vector<std::vector<idx_t>> neighbours(static_cast<std::size_t>(n_blocks));
+  for (const auto& list : blocks_of_vertex) {
+    for (const int a : list) {
+      for (const int b : list) {
+        if (a != b) neighbours[static_cast<std::size_t>(a)].push_back(b);
+      }
+    }
+  }
+  std::vector<idx_t> offsets(1, 0), adjacency, weights;
+  for (int b = 0; b < n_blocks; ++b) {
+    auto& list = neighbours[static_cast<std::size_t>(b)];
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+    adjacency.insert(adjacency.end(), list.begin(), list.end());
+    offsets.push_back(static_cast<idx_t>(adjacency.size()));
+    weights.push_back(static_cast<idx_t>(std::min(block_elements, mesh.n_elements() - b * block_elements)));
+  }
+  idx_t n_vertices = n_blocks, n_constraints = 1, parts = n_parts, cut = 0;
+  idx_t options[METIS_NOPTIONS];
+  METIS_SetDefaultOptions(options);
+  options[METIS_OPTION_SEED] = 1;  // the same partition on every rank and every run
+  options[METIS_OPTION_NUMBERING] = 0;
+  std::vector<idx_t> block_part(static_cast<std::size_t>(n_blocks), 0);
+  const int status = METIS_PartGraphKway(&n_vertices, &n_constraints, offsets.data(), adjacency.data(), weights.data(),
+                                         nullptr, nullptr, &parts, nullptr, nullptr, options, &cut, block_part.data());
+  require(status == METIS_OK, "METIS_PartGraphKway failed (status " + std::to_string(status) + ") on the SEM mesh's " +
+                                  std::to_string(n_blocks) + " element blocks for " + std::to_string(n_parts) + " ranks");
+  return {block_part.begin(), block_part.end()};
+}
+#endif
+
+}  // namespace
+
 std::vector<int> partition_elements(const QuadMesh& mesh, int n_parts, int block_elements,
-                                    const std::vector<std::array<double, 2>>& keep_together) {
+                                    const std::vector<std::array<double, 2>>& keep_together, PartitionMethod method) {
   const int n = mesh.n_elements();
   require(n_parts >= 1 && block_elements >= 1, "partition_elements: need at least one part and one element per block");
   const int n_blocks = (n + block_elements - 1) / block_elements;
@@ -70,6 +120,13 @@ std::vector<int> partition_elements(const QuadMesh& mesh, int n_parts, int block
     const long long middle = 2LL * b * block_elements + std::min(block_elements, n - b * block_elements);  // ×2
     block_part[static_cast<std::size_t>(b)] =
         std::min(n_parts - 1, static_cast<int>(middle * n_parts / (2LL * n)));
+  }
+  if (method == PartitionMethod::graph && n_parts > 1) {
+#ifdef COSIM_HAVE_METIS
+    block_part = graph_partition(mesh, n_parts, block_elements, n_blocks);
+#else
+    throw Error("partition_elements: this build has no METIS (configure with COSIM_MPI=ON and libmetis-dev)");
+#endif
   }
   // The elements around each source point and their vertex neighbours: the blocks from the first to the last of
   // them go to the part of the first.

@@ -230,7 +230,8 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, 
     std::vector<std::array<double, 2>> keep_together;
     if (source_) keep_together.push_back({source_->x, source_->z});
     const int block = ElasticOperator::block_elements();
-    part_of_element = partition_elements(quad, ranks_->size(), block, keep_together);
+    part_of_element = partition_elements(quad, ranks_->size(), block, keep_together,
+                                         config.gmsh_mesh ? PartitionMethod::graph : PartitionMethod::ranges);
     part_ = std::make_unique<MeshPart>(extract_part(quad, part_of_element, ranks_->rank(), block));
     global_quad = std::move(quad);
     quad = part_->mesh;

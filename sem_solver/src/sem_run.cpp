@@ -88,7 +88,7 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
       out.str("");
       out << "MPI run on " << ranks.size() << " ranks (" << ranks.description() << "), " << n_threads
           << " thread(s) each: " << total << " elements of degree " << mesh.degree()
-          << ", strips of at most " << max_own << " own + " << max_halo
+          << ", parts of at most " << max_own << " own + " << max_halo
           << " halo elements per rank; rank 0 holds " << mesh.n_points() << " GLL points ("
           << halo.n_ghost_points() << " ghosts); each step sends at most " << max_sent * sizeof(double)
           << " bytes per rank (the accelerations of the points other ranks hold as ghosts)";

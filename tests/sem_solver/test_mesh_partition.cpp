@@ -7,7 +7,10 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstdio>
+#include <map>
 #include <set>
+#include <utility>
 
 #include "cosim/common/error.hpp"
 #include "cosim/sem/elastic_operator.hpp"
@@ -70,4 +73,53 @@ TEST_CASE("Mesh partition: the elements around a source stay on one rank, even o
 TEST_CASE("Mesh partition: more ranks than element blocks is refused, saying so", "[unit][mpi][bad_input]") {
   const cosim::sem::QuadMesh mesh = cosim::sem::make_rectangle_mesh(0.0, 100.0, 0.0, 100.0, 4, 4);
   CHECK_THROWS_WITH(partition_elements(mesh, 3, 8), Catch::Contains("too few for 3 ranks"));
+}
+
+TEST_CASE("Mesh partition by METIS (Gmsh meshes): whole blocks, every part used, the same partition on every call, "
+          "the source's elements together",
+          "[unit][mpi]") {
+  // A mesh whose element order is not spatial (the elements of a structured mesh, shuffled deterministically):
+  // ranges of it would be scattered, the graph partition is not.
+  cosim::sem::QuadMesh mesh = cosim::sem::make_rectangle_mesh(0.0, 640.0, 0.0, 320.0, 32, 16);
+  for (std::size_t e = 0; e < mesh.elements.size(); ++e) {
+    std::swap(mesh.elements[e], mesh.elements[(e * 7919) % mesh.elements.size()]);
+  }
+  mesh.boundary_edges.clear();
+  const int block = 4;
+  const auto method = cosim::sem::PartitionMethod::graph;
+  const std::vector<int> part = partition_elements(mesh, 4, block, {{320.0, 160.0}}, method);
+  CHECK(part == partition_elements(mesh, 4, block, {{320.0, 160.0}}, method));
+  std::vector<int> count(4, 0);
+  for (int e = 0; e < mesh.n_elements(); ++e) {
+    CHECK(part[static_cast<std::size_t>(e)] == part[static_cast<std::size_t>(e - e % block)]);
+    ++count[static_cast<std::size_t>(part[static_cast<std::size_t>(e)])];
+  }
+  for (const int c : count) CHECK(c > 0);
+  // The elements holding (320, 160) m (a vertex of four elements) are on one rank.
+  std::set<int> parts_at_source;
+  for (int e = 0; e < mesh.n_elements(); ++e) {
+    for (const int v : mesh.elements[static_cast<std::size_t>(e)]) {
+      const auto& p = mesh.vertices[static_cast<std::size_t>(v)];
+      if (p[0] == 320.0 && p[1] == 160.0) parts_at_source.insert(part[static_cast<std::size_t>(e)]);
+    }
+  }
+  CHECK(parts_at_source.size() == 1);
+  // Compact parts: the cut (element pairs sharing an edge across parts) is far below that of the shuffled ranges.
+  auto cut_edges = [&](const std::vector<int>& p) {
+    std::map<std::pair<int, int>, int> edge_owner;
+    int cut = 0;
+    for (int e = 0; e < mesh.n_elements(); ++e) {
+      const auto& q = mesh.elements[static_cast<std::size_t>(e)];
+      for (int k = 0; k < 4; ++k) {
+        const auto key = std::minmax(q[static_cast<std::size_t>(k)], q[static_cast<std::size_t>((k + 1) % 4)]);
+        const auto [it, inserted] = edge_owner.emplace(key, e);
+        if (!inserted && p[static_cast<std::size_t>(it->second)] != p[static_cast<std::size_t>(e)]) ++cut;
+      }
+    }
+    return cut;
+  };
+  const int graph_cut = cut_edges(part), range_cut = cut_edges(partition_elements(mesh, 4, block));
+  std::printf("METIS partition of a shuffled 32 x 16 mesh into 4: %d cut edges (ranges of the element order: %d)\n",
+              graph_cut, range_cut);
+  CHECK(graph_cut * 4 < range_cut);
 }

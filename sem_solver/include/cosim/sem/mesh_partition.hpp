@@ -13,8 +13,9 @@
 // The cost: the halo's elements, computed twice (about one element row or column per cut, rounded up to whole
 // blocks), and one exchange of two numbers per ghost point per step.
 //
-// The partition: contiguous ranges of blocks in the mesh's element order, of equal block counts. For the built-in
-// mesher (row-major elements) these are horizontal strips; for a Gmsh mesh, ranges of the file's element order.
+// The partition: for the built-in mesher, contiguous ranges of blocks in its row-major element order, of equal
+// element counts (horizontal strips); for a Gmsh mesh, whose element order is the file's, METIS's partition of the
+// graph of blocks (PartitionMethod). Any partition into whole blocks keeps the identity with the serial run.
 // The elements around a source point (those whose box holds it, and their vertex neighbours) are kept in one
 // part, so that one rank computes the source's nodal forces exactly as the serial run does (a moment source
 // averages the gradients of every element holding the point).
@@ -35,10 +36,16 @@ class Communicator;
 
 namespace cosim::sem {
 
+/// How the blocks are shared out: `ranges`, contiguous ranges of the element order (strips of the built-in
+/// mesher's row-major elements); `graph`, METIS's k-way partition of the graph of blocks that share a vertex
+/// (compact regions of a Gmsh mesh, whatever its element order).
+enum class PartitionMethod { ranges, graph };
+
 /// The part (0..n_parts−1) of every element, whole blocks of `block_elements` consecutive elements per part, the
 /// elements around each `keep_together` point in one part. Throws cosim::Error if a part would be empty.
 std::vector<int> partition_elements(const QuadMesh& mesh, int n_parts, int block_elements,
-                                    const std::vector<std::array<double, 2>>& keep_together = {});
+                                    const std::vector<std::array<double, 2>>& keep_together = {},
+                                    PartitionMethod method = PartitionMethod::ranges);
 
 /// The elements a rank holds: its own and its halo, in increasing global element number.
 struct MeshPart {
