@@ -392,9 +392,11 @@ std::size_t HaloExchange::doubles_sent_per_array() const {
 
 void HaloExchange::exchange(const std::vector<double*>& arrays) const {
   if (peers_.empty()) return;
-  std::vector<Communicator::Message> sends, receives;
-  sends.reserve(peers_.size());
-  receives.reserve(peers_.size());
+  // Every step: the message lists and buffers are members, reused (no allocation after the first call).
+  std::vector<Communicator::Message>& sends = send_messages_;
+  std::vector<Communicator::Message>& receives = receive_messages_;
+  sends.clear();
+  receives.clear();
   const std::size_t width = 2 * arrays.size();
   for (std::size_t k = 0; k < peers_.size(); ++k) {
     const Peer& peer = peers_[k];

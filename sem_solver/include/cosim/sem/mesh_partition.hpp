@@ -28,11 +28,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "cosim/common/communicator.hpp"
 #include "cosim/sem/mesh.hpp"
 
-namespace cosim {
-class Communicator;
-}
 
 namespace cosim::sem {
 
@@ -96,6 +94,7 @@ class HaloExchange {
   std::vector<std::uint8_t> owned_, ghost_;
   std::size_t n_ghosts_ = 0;
   mutable std::vector<std::vector<double>> send_buffers_, receive_buffers_;
+  mutable std::vector<Communicator::Message> send_messages_, receive_messages_;
 };
 
 }  // namespace cosim::sem
