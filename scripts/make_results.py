@@ -67,6 +67,9 @@ REFERENCE_SCRIPTS = [
     ("bash scripts/bench_coupled.sh",
      "wall time of `coupler run` with processes against --single-process, the coupler's time per level, the "
      "round trip of one exchange"),
+    ("bash scripts/bench_dem_mpi.sh",
+     "the DEM at 1 M particles (configs/bench_dem_1m.toml) on 1 and 2 MPI ranks: medians of the time loop and of "
+     "the whole run, the speed-up"),
 ]
 
 SECTION_TITLES = {key: title for key, title, _ in SECTIONS}

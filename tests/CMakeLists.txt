@@ -41,8 +41,9 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
                               PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
 endif()
 cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
-# The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked.
-cosim_add_test_folder(dem_solver cosim::dem cosim::sem)
+# The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked. The
+# MPI test (test_dem_mpi.cpp) reads the runs' HDF5 files.
+cosim_add_test_folder(dem_solver cosim::dem cosim::sem hdf5::hdf5_cpp hdf5::hdf5)
 
 # Tests that run the executables (bad input, --help) need them built.
 add_dependencies(test_sem_solver sem_solver)

@@ -10,6 +10,10 @@
 #include "cosim/common/error.hpp"
 
 #ifdef COSIM_HAVE_MPI
+// The C interface only: without these, Open MPI's mpi.h also declares its C++ bindings (libmpi_cxx), which the
+// build does not link (MPI::MPI_C), and every executable fails to link.
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
 #endif
 
@@ -50,6 +54,18 @@ std::int64_t Communicator::sum(std::int64_t value) const {
   std::int64_t total = 0;
   for (const std::int64_t v : all_gather(std::vector<std::int64_t>{value})) total += v;
   return total;
+}
+
+std::vector<double> Communicator::fold_in_rank_order(std::vector<double> start,
+                                                     const std::function<void(std::vector<double>&)>& fold) const {
+  std::vector<double> running = std::move(start);
+  const std::size_t n = running.size();
+  if (rank() > 0) exchange({}, {{rank() - 1, running.data(), n}});
+  fold(running);
+  require(running.size() == n, "Communicator::fold_in_rank_order: the fold changed the number of values");
+  if (rank() + 1 < size()) exchange({{rank() + 1, running.data(), n}}, {});
+  const std::vector<double> all = all_gather(running);  // the last rank's values are the result
+  return {all.end() - static_cast<std::ptrdiff_t>(n), all.end()};
 }
 
 // ---- serial ----
@@ -157,6 +173,27 @@ class MpiCommunicator final : public Communicator {
           "MPI_Gatherv");
     std::vector<std::vector<double>> out;
     if (rank_ != root) return out;
+    for (int r = 0; r < size_; ++r) {
+      const auto begin = all.begin() + offsets[static_cast<std::size_t>(r)];
+      out.emplace_back(begin, begin + counts[static_cast<std::size_t>(r)]);
+    }
+    return out;
+  }
+  [[nodiscard]] std::vector<std::vector<double>> all_gather_variable(const std::vector<double>& values) const override {
+    const int count = as_count(values.size());
+    std::vector<int> counts(static_cast<std::size_t>(size_), 0);
+    check(MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD), "MPI_Allgather");
+    std::vector<int> offsets(static_cast<std::size_t>(size_), 0);
+    std::size_t total = 0;
+    for (int r = 0; r < size_; ++r) {
+      offsets[static_cast<std::size_t>(r)] = as_count(total);
+      total += static_cast<std::size_t>(counts[static_cast<std::size_t>(r)]);
+    }
+    std::vector<double> all(total);
+    check(MPI_Allgatherv(values.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE,
+                         MPI_COMM_WORLD),
+          "MPI_Allgatherv");
+    std::vector<std::vector<double>> out;
     for (int r = 0; r < size_; ++r) {
       const auto begin = all.begin() + offsets[static_cast<std::size_t>(r)];
       out.emplace_back(begin, begin + counts[static_cast<std::size_t>(r)]);

@@ -8,6 +8,7 @@
 
 #include "cosim/common/config.hpp"
 #include "cosim/common/error.hpp"
+#include "cosim/dem/decomposition.hpp"
 
 namespace cosim::dem {
 
@@ -110,7 +111,63 @@ Packing compacted(Packing packing) {
   return packing;
 }
 
+// Σ m_p (vx² + vz²) and Σ I_p ω_p² over particles [begin, end), added to `sum` one particle at a time: over all
+// particles from 0, the serial kinetic energy's sums; a decomposed model continues them from rank to rank over the
+// owned particles (Communicator::fold_in_rank_order). Out of line, so that both run the same instructions.
+[[gnu::noinline]] double translational_kinetic_sum(const double* mass, const double* v, std::size_t begin,
+                                                   std::size_t end, double sum) {
+  for (std::size_t p = begin; p < end; ++p) sum += mass[p] * (v[2 * p] * v[2 * p] + v[2 * p + 1] * v[2 * p + 1]);
+  return sum;
+}
+
+[[gnu::noinline]] double rotational_kinetic_sum(const double* inertia, const double* w, std::size_t begin,
+                                                std::size_t end, double sum) {
+  for (std::size_t p = begin; p < end; ++p) sum += inertia[p] * w[p] * w[p];
+  return sum;
+}
+
+// A decomposed model's released energies of one rank are listed as records [step, n, term_1 .. term_n]; the
+// released energy of a step is the sum of every rank's terms of that step in rank order (each rank's terms are in
+// the order of its owned links, consecutive in the packing's order), added from 0 as the serial kernel's tally.
+// Adds, step by step, to `released` and returns it.
+double add_released(double released, const std::vector<std::vector<double>>& logs, std::size_t first_entry) {
+  std::vector<std::size_t> at(logs.size(), first_entry);
+  for (;;) {
+    double step = -1.0;
+    for (std::size_t r = 0; r < logs.size(); ++r) {
+      if (at[r] < logs[r].size() && (step < 0.0 || logs[r][at[r]] < step)) step = logs[r][at[r]];
+    }
+    if (step < 0.0) return released;
+    double in_step = 0.0;
+    for (std::size_t r = 0; r < logs.size(); ++r) {
+      if (at[r] >= logs[r].size() || logs[r][at[r]] != step) continue;
+      const auto n = static_cast<std::size_t>(logs[r][at[r] + 1]);
+      for (std::size_t k = 0; k < n; ++k) in_step += logs[r][at[r] + 2 + k];
+      at[r] += 2 + n;
+    }
+    released += in_step;
+  }
+}
+
 }  // namespace
+
+/// The state a decomposed model adds (decomposition.hpp). Its reductions update `released` and empty
+/// `release_log` from const members (energy()): they are bookkeeping of the whole model's sums, not of the part.
+struct DemModel::RankPart {
+  const Communicator* ranks = nullptr;
+  RankLayout layout;
+  std::unique_ptr<GhostExchange> ghosts;
+  DemTimeStepLimits limits;            ///< of the whole model
+  std::size_t n_particles_total = 0, n_links_total = 0;
+  std::vector<int> receiver_rank;      ///< the rank that interpolates each receiver
+  int source_rank = 0;                 ///< the rank that accumulates the source's work
+  std::vector<double> release_log;     ///< this rank's released energies since the last energy(): [step, n, terms]
+  double released = 0.0;              ///< the whole model's released energy up to the last energy()
+  std::int64_t n_owned_broken = 0;     ///< links this rank owns that have broken
+  [[nodiscard]] int rank() const { return ranks->rank(); }
+};
+
+DemModel::~DemModel() = default;
 
 DemModel::DemModel(Packing packing, const Material& material, const BreakingThresholds& breaking,
                    std::optional<PointSource> source, std::vector<Receiver> receivers,
@@ -198,7 +255,194 @@ DemModel::DemModel(Packing packing, const Material& material, const BreakingThre
   }
 }
 
+std::unique_ptr<DemModel> DemModel::part_for_rank(const Communicator& ranks) const {
+  require(integrator_ == nullptr, "DemModel::part_for_rank: call it on the whole model, before set_time_step()");
+  require(part_ == nullptr, "DemModel::part_for_rank: this is already one rank's part");
+  if (contact_) {
+    throw Error("[contact] (contact and friction between particles) is not supported with more than one rank (MPI): "
+                "run on one rank");
+  }
+  auto part = std::make_unique<RankPart>();
+  part->ranks = &ranks;
+  part->limits = time_step_limits();
+  part->n_particles_total = packing_.n_particles();
+  part->n_links_total = packing_.n_links();
+  const SlabPartition slabs = make_slab_partition(packing_.n_particles(), ranks.size());
+  // A receiver is interpolated, and the source's work accumulated, by the owner of their first particle, which
+  // then holds all their particles.
+  std::vector<std::vector<std::int32_t>> needs(static_cast<std::size_t>(ranks.size()));
+  for (const TriangleWeights& w : receiver_weights_) {
+    const int r = slabs.owner(w.particle[0]);
+    part->receiver_rank.push_back(r);
+    auto& need = needs[static_cast<std::size_t>(r)];
+    need.insert(need.end(), w.particle.begin(), w.particle.end());
+  }
+  if (source_weights_) {
+    part->source_rank = slabs.owner(source_weights_->particle[0]);
+    auto& need = needs[static_cast<std::size_t>(part->source_rank)];
+    need.insert(need.end(), source_weights_->particle.begin(), source_weights_->particle.end());
+  } else if (!moment_forces_.empty()) {
+    part->source_rank = slabs.owner(moment_forces_.front().particle);
+    for (const NodalForce& f : moment_forces_) needs[static_cast<std::size_t>(part->source_rank)].push_back(f.particle);
+  }
+  part->layout = make_rank_layout(packing_, slabs, ranks.rank(), needs);
+  Packing packing = restrict_packing(packing_, part->layout);
+  return std::unique_ptr<DemModel>(new DemModel(*this, std::move(part), std::move(packing)));
+}
+
+namespace {
+
+// The links of `links` (packing indices) that `layout` holds, in its numbering.
+std::vector<std::size_t> held_links(const std::vector<std::size_t>& links, const RankLayout& layout) {
+  std::vector<std::size_t> held;
+  for (const std::size_t l : links) {
+    const auto it = std::lower_bound(layout.links.begin(), layout.links.end(), static_cast<std::int32_t>(l));
+    if (it != layout.links.end() && *it == static_cast<std::int32_t>(l)) {
+      held.push_back(static_cast<std::size_t>(it - layout.links.begin()));
+    }
+  }
+  return held;
+}
+
+}  // namespace
+
+DemModel::DemModel(const DemModel& whole, std::unique_ptr<RankPart> part, Packing packing)
+    : packing_(compacted(std::move(packing))),
+      material_(whole.material_),
+      operator_(packing_, whole.operator_.thresholds(), held_links(whole.operator_.elastic_links(), part->layout)),
+      source_(whole.source_),
+      receivers_(whole.receivers_),
+      part_(std::move(part)) {
+  const std::size_t n = packing_.n_particles();
+  inverse_mass_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) inverse_mass_[i] = 1.0 / packing_.mass[i];  // as the whole model's
+  if (operator_.has_rotations()) {
+    inverse_inertia_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) inverse_inertia_[i] = 1.0 / packing_.inertia[i];
+  }
+  force_.assign(2 * n, 0.0);
+  moment_.assign(operator_.has_rotations() ? n : 0, 0.0);
+  // The source and receivers in the local numbering: −1 for a particle this rank does not hold (then it neither
+  // interpolates that receiver nor accumulates the source's work; it still applies the source's forces to the
+  // particles it holds).
+  const RankLayout& layout = part_->layout;
+  auto localised = [&layout](TriangleWeights w) {
+    for (int& p : w.particle) p = layout.local(p);
+    return w;
+  };
+  if (whole.source_weights_) source_weights_ = localised(*whole.source_weights_);
+  for (const NodalForce& f : whole.moment_forces_) {
+    const std::int32_t p = layout.local(f.particle);
+    if (p >= 0) moment_forces_.push_back({p, f.force});
+  }
+  for (const TriangleWeights& w : whole.receiver_weights_) receiver_weights_.push_back(localised(w));
+  part_->ghosts = std::make_unique<GhostExchange>(layout, operator_.has_rotations());
+  if (operator_.breakable()) operator_.list_released_energies(layout.owned_links_begin);
+}
+
+std::string DemModel::describe_decomposition() const {
+  if (!part_) return "";
+  const RankLayout& layout = part_->layout;
+  const std::vector<std::int64_t> mine{static_cast<std::int64_t>(layout.n_owned()),
+                                       static_cast<std::int64_t>(layout.n_ghosts()),
+                                       static_cast<std::int64_t>(packing_.n_links()),
+                                       static_cast<std::int64_t>(packing_.n_links() - layout.owned_links_begin),
+                                       static_cast<std::int64_t>(part_->ghosts->n_peers()),
+                                       static_cast<std::int64_t>(part_->ghosts->bytes_sent())};
+  const std::vector<std::int64_t> all = part_->ranks->all_gather(mine);
+  std::ostringstream out;
+  std::int64_t bytes = 0;
+  for (int r = 0; r < part_->ranks->size(); ++r) {
+    const std::int64_t* v = all.data() + static_cast<std::size_t>(r) * mine.size();
+    out << (r > 0 ? "; " : "") << "rank " << r << ": " << v[0] << " particles owned + " << v[1] << " ghosts, "
+        << v[2] << " links (" << v[3] << " its own), " << v[4] << " peer(s), " << v[5] << " B sent per step";
+    bytes += v[5];
+  }
+  out << "; " << bytes << " B exchanged per step in all";
+  return out.str();
+}
+
+bool DemModel::records_receiver(std::size_t receiver) const {
+  return !part_ || part_->receiver_rank[receiver] == part_->rank();
+}
+
+bool DemModel::computes_source_work() const { return !part_ || part_->source_rank == part_->rank(); }
+
+std::size_t DemModel::n_particles_total() const { return part_ ? part_->n_particles_total : packing_.n_particles(); }
+
+std::size_t DemModel::n_links_total() const { return part_ ? part_->n_links_total : packing_.n_links(); }
+
+std::size_t DemModel::n_broken() const {
+  if (!part_) return operator_.n_broken();
+  return static_cast<std::size_t>(part_->ranks->sum(part_->n_owned_broken));
+}
+
+std::vector<BreakEvent> DemModel::gathered_break_events() const {
+  if (!part_) return break_events_;
+  constexpr std::size_t kFields = 8;
+  std::vector<double> mine;
+  mine.reserve(kFields * break_events_.size());
+  for (const BreakEvent& e : break_events_) {
+    mine.insert(mine.end(), {static_cast<double>(e.link), static_cast<double>(e.first), static_cast<double>(e.second),
+                             e.x, e.z, e.time, static_cast<double>(e.step), static_cast<double>(e.mode)});
+  }
+  const std::vector<std::vector<double>> all = part_->ranks->gather(mine, 0);
+  std::vector<BreakEvent> events;
+  for (const std::vector<double>& values : all) {
+    for (std::size_t k = 0; k + kFields <= values.size(); k += kFields) {
+      BreakEvent e;
+      e.link = static_cast<std::size_t>(values[k]);
+      e.first = static_cast<std::int32_t>(values[k + 1]);
+      e.second = static_cast<std::int32_t>(values[k + 2]);
+      e.x = values[k + 3];
+      e.z = values[k + 4];
+      e.time = values[k + 5];
+      e.step = static_cast<long>(values[k + 6]);
+      e.mode = static_cast<FailureMode>(static_cast<int>(values[k + 7]));
+      events.push_back(e);
+    }
+  }
+  // The serial order: by step, and within a step by link (collect_new_breaks scans the links in order).
+  std::stable_sort(events.begin(), events.end(), [](const BreakEvent& a, const BreakEvent& b) {
+    return a.step != b.step ? a.step < b.step : a.link < b.link;
+  });
+  return events;
+}
+
+DemModel::Fields DemModel::gathered_fields() const {
+  Fields fields;
+  if (!part_) {
+    fields = {integrator_->displacement(), integrator_->velocity(), operator_.state(), operator_.normal_stiffness()};
+    return fields;
+  }
+  // Owned particles and owned links are consecutive in the packing's order and ranks own them in rank order, so the
+  // rank-order concatenation is the whole model's order.
+  const RankLayout& layout = part_->layout;
+  const auto dofs_begin = integrator_->displacement().begin() + 2 * layout.owned_begin;
+  const auto dofs_end = integrator_->displacement().begin() + 2 * layout.owned_end;
+  const auto velocity_begin = integrator_->velocity().begin() + 2 * layout.owned_begin;
+  const auto links_begin = static_cast<std::ptrdiff_t>(layout.owned_links_begin);
+  // [n owned, n owned links, u, v, link states (0..3, exact as doubles), kn]
+  std::vector<double> mine{static_cast<double>(layout.n_owned()),
+                           static_cast<double>(packing_.n_links() - layout.owned_links_begin)};
+  mine.insert(mine.end(), dofs_begin, dofs_end);
+  mine.insert(mine.end(), velocity_begin, velocity_begin + (dofs_end - dofs_begin));
+  mine.insert(mine.end(), operator_.state().begin() + links_begin, operator_.state().end());
+  mine.insert(mine.end(), operator_.normal_stiffness().begin() + links_begin, operator_.normal_stiffness().end());
+  const std::vector<std::vector<double>> all = part_->ranks->gather(mine, 0);  // empty except on rank 0
+  for (const std::vector<double>& values : all) {
+    const auto n = static_cast<std::ptrdiff_t>(2 * values[0]), nl = static_cast<std::ptrdiff_t>(values[1]);
+    const auto at = values.begin() + 2;
+    fields.displacement.insert(fields.displacement.end(), at, at + n);
+    fields.velocity.insert(fields.velocity.end(), at + n, at + 2 * n);
+    for (auto it = at + 2 * n; it != at + 2 * n + nl; ++it) fields.link_state.push_back(static_cast<std::uint8_t>(*it));
+    fields.link_stiffness.insert(fields.link_stiffness.end(), at + 2 * n + nl, at + 2 * n + 2 * nl);
+  }
+  return fields;
+}
+
 DemTimeStepLimits DemModel::time_step_limits() const {
+  if (part_) return part_->limits;
   DemTimeStepLimits limits;
   limits.cfl_reference = packing_.spacing / material_.p_wave_speed;
   limits.guaranteed = 2.0 / std::sqrt(operator_.gershgorin_bound(inverse_mass_, inverse_inertia_));
@@ -273,6 +517,7 @@ double DemModel::time_step() const {
 void DemModel::set_state(const std::vector<double>& displacement, const std::vector<double>& velocity,
                          const std::vector<double>& rotation, const std::vector<double>& angular_velocity) {
   require(integrator_ != nullptr, "DemModel::set_state: call set_time_step() first");
+  require(part_ == nullptr, "DemModel::set_state: not on one rank's part of a decomposed model");
   const std::size_t n = packing_.n_particles();
   require(displacement.size() == 2 * n && velocity.size() == 2 * n,
           "DemModel::set_state: expected " + std::to_string(2 * n) + " displacement and velocity entries");
@@ -323,17 +568,24 @@ void DemModel::accelerations_from_forces(double time) {
   } else if (source_) {
     const double amplitude = source_->time_function(time);
     for (std::size_t k = 0; k < 3; ++k) {
+      if (source_weights_->particle[k] < 0) continue;  // a decomposed model: a particle this rank does not hold
       const auto p = static_cast<std::size_t>(source_weights_->particle[k]);
       for (std::size_t c = 0; c < 2; ++c) {
         a[2 * p + c] += source_weights_->weight[k] * amplitude * source_->direction[c] * inverse_mass_[p];
       }
     }
   }
+  // A decomposed model: the ghosts take their owners' accelerations (the forces computed here on them miss the
+  // links this rank does not hold).
+  if (part_) part_->ghosts->update(*part_->ranks, a, rotations_ ? rotations_->acceleration().data() : nullptr);
 }
 
 void DemModel::predict() {
   require(integrator_ != nullptr, "DemModel: set_time_step() has not been called");
-  if (source_ && source_->is_moment_source()) {
+  // The source's displacement increment over the step, for its work (a decomposed model: on the rank that
+  // accumulates it, which holds all its particles).
+  const bool source_work = source_ && computes_source_work();
+  if (source_work && source_->is_moment_source()) {
     const double dt = integrator_->time_step();
     const std::vector<double>& v = integrator_->velocity();
     const std::vector<double>& a = integrator_->acceleration();
@@ -344,7 +596,7 @@ void DemModel::predict() {
         moment_increment_ += nodal.force[c] * (dt * v[2 * p + c] + 0.5 * dt * dt * a[2 * p + c]);
       }
     }
-  } else if (source_) {
+  } else if (source_work) {
     const double dt = integrator_->time_step();
     const std::vector<double>& v = integrator_->velocity();
     const std::vector<double>& a = integrator_->acceleration();
@@ -365,25 +617,37 @@ void DemModel::compute_free_acceleration() {
   const BreakTally tally = operator_.apply(integrator_->displacement().data(),
                                            rotations_ ? rotations_->displacement().data() : nullptr, force_.data(),
                                            moment_.data(), true);
-  released_ += tally.released_energy;  // softening links dissipate before (and without) breaking
+  if (!part_) {
+    released_ += tally.released_energy;  // softening links dissipate before (and without) breaking
+  } else if (operator_.n_released_terms() > 0) {  // this rank's owned links' releases, summed at the next energy()
+    std::vector<double>& log = part_->release_log;
+    log.push_back(static_cast<double>(step_index_ + 1));
+    log.push_back(static_cast<double>(operator_.n_released_terms()));
+    log.insert(log.end(), operator_.released_terms(), operator_.released_terms() + operator_.n_released_terms());
+  }
   if (tally.n_broken > 0) {
     for (const std::size_t l : operator_.collect_new_breaks()) {
+      // A decomposed model records the links it owns only (a link joining two ranks breaks on both), with the
+      // whole packing's indices.
+      if (part_ && l < part_->layout.owned_links_begin) continue;
+      const auto i = static_cast<std::size_t>(packing_.first[l]), j = static_cast<std::size_t>(packing_.second[l]);
       BreakEvent event;
-      event.link = l;
-      event.first = packing_.first[l];
-      event.second = packing_.second[l];
-      event.x = 0.5 * (packing_.x[static_cast<std::size_t>(event.first)] + packing_.x[static_cast<std::size_t>(event.second)]);
-      event.z = 0.5 * (packing_.z[static_cast<std::size_t>(event.first)] + packing_.z[static_cast<std::size_t>(event.second)]);
+      event.link = part_ ? static_cast<std::size_t>(part_->layout.links[l]) : l;
+      event.first = part_ ? part_->layout.particles[i] : packing_.first[l];
+      event.second = part_ ? part_->layout.particles[j] : packing_.second[l];
+      event.x = 0.5 * (packing_.x[i] + packing_.x[j]);
+      event.z = 0.5 * (packing_.z[i] + packing_.z[j]);
       event.time = time_next;
       event.step = step_index_ + 1;
       event.mode = operator_.failure_mode(l, integrator_->displacement().data());
       break_events_.push_back(event);
+      if (part_) ++part_->n_owned_broken;
       if (contact_) contact_->add_broken_link(l);
     }
   }
   if (contact_) contact_->apply(integrator_->displacement().data(), operator_.state().data(), force_.data());
   accelerations_from_forces(time_next);
-  if (source_) {  // the source's work over the step, trapezoidal in the force
+  if (source_ && computes_source_work()) {  // the source's work over the step, trapezoidal in the force
     const double amplitude = source_->time_function(time_next);
     if (source_->is_moment_source()) {
       source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
@@ -410,14 +674,12 @@ void DemModel::step() {
 }
 
 DemEnergy DemModel::energy() const {
+  if (part_) return part_energy();
   DemEnergy energy;
   const std::size_t n = packing_.n_particles();
-  const std::vector<double>& v = integrator_->velocity();
-  double kinetic = 0.0;
-  for (std::size_t p = 0; p < n; ++p) kinetic += packing_.mass[p] * (v[2 * p] * v[2 * p] + v[2 * p + 1] * v[2 * p + 1]);
+  double kinetic = translational_kinetic_sum(packing_.mass.data(), integrator_->velocity().data(), 0, n, 0.0);
   if (rotations_) {
-    const std::vector<double>& w = rotations_->velocity();
-    for (std::size_t p = 0; p < n; ++p) kinetic += packing_.inertia[p] * w[p] * w[p];
+    kinetic = rotational_kinetic_sum(packing_.inertia.data(), rotations_->velocity().data(), 0, n, kinetic);
   }
   energy.kinetic = 0.5 * kinetic;
   energy.strain = operator_.strain_energy(integrator_->displacement().data(),
@@ -431,7 +693,40 @@ DemEnergy DemModel::energy() const {
   return energy;
 }
 
+DemEnergy DemModel::part_energy() const {
+  const Communicator& ranks = *part_->ranks;
+  const RankLayout& layout = part_->layout;
+  const auto begin = static_cast<std::size_t>(layout.owned_begin), end = static_cast<std::size_t>(layout.owned_end);
+  const double* u = integrator_->displacement().data();
+  const double* theta = rotations_ ? rotations_->displacement().data() : nullptr;
+  // The serial sums continued from rank to rank over the owned particles and links: Σ m v² and Σ (kn δn² + ks δs²),
+  // then Σ I ω² after the translations of every rank (the serial kinetic sum adds the rotations last).
+  const std::vector<double> sums = ranks.fold_in_rank_order({0.0, 0.0}, [&](std::vector<double>& s) {
+    s[0] = translational_kinetic_sum(packing_.mass.data(), integrator_->velocity().data(), begin, end, s[0]);
+    s[1] = operator_.strain_energy_sum(u, theta, layout.owned_links_begin, packing_.n_links(), s[1]);
+  });
+  double kinetic = sums[0];
+  if (rotations_) {
+    kinetic = ranks.fold_in_rank_order({kinetic}, [&](std::vector<double>& s) {
+      s[0] = rotational_kinetic_sum(packing_.inertia.data(), rotations_->velocity().data(), begin, end, s[0]);
+    })[0];
+  }
+  // The source's work from the rank that accumulates it, and the released energies listed since the last call.
+  std::vector<double> mine{computes_source_work() ? source_work_ : 0.0};
+  mine.insert(mine.end(), part_->release_log.begin(), part_->release_log.end());
+  const std::vector<std::vector<double>> all = ranks.all_gather_variable(mine);
+  part_->released = add_released(part_->released, all, 1);
+  part_->release_log.clear();
+  DemEnergy energy;
+  energy.kinetic = 0.5 * kinetic;
+  energy.strain = 0.5 * sums[1];
+  energy.released = part_->released;
+  energy.source_work = all[static_cast<std::size_t>(part_->source_rank)][0];
+  return energy;
+}
+
 std::array<double, 2> DemModel::receiver_displacement(std::size_t receiver) const {
+  require(records_receiver(receiver), "DemModel::receiver_displacement: another rank interpolates this receiver");
   const std::vector<double>& u = integrator_->displacement();
   const TriangleWeights& w = receiver_weights_[receiver];
   std::array<double, 2> value{0.0, 0.0};
@@ -444,6 +739,7 @@ std::array<double, 2> DemModel::receiver_displacement(std::size_t receiver) cons
 }
 
 void DemModel::enable_contact(const ContactLaw& law) {
+  require(part_ == nullptr, "[contact] is not supported with more than one rank (MPI)");
   contact_ = std::make_unique<ContactOperator>(packing_, law);
   operator_.set_broken_act_in_compression(false);
 }
@@ -453,13 +749,18 @@ std::size_t DemModel::n_elastic_past_strength() const {
                                            rotations_ ? rotations_->displacement().data() : nullptr);
 }
 
-void DemModel::check_state(double energy_bound) const {
+void DemModel::check_state(double energy_bound) const { check_state(energy_bound, energy()); }
+
+void DemModel::check_state(double energy_bound, const DemEnergy& e) const {
   const std::vector<double>& u = integrator_->displacement();
   const std::vector<double>& v = integrator_->velocity();
-  std::size_t worst = 0;
+  // A decomposed model checks the particles it owns (its ghosts are copies of other ranks' particles).
+  const std::size_t begin = part_ ? static_cast<std::size_t>(part_->layout.owned_begin) : 0;
+  const std::size_t end = part_ ? static_cast<std::size_t>(part_->layout.owned_end) : packing_.n_particles();
+  std::size_t worst = 2 * begin;
   double worst_value = 0.0;
   bool finite = true;
-  for (std::size_t k = 0; k < u.size(); ++k) {
+  for (std::size_t k = 2 * begin; k < 2 * end; ++k) {
     if (!std::isfinite(u[k]) || !std::isfinite(v[k])) {
       finite = false;
       worst = k;
@@ -471,7 +772,7 @@ void DemModel::check_state(double energy_bound) const {
     }
   }
   if (finite && rotations_) {
-    for (std::size_t p = 0; p < packing_.n_particles(); ++p) {
+    for (std::size_t p = begin; p < end; ++p) {
       if (!std::isfinite(rotations_->displacement()[p]) || !std::isfinite(rotations_->velocity()[p])) {
         finite = false;
         worst = 2 * p;
@@ -479,7 +780,6 @@ void DemModel::check_state(double energy_bound) const {
       }
     }
   }
-  const DemEnergy e = finite ? energy() : DemEnergy{};
   const bool bounded = std::isfinite(e.total_mechanical()) && e.total_mechanical() <= energy_bound;
   if (finite && bounded) return;
   const std::size_t particle = worst / 2;
@@ -491,7 +791,8 @@ void DemModel::check_state(double energy_bound) const {
     message << "mechanical energy " << e.total_mechanical() << " J/m exceeds the bound " << energy_bound
             << " J/m (10x the energy put in)";
   }
-  message << " at particle " << particle << " (x, z) = (" << packing_.x[particle] << ", " << packing_.z[particle]
+  message << " at particle " << (part_ ? static_cast<std::size_t>(part_->layout.particles[particle]) : particle)
+          << " (x, z) = (" << packing_.x[particle] << ", " << packing_.z[particle]
           << ") m, |u| = " << worst_value << " m. Reduce dt (time.dt or time.courant_number).";
   throw Error(message.str());
 }
@@ -506,6 +807,7 @@ std::size_t DemModel::memory_bytes() const {
 
 void DemModel::save_state(StateArchive& archive, const std::string& prefix) const {
   require(integrator_ != nullptr, "DemModel::save_state: call set_time_step() first");
+  require(part_ == nullptr, "checkpoints are not supported with more than one rank (MPI)");
   archive.put(prefix + ".displacement", integrator_->displacement());
   archive.put(prefix + ".velocity", integrator_->velocity());
   archive.put(prefix + ".acceleration", integrator_->acceleration());
@@ -545,6 +847,7 @@ void DemModel::save_state(StateArchive& archive, const std::string& prefix) cons
 
 void DemModel::load_state(const StateArchive& archive, const std::string& prefix) {
   require(integrator_ != nullptr, "DemModel::load_state: call set_time_step() first");
+  require(part_ == nullptr, "checkpoints are not supported with more than one rank (MPI)");
   const std::size_t n_dofs = integrator_->n_dofs();
   integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
   integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);

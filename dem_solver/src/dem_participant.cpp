@@ -72,12 +72,30 @@ void enable_contact(DemModel& model, const DemConfig& config) {
 
 }  // namespace
 
-DemParticipant::DemParticipant(const DemConfig& config) : config_(config) {
+DemParticipant::DemParticipant(const DemConfig& config, const Communicator* ranks) : config_(config) {
+  const bool decomposed = ranks != nullptr && ranks->size() > 1;
+  if (decomposed) {
+    // What does not run on several ranks yet is refused before the packing is built (docs/DEM.md, "MPI").
+    const std::string run = " supported with more than one rank (this MPI run has " + std::to_string(ranks->size()) +
+                            "): ";
+    if (config_.contact) {
+      throw Error(config_.source_file + ": [" + config_.table_prefix + "contact]: contact and friction are not" + run +
+                  "remove [contact] or run on one rank");
+    }
+  }
   Packing packing = build_packing(config_, &packing_report_);
   config_.breaking = link_strengths(config_, packing_report_);
   model_ = std::make_unique<DemModel>(std::move(packing), fastest_material(config_), config_.breaking, config_.source,
                                       config_.receivers, config_.source_file);
   enable_contact(*model_, config_);
+  if (decomposed) {
+    // Rank 0 writes the snapshots of the whole packing (the writer keeps a reference to it).
+    if (config_.snapshots.every > 0 && ranks->rank() == 0) {
+      whole_packing_ = std::make_unique<Packing>(model_->packing());
+    }
+    model_ = model_->part_for_rank(*ranks);  // the whole model is released here
+    ranks_ = ranks;
+  }
   seismograms_ = empty_seismograms(model_->receivers());
 }
 
@@ -371,10 +389,13 @@ void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
     check_state();
     if (n_elastic_ > 0) report_band_damage(last);
   }
-  if (snapshots_ != nullptr && (level % snapshot_every_ == 0 || last)) {
-    snapshots_->write(model_->step_index(), model_->time(), model_->integrator().displacement(),
-                      model_->integrator().velocity(), model_->link_operator().state(),
-                      model_->link_operator().normal_stiffness());
+  // A decomposed model gathers the fields to rank 0, the only rank with a writer (every rank takes part).
+  if (snapshot_every_ > 0 && (snapshots_ != nullptr || ranks_ != nullptr) && (level % snapshot_every_ == 0 || last)) {
+    const DemModel::Fields fields = model_->gathered_fields();
+    if (snapshots_ != nullptr) {
+      snapshots_->write(model_->step_index(), model_->time(), fields.displacement, fields.velocity, fields.link_state,
+                        fields.link_stiffness);
+    }
   }
   if (!progress_on_) return;
   if (!progress_) progress_ = std::make_unique<ProgressReporter>(logger_, n_steps, config_.output.progress_interval);
@@ -401,11 +422,40 @@ void DemParticipant::report_band_damage(bool last) {
 
 void DemParticipant::record_receivers() {
   for (std::size_t r = 0; r < seismograms_.size(); ++r) {
+    if (!model_->records_receiver(r)) continue;  // another rank interpolates it
     const auto u = model_->receiver_displacement(r);
     seismograms_[r].time.push_back(model_->time());
     seismograms_[r].ux.push_back(u[0]);
     seismograms_[r].uz.push_back(u[1]);
   }
+}
+
+std::vector<Seismogram> DemParticipant::gathered_seismograms() const {
+  if (ranks_ == nullptr) return seismograms_;
+  // Each rank sends [receiver, n, t (n), ux (n), uz (n)] for the receivers it interpolates.
+  std::vector<double> mine;
+  for (std::size_t r = 0; r < seismograms_.size(); ++r) {
+    if (!model_->records_receiver(r)) continue;
+    const Seismogram& s = seismograms_[r];
+    mine.push_back(static_cast<double>(r));
+    mine.push_back(static_cast<double>(s.time.size()));
+    for (const auto* series : {&s.time, &s.ux, &s.uz}) mine.insert(mine.end(), series->begin(), series->end());
+  }
+  const std::vector<std::vector<double>> all = ranks_->gather(mine, 0);
+  if (ranks_->rank() != 0) return {};
+  std::vector<Seismogram> gathered = empty_seismograms(model_->receivers());
+  for (const std::vector<double>& values : all) {
+    for (std::size_t k = 0; k < values.size();) {
+      Seismogram& s = gathered[static_cast<std::size_t>(values[k])];
+      const auto n = static_cast<std::ptrdiff_t>(values[k + 1]);
+      const auto t = values.begin() + static_cast<std::ptrdiff_t>(k) + 2;
+      s.time.assign(t, t + n);
+      s.ux.assign(t + n, t + 2 * n);
+      s.uz.assign(t + 2 * n, t + 3 * n);
+      k += 2 + 3 * static_cast<std::size_t>(n);
+    }
+  }
+  return gathered;
 }
 
 void DemParticipant::interface_displacement(double* out) const {
@@ -440,8 +490,8 @@ void DemParticipant::check_state() const {
   // Everything in the DEM came from its initial state, its source or the interface forces: bound its energy by
   // 10x the largest of these so far. The 1e-30 J/m floor keeps round-off-level noise before any signal arrives
   // from stopping the run.
-  current_energy();
-  model_->check_state(10.0 * max_work_ + 1e-30);
+  const DemEnergy& e = current_energy();
+  model_->check_state(10.0 * max_work_ + 1e-30, e);
 }
 
 void DemParticipant::save_state(StateArchive& archive) const {

@@ -9,6 +9,7 @@
 #include <omp.h>
 #endif
 
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/config.hpp"
 #include "cosim/runtime/coupling_config.hpp"
 #include "cosim/common/log.hpp"
@@ -156,32 +157,43 @@ struct CoupledRun {
 
 // The one DEM driver, standalone (`coupled` null) or as participant `coupled->name` of a coupled run: threads,
 // denormals flushed, the packing and the model, the time step (its own or the coupler's), the time loop
-// (run_time_loop), the result files.
+// (run_time_loop), the result files. Started by mpirun on P > 1 ranks (standalone only), every rank runs it on its
+// part of the model (docs/DEM.md, "MPI"); rank 0 logs and writes the files.
 RunResult run(const DemConfig& config, const RunOptions& options, const CoupledRun* coupled) {
   const std::string name = coupled ? coupled->name : std::string("dem");
   const Logger logger(name);
+  const Communicator& ranks = world();
+  if (coupled && ranks.size() > 1) {
+    throw Error("dem_solver --participant: the coupled participant mode is not supported with more than one rank "
+                "(this MPI run has " + std::to_string(ranks.size()) + "): start the participant without mpirun");
+  }
+  if (ranks.rank() > 0) set_thread_log_level(LogLevel::error);  // rank 0 logs for all (their errors stop the run)
 #ifdef COSIM_HAVE_OPENMP
   if (options.threads > 0) omp_set_num_threads(options.threads);
 #endif
   flush_denormals_to_zero();
   const auto wall_start = std::chrono::steady_clock::now();
   std::unique_ptr<DemParticipant> participant = coupled ? std::make_unique<DemParticipant>(config, coupled->coupling->overlap)
-                                                        : std::make_unique<DemParticipant>(config);
+                                                        : std::make_unique<DemParticipant>(config, &ranks);
   participant->set_log_name(name);
   participant->report_progress(true);
   logger.info(participant->packing_report().summary);
   const DemModel& model = participant->model();
   RunResult result;
-  result.n_particles = model.packing().n_particles();
-  result.n_links = model.packing().n_links();
+  result.n_particles = model.n_particles_total();
+  result.n_links = model.n_links_total();
   {
     std::ostringstream out;
     out << "links: " << (model.link_operator().has_rotations() ? "normal + shear springs with rotations"
                                                               : "central springs")
         << describe_failure(participant->breaking())
-        << "; " << model.thread_count() << " thread(s) in the link loop";
+        << "; " << model.thread_count() << " thread(s) in the link loop" << (model.decomposed() ? " per rank" : "");
     if (coupled) out << "; " << participant->interface_particles().size() << " particles carry multipliers";
     logger.info(out.str());
+  }
+  if (model.decomposed()) {
+    logger.info(ranks.description() + ", " + std::to_string(ranks.size()) + " ranks, slabs of consecutive particle "
+                "rows: " + model.describe_decomposition());
   }
   result.limits = model.time_step_limits();
   if (!coupled) {
@@ -200,8 +212,12 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
   const std::string program = coupled ? "dem_solver (coupled participant '" + name + "')" : std::string("dem_solver");
   Attributes attributes{{"program", program}, {"configuration", config.text}, {"configuration_file", config.source_file}};
   std::unique_ptr<SnapshotWriter> snapshots;
-  if (options.write_files && config.snapshots.every > 0) {
-    snapshots = std::make_unique<SnapshotWriter>(options.output_directory, model.packing(), attributes);
+  const bool writes = options.write_files && ranks.rank() == 0;
+  if (options.write_files && config.snapshots.every > 0) {  // rank 0 writes, every rank takes part
+    if (writes) {
+      snapshots =
+          std::make_unique<SnapshotWriter>(options.output_directory, participant->snapshot_packing(), attributes);
+    }
     participant->set_snapshots(snapshots.get(), config.snapshots.every);
   }
   const auto loop_start = std::chrono::steady_clock::now();
@@ -217,9 +233,9 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
   const auto end = std::chrono::steady_clock::now();
   result.step_seconds = std::chrono::duration<double>(end - loop_start).count();
   result.wall_seconds = std::chrono::duration<double>(end - wall_start).count();
-  result.seismograms = participant->seismograms();
+  result.seismograms = participant->gathered_seismograms();  // on rank 0 (collective)
   result.energy = participant->energy_series();
-  result.break_events = participant->model().break_events();
+  result.break_events = participant->model().gathered_break_events();
   {
     std::ostringstream out;
     out << result.n_steps << " steps in " << format_number(result.step_seconds) << " s ("
@@ -229,7 +245,7 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
     logger.info(out.str());
   }
 
-  if (options.write_files) {
+  if (writes) {
     attributes["time_step_s"] = format_number(result.time_step);
     write_seismograms(options.output_directory, result.seismograms, attributes);
     write_time_series(options.output_directory, "energy", result.energy, attributes);

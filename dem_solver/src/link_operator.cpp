@@ -21,6 +21,14 @@ namespace {
 
 constexpr std::size_t kMinLinksPerThread = 20000;
 
+// Σ kn δn² + ks δs² of links [begin, end) added to `sum` (link_strain_energy_sum), out of line so that the whole
+// sum (strain_energy) and its parts continued from rank to rank (strain_energy_sum) run the same instructions and
+// agree bit for bit.
+[[gnu::noinline]] double strain_sum(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
+                                    const double* theta, double sum) {
+  return link_strain_energy_sum(links, begin, end, u, theta, sum);
+}
+
 }  // namespace
 
 void flush_denormals_to_zero() {
@@ -190,6 +198,7 @@ BreakTally LinkOperator::apply(const double* u, const double* theta, double* for
                                bool check_breaking) {
   const BreakTally total = accumulate(u, theta, force, moment, check_breaking && thresholds_.enabled());
   n_broken_ += static_cast<std::size_t>(total.n_broken);
+  n_released_terms_ = total.n_terms;
   return total;
 }
 
@@ -199,15 +208,21 @@ void LinkOperator::apply_linear(const double* u, const double* theta, double* fo
 
 BreakTally LinkOperator::accumulate(const double* u, const double* theta, double* force, double* moment,
                                     bool breaking) const {
-  const LinkArrays links = view();
+  const LinkArrays shared = view();
   const bool rotations = has_rotations_;
-  const bool softening = links.initial_kn != nullptr && links.max_opening != nullptr;
+  const bool softening = shared.initial_kn != nullptr && shared.max_opening != nullptr;
   require(softening == thresholds_.softening(), "LinkOperator: a softening law without its link arrays");
   const int n_threads = n_threads_;
+  const bool listing = breaking && !released_terms_.empty();
   auto run_chunk = [&](int t) {
     const auto ut = static_cast<std::size_t>(t);
     const std::int32_t p0 = particle_begin_[ut];
     const std::int32_t p1 = particle_begin_[ut + 1];
+    LinkArrays links = shared;
+    if (listing) {
+      links.released_terms = released_terms_.data() + terms_per_link_ * link_begin_[ut];
+      links.log_from = log_from_;
+    }
     std::fill(force + 2 * static_cast<std::ptrdiff_t>(p0), force + 2 * static_cast<std::ptrdiff_t>(p1), 0.0);
     std::vector<double>& hf = halo_force_[ut];
     std::vector<double>& hm = halo_moment_[ut];
@@ -264,7 +279,29 @@ BreakTally LinkOperator::accumulate(const double* u, const double* theta, double
     total.released_energy += tally.released_energy;
     total.n_broken += tally.n_broken;
   }
+  if (listing) {  // the chunks' lists, one after the other (each starts at or after the end of the previous one)
+    double* terms = released_terms_.data();
+    std::size_t n = 0;
+    for (std::size_t t = 0; t < tallies_.size(); ++t) {
+      const double* from = terms + terms_per_link_ * link_begin_[t];
+      std::copy(from, from + tallies_[t].n_terms, terms + n);
+      n += tallies_[t].n_terms;
+    }
+    total.n_terms = n;
+  }
   return total;
+}
+
+void LinkOperator::list_released_energies(std::size_t first_link) {
+  terms_per_link_ = has_rotations_ && softening() ? 2 : 1;  // a softening normal-shear link: normal and shear parts
+  released_terms_.assign(terms_per_link_ * std::max<std::size_t>(n_links_, 1), 0.0);
+  log_from_ = first_link;
+  n_released_terms_ = 0;
+}
+
+double LinkOperator::strain_energy_sum(const double* u, const double* theta, std::size_t begin, std::size_t end,
+                                       double sum) const {
+  return strain_sum(view(), begin, end, u, has_rotations_ ? theta : nullptr, sum);
 }
 
 double LinkOperator::strain_energy(const double* u, const double* theta) const {
@@ -275,7 +312,8 @@ double LinkOperator::strain_energy(const double* u, const double* theta) const {
 #pragma omp parallel for schedule(static, 1) num_threads(n_threads) if (n_threads > 1)
   for (int t = 0; t < n_threads; ++t) {
     const auto ut = static_cast<std::size_t>(t);
-    partial[ut] = link_strain_energy(links, link_begin_[ut], link_begin_[ut + 1], u, has_rotations_ ? theta : nullptr);
+    partial[ut] =
+        0.5 * strain_sum(links, link_begin_[ut], link_begin_[ut + 1], u, has_rotations_ ? theta : nullptr, 0.0);
   }
   for (const double p : partial) energy += p;
   return energy;

@@ -14,6 +14,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +34,9 @@ class Communicator {
   [[nodiscard]] virtual std::vector<std::int64_t> all_gather(const std::vector<std::int64_t>& values) const = 0;
   /// Variable-length gather to `root`: on root, one vector per rank (rank order); elsewhere empty.
   [[nodiscard]] virtual std::vector<std::vector<double>> gather(const std::vector<double>& values, int root) const = 0;
+  /// Variable-length gather to every rank: one vector per rank (rank order), on every rank.
+  [[nodiscard]] virtual std::vector<std::vector<double>> all_gather_variable(
+      const std::vector<double>& values) const = 0;
   /// Bytes from `root` to every rank (resized on the others).
   virtual void broadcast(std::vector<std::uint8_t>& bytes, int root) const = 0;
   virtual void barrier() const = 0;
@@ -61,6 +65,14 @@ class Communicator {
   [[nodiscard]] std::int64_t min(std::int64_t value) const;
   [[nodiscard]] std::int64_t max(std::int64_t value) const;
   [[nodiscard]] std::int64_t sum(std::int64_t value) const;
+
+  /// A running computation continued from rank to rank, in rank order: rank 0 applies `fold` to `start`, sends
+  /// the result to rank 1, which applies its own `fold` to it, and so on; every rank returns the last rank's
+  /// result. When each rank holds a consecutive part of a sequence, a sum folded this way adds the terms in the
+  /// order of one pass over the whole sequence: the serial run's bits, whatever the number of ranks (the DEM's
+  /// energies, docs/DEM.md "MPI"). The ranks run one after the other (the time of the serial pass).
+  [[nodiscard]] std::vector<double> fold_in_rank_order(std::vector<double> start,
+                                                       const std::function<void(std::vector<double>&)>& fold) const;
 };
 
 /// The single rank of a run without MPI.
@@ -74,6 +86,9 @@ class SerialCommunicator final : public Communicator {
     return values;
   }
   [[nodiscard]] std::vector<std::vector<double>> gather(const std::vector<double>& values, int root) const override;
+  [[nodiscard]] std::vector<std::vector<double>> all_gather_variable(const std::vector<double>& values) const override {
+    return {values};
+  }
   void broadcast(std::vector<std::uint8_t>& /*bytes*/, int /*root*/) const override {}
   void barrier() const override {}
   void exchange(const std::vector<Message>& sends, const std::vector<Message>& receives) const override;

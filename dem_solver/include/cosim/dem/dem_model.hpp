@@ -11,6 +11,12 @@
 // The energy balance kinetic + strain + released − source_work stays at its initial value up to the O(dt²)
 // oscillation of central differences; `released` is the strain energy of links at the instant they broke.
 //
+// On several ranks (an MPI run; decomposition.hpp, docs/DEM.md "MPI"), each rank holds a DemModel of its part
+// (part_for_rank): the same steps on its owned particles and their ghosts, one exchange of the ghosts'
+// accelerations per step (at the end of compute_free_acceleration, before a coupler would correct them), and
+// energies, break events and n_broken() reduced over the ranks in the serial order: the serial run's numbers bit
+// for bit (with one thread per rank). Those calls are then collective: every rank makes them, in the same order.
+//
 // Source spreading and receivers: linear (barycentric) interpolation on the Delaunay triangle of particles
 // containing the point (triangulation.hpp); the point force f is applied as weight_k·f on the triangle's three
 // particles, the transpose of the receiver interpolation (a force on a particle goes to that particle only).
@@ -31,6 +37,7 @@
 #include <vector>
 
 #include "cosim/common/checkpoint.hpp"
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/central_difference.hpp"
 #include "cosim/common/material.hpp"
 #include "cosim/common/problem_config.hpp"
@@ -79,6 +86,28 @@ class DemModel {
            std::optional<PointSource> source, std::vector<Receiver> receivers, const std::string& config_file = "",
            const std::vector<std::size_t>& elastic_links = {});
 
+  ~DemModel();
+  DemModel(const DemModel&) = delete;
+  DemModel& operator=(const DemModel&) = delete;
+
+  /// This rank's part of the model for a run on `ranks` (decomposition.hpp): its owned particles (a slab of
+  /// consecutive particles, balanced by count), their ghosts, its links, the source and receivers it needs, and the
+  /// whole model's time-step limits (computed here: the part alone cannot). Every rank calls it on the same whole
+  /// model, before set_time_step(); the part then takes set_time_step() and the steps. Throws cosim::Error with
+  /// contact on (not supported on more than one rank).
+  [[nodiscard]] std::unique_ptr<DemModel> part_for_rank(const Communicator& ranks) const;
+  /// Whether this is one rank's part of a decomposed model.
+  [[nodiscard]] bool decomposed() const { return part_ != nullptr; }
+  /// One line on the decomposition (particles owned and held, links, peers, bytes exchanged per step), per rank,
+  /// gathered to every rank (collective); "" when not decomposed.
+  [[nodiscard]] std::string describe_decomposition() const;
+  /// Whether this rank computes receiver `receiver` (it holds its triangle; each receiver has one such rank; every
+  /// receiver when not decomposed). receiver_displacement() is meaningful there only.
+  [[nodiscard]] bool records_receiver(std::size_t receiver) const;
+  /// The particles and links of the whole model (the part's own counts are packing().n_particles(), n_links()).
+  [[nodiscard]] std::size_t n_particles_total() const;
+  [[nodiscard]] std::size_t n_links_total() const;
+
   [[nodiscard]] DemTimeStepLimits time_step_limits() const;
   /// Sets dt (s) and resets the state to rest at t = 0.
   void set_time_step(double time_step);
@@ -98,11 +127,28 @@ class DemModel {
 
   [[nodiscard]] double time() const { return time_; }
   [[nodiscard]] long step_index() const { return step_index_; }
+  /// The energies of the whole model (a decomposed model: summed over the ranks in the serial order, bitwise the
+  /// serial run's, the same on every rank; collective).
   [[nodiscard]] DemEnergy energy() const;
   [[nodiscard]] std::array<double, 2> receiver_displacement(std::size_t receiver) const;
   [[nodiscard]] const std::vector<Receiver>& receivers() const { return receivers_; }
+  /// The links broken so far, in the order they broke (a decomposed model: those this rank owns, with the whole
+  /// packing's link and particle indices; gathered_break_events() has them all).
   [[nodiscard]] const std::vector<BreakEvent>& break_events() const { return break_events_; }
-  [[nodiscard]] std::size_t n_broken() const { return operator_.n_broken(); }
+  /// Every rank's break events on rank 0, in the serial run's order (step, then link), empty on the others; the
+  /// same as break_events() when not decomposed. Collective.
+  [[nodiscard]] std::vector<BreakEvent> gathered_break_events() const;
+  /// The number of broken links (a decomposed model: of the whole model; collective).
+  [[nodiscard]] std::size_t n_broken() const;
+  /// What a snapshot shows of the whole model (snapshot.hpp): u and v (2 per particle), every link's state and kn.
+  struct Fields {
+    std::vector<double> displacement, velocity;
+    std::vector<std::uint8_t> link_state;
+    std::vector<double> link_stiffness;
+  };
+  /// The whole model's fields on rank 0 (a decomposed model: each rank's owned particles and links gathered, in
+  /// the packing's order; empty on the other ranks; collective); the model's own arrays otherwise.
+  [[nodiscard]] Fields gathered_fields() const;
   /// Links kept elastic whose opening (or shear) is past their strength now (LinkOperator::n_elastic_past_strength).
   [[nodiscard]] std::size_t n_elastic_past_strength() const;
   /// Contact between particles no intact link joins, from now on (before set_time_step; contact.hpp). With the
@@ -114,6 +160,8 @@ class DemModel {
   /// Throws cosim::Error naming step, time, particle and position when the state is not finite or the
   /// mechanical energy exceeds `energy_bound` (J/m).
   void check_state(double energy_bound) const;
+  /// The same with the current energy() already computed (`energy`).
+  void check_state(double energy_bound, const DemEnergy& energy) const;
 
   /// Everything that evolves in time (u, v, a, rotations, forces, link states, break events, the work sums,
   /// t, the step count), under "<prefix>.*", so that a run continued from load_state() is bit for bit the
@@ -142,7 +190,15 @@ class DemModel {
   [[nodiscard]] std::size_t memory_bytes() const;
 
  private:
+  struct RankPart;  // the decomposed model's own state (dem_model.cpp)
+  /// The part of `whole` that `layout` holds (part_for_rank).
+  DemModel(const DemModel& whole, std::unique_ptr<RankPart> part, Packing packing);
   void accelerations_from_forces(double time);
+  /// A decomposed model's energy(): sums continued from rank to rank, and the released energies listed per step.
+  [[nodiscard]] DemEnergy part_energy() const;
+  /// Whether this rank computes the source's work (it holds all the source's particles; every run when not
+  /// decomposed).
+  [[nodiscard]] bool computes_source_work() const;
 
   Packing packing_;
   Material material_;
@@ -166,6 +222,7 @@ class DemModel {
   double released_ = 0.0;
   double time_ = 0.0;
   long step_index_ = 0;
+  std::unique_ptr<RankPart> part_;  ///< null unless this is one rank's part of a decomposed model
 };
 
 }  // namespace cosim::dem

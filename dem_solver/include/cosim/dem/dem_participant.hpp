@@ -29,8 +29,10 @@ namespace cosim::dem {
 
 class DemParticipant final : public runtime::CoupledModel {
  public:
-  /// Standalone: the packing of [packing], unweighted, no interface.
-  explicit DemParticipant(const DemConfig& config);
+  /// Standalone: the packing of [packing], unweighted, no interface. With `ranks` of more than one rank (an MPI
+  /// run), this rank's part of the model (DemModel::part_for_rank; docs/DEM.md, "MPI"): every rank builds the whole
+  /// packing, then keeps its part; [contact] is refused then (cosim::Error naming the file and key).
+  explicit DemParticipant(const DemConfig& config, const Communicator* ranks = nullptr);
   /// A participant of a coupled run whose patch is `overlap`.
   DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap);
 
@@ -62,7 +64,8 @@ class DemParticipant final : public runtime::CoupledModel {
   void save_state(StateArchive& archive) const override;
   void load_state(const StateArchive& archive) override;
 
-  /// Writes a particle snapshot every `every` steps (and at t = 0) to `writer` (owned by the driver; null: none).
+  /// Writes a particle snapshot every `every` steps (and at t = 0) to `writer` (owned by the driver; null: none). A
+  /// decomposed model: every rank is given `every`, rank 0 the writer (the others null), of snapshot_packing().
   void set_snapshots(SnapshotWriter* writer, int every) {
     snapshots_ = writer;
     snapshot_every_ = every;
@@ -77,8 +80,14 @@ class DemParticipant final : public runtime::CoupledModel {
   [[nodiscard]] const PackingReport& packing_report() const { return packing_report_; }
 
   [[nodiscard]] const DemModel& model() const { return *model_; }
+  /// The packing snapshots show: the model's, or with a decomposed model the whole packing (on rank 0, with
+  /// [snapshots]; the other ranks write none).
+  [[nodiscard]] const Packing& snapshot_packing() const { return whole_packing_ ? *whole_packing_ : model_->packing(); }
   [[nodiscard]] const std::vector<std::size_t>& interface_particles() const { return interface_particles_; }
+  /// The receivers' records (a decomposed model: those of the receivers this rank interpolates, the others empty).
   [[nodiscard]] const std::vector<Seismogram>& seismograms() const { return seismograms_; }
+  /// Every receiver's record on rank 0 (empty on the other ranks), as a serial run's seismograms(). Collective.
+  [[nodiscard]] std::vector<Seismogram> gathered_seismograms() const;
   /// t, kinetic, strain, contact, released, friction, source_work, multiplier_work, balance (J/m), n_broken at the recorded levels.
   [[nodiscard]] const TimeSeriesTable& energy_series() const { return energy_series_; }
 
@@ -93,6 +102,7 @@ class DemParticipant final : public runtime::CoupledModel {
   [[nodiscard]] std::size_t n_queried() const;
 
   DemConfig config_;
+  const Communicator* ranks_ = nullptr;      ///< a decomposed model's ranks; null on one rank
   std::optional<PartitionOfUnity> overlap_;  ///< none standalone
   PackingReport packing_report_;
   std::unique_ptr<Packing> unweighted_;   ///< the packing before the energy weights, until set_coverage()
@@ -100,6 +110,7 @@ class DemParticipant final : public runtime::CoupledModel {
   std::vector<double> link_depth_;        ///< of each link's midpoint, m
   std::vector<std::size_t> deep_particles_, deep_links_;  ///< those deeper than the band (in Q)
   std::unique_ptr<DemModel> model_;
+  std::unique_ptr<Packing> whole_packing_;  ///< rank 0 of a decomposed model with snapshots: the whole packing
   std::vector<std::size_t> interface_particles_;
   std::vector<double> increment_;          ///< u⁺ − u at the interface dofs
   std::vector<double> multipliers_previous_;

@@ -71,12 +71,25 @@ struct LinkArrays {
   /// Softening: a broken link still pushes back in compression with kn0 (crack faces in contact); false when
   /// the contact operator (contact.hpp) takes the broken links' pairs.
   bool broken_act_in_compression = true;
+  // The list of released energies, term by term (release()): null and SIZE_MAX, off.
+  double* released_terms = nullptr;      ///< J/m, written from slot 0 of the call on
+  std::size_t log_from = std::numeric_limits<std::size_t>::max();  ///< the first link whose releases are listed
 };
 
 struct BreakTally {
   double released_energy = 0.0;  ///< J/m
   std::int64_t n_broken = 0;
+  std::size_t n_terms = 0;       ///< released energies listed in LinkArrays::released_terms (see release())
 };
+
+/// Adds the energy `energy` (J/m) released by link l to the tally and, for the links from LinkArrays::log_from
+/// on, lists it in released_terms (one slot per release; the caller sizes it: at most two releases per link
+/// and call). A decomposed run (dem_model.hpp, docs/DEM.md "MPI") sums the listed terms of all ranks in the
+/// serial order, so its `released` is the serial run's bit for bit. Off by default (log_from = SIZE_MAX).
+inline void release(const LinkArrays& links, std::size_t l, double energy, BreakTally& tally) {
+  tally.released_energy += energy;
+  if (l >= links.log_from) links.released_terms[tally.n_terms++] = energy;
+}
 
 /// Linear softening of link l at an opening dn beyond its largest so far (see the top of this file): updates δm,
 /// kn and the state; adds the dissipated energy to the tally.
@@ -85,7 +98,7 @@ inline void soften_link(const LinkArrays& links, std::size_t l, double dn, Break
   const double df = links.final_opening;
   const double d0 = f0 / links.initial_kn[l];
   const double reached = dn < df ? dn : df;
-  tally.released_energy += f0 * df * (reached - links.max_opening[l]) / (2.0 * (df - d0));
+  release(links, l, f0 * df * (reached - links.max_opening[l]) / (2.0 * (df - d0)), tally);
   links.max_opening[l] = reached;
   if (reached >= df) {
     links.kn[l] = 0.0;
@@ -139,7 +152,7 @@ inline BreakTally accumulate_central(const LinkArrays& links, std::size_t begin,
       if (links.state[l] == kIntact && dn > links.max_opening[l]) soften_link(links, l, dn, tally);
     } else if constexpr (kBreakable) {
       if (links.state[l] == kIntact && dn > links.normal_strain * links.length[l]) {
-        tally.released_energy += 0.5 * kn[l] * dn * dn;
+        release(links, l, 0.5 * kn[l] * dn * dn, tally);
         ++tally.n_broken;
         kn[l] = 0.0;
         links.state[l] = kNewlyBroken;
@@ -193,12 +206,12 @@ inline BreakTally accumulate_normal_shear(const LinkArrays& links, std::size_t b
         const double ks_before = links.ks[l];
         soften_link(links, l, dn, tally);
         links.ks[l] = links.initial_ks[l] * (links.kn[l] / links.initial_kn[l]);
-        tally.released_energy += 0.5 * (ks_before - links.ks[l]) * links.previous_shear[l] * ds;
+        release(links, l, 0.5 * (ks_before - links.ks[l]) * links.previous_shear[l] * ds, tally);
       }
       links.previous_shear[l] = ds;
     } else if constexpr (kBreakable) {
       if (links.state[l] == kIntact && brittle_failure(links, l, dn, ds, links.kn[l], links.ks[l]) != 0) {
-        tally.released_energy += 0.5 * (links.kn[l] * dn * dn + links.ks[l] * ds * ds);
+        release(links, l, 0.5 * (links.kn[l] * dn * dn + links.ks[l] * ds * ds), tally);
         ++tally.n_broken;
         links.kn[l] = 0.0;
         links.ks[l] = 0.0;
@@ -231,10 +244,12 @@ inline BreakTally accumulate_normal_shear(const LinkArrays& links, std::size_t b
   return tally;
 }
 
-/// Strain energy ½ Σ (kn δn² + ks δs²) of links [begin, end), J/m. `theta` may be null (central law).
-inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
-                                 const double* theta) {
-  double energy = 0.0;
+/// Σ (kn δn² + ks δs²) of links [begin, end) added one link at a time to `sum` (twice the strain energy, J/m):
+/// continued from one range to the next it gives the sum over both in the order of a single pass (a decomposed
+/// run continues the sum from rank to rank: Communicator::fold_in_rank_order). `theta` may be null (central law).
+inline double link_strain_energy_sum(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
+                                     const double* theta, double sum) {
+  double energy = sum;
   for (std::size_t l = begin; l < end; ++l) {
     const std::int32_t i = links.first[l];
     const std::int32_t j = links.second[l];
@@ -248,7 +263,13 @@ inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std
       energy += links.ks[l] * ds * ds;
     }
   }
-  return 0.5 * energy;
+  return energy;
+}
+
+/// Strain energy ½ Σ (kn δn² + ks δs²) of links [begin, end), J/m. `theta` may be null (central law).
+inline double link_strain_energy(const LinkArrays& links, std::size_t begin, std::size_t end, const double* u,
+                                 const double* theta) {
+  return 0.5 * link_strain_energy_sum(links, begin, end, u, theta, 0.0);
 }
 
 }  // namespace cosim::dem

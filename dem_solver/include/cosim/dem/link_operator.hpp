@@ -74,6 +74,17 @@ class LinkOperator {
 
   /// ½ Σ kn δn² + ks δs², J/m.
   [[nodiscard]] double strain_energy(const double* u, const double* theta) const;
+  /// Σ kn δn² + ks δs² of links [begin, end) added in order to `sum` (twice their strain energy; one thread):
+  /// over [0, n_links()) from 0 it is 2 × strain_energy() with one thread, bit for bit (link_strain_energy_sum).
+  [[nodiscard]] double strain_energy_sum(const double* u, const double* theta, std::size_t begin, std::size_t end,
+                                         double sum) const;
+
+  /// From now on apply() also lists, in link order, every energy the links from `first_link` on release
+  /// (link_kernels.hpp, release()): a decomposed run sums its ranks' lists in the serial order.
+  void list_released_energies(std::size_t first_link);
+  /// The energies listed by the last apply() (J/m), in link order; empty unless list_released_energies() was called.
+  [[nodiscard]] const double* released_terms() const { return released_terms_.data(); }
+  [[nodiscard]] std::size_t n_released_terms() const { return n_released_terms_; }
   /// Diagonal of K (2 per particle) and of its rotational block (1 per particle): for Jacobi preconditioning
   /// and the Gershgorin bound.
   void diagonal(std::vector<double>& translation, std::vector<double>& rotation) const;
@@ -116,6 +127,7 @@ class LinkOperator {
 
   [[nodiscard]] bool has_rotations() const { return has_rotations_; }
   [[nodiscard]] bool breakable() const { return thresholds_.enabled(); }
+  [[nodiscard]] const BreakingThresholds& thresholds() const { return thresholds_; }
   [[nodiscard]] std::size_t n_links() const { return n_links_; }
   [[nodiscard]] std::size_t n_particles() const { return n_particles_; }
   [[nodiscard]] const std::vector<std::int32_t>& first() const { return packing_->first; }
@@ -153,6 +165,12 @@ class LinkOperator {
   std::vector<std::int32_t> halo_size_;       ///< particles past the block touched by each chunk
   mutable std::vector<std::vector<double>> halo_force_, halo_moment_;  // scratch of accumulate()
   mutable std::vector<BreakTally> tallies_;
+  // list_released_energies(): slots for the listed releases (terms_per_link_ per link, each chunk writing from its
+  // first link's slots), how many the last apply() listed, and the first link listed.
+  mutable std::vector<double> released_terms_;  // scratch of accumulate()
+  std::size_t terms_per_link_ = 0;
+  std::size_t n_released_terms_ = 0;
+  std::size_t log_from_ = std::numeric_limits<std::size_t>::max();
 };
 
 }  // namespace cosim::dem
