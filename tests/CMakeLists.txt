@@ -43,8 +43,9 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
                               PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
 endif()
 cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
-# The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked.
-cosim_add_test_folder(dem_solver cosim::dem cosim::sem hdf5::hdf5_cpp hdf5::hdf5)  # HDF5: material grids (support/material_grid_file.hpp)
+# The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked. HDF5:
+# the material grids (support/material_grid_file.hpp) and the MPI test's run files (test_dem_mpi.cpp).
+cosim_add_test_folder(dem_solver cosim::dem cosim::sem hdf5::hdf5_cpp hdf5::hdf5)
 
 # Tests that run the executables (bad input, --help) need them built.
 add_dependencies(test_sem_solver sem_solver)
