@@ -42,7 +42,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(sem_solver/test_operator.cpp dem_solver/test_rayleigh_dispersion.cpp
                               PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
 endif()
-cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem)
+# HDF5: the MPI runs' files (support/mpi_runs.hpp, test_coupled_mpi.cpp).
+cosim_add_test_folder(coupler cosim::coupler cosim::sem cosim::dem hdf5::hdf5_cpp hdf5::hdf5)
 # The DEM's explosive-source test compares it with the SEM run of the same problem: both solvers are linked. HDF5:
 # the material grids (support/material_grid_file.hpp) and the MPI test's run files (test_dem_mpi.cpp).
 cosim_add_test_folder(dem_solver cosim::dem cosim::sem hdf5::hdf5_cpp hdf5::hdf5)

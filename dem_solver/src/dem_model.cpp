@@ -366,6 +366,14 @@ bool DemModel::records_receiver(std::size_t receiver) const {
   return !part_ || part_->receiver_rank[receiver] == part_->rank();
 }
 
+std::int32_t DemModel::held_particle(std::size_t particle) const {
+  return part_ ? part_->layout.local(static_cast<std::int32_t>(particle)) : static_cast<std::int32_t>(particle);
+}
+
+bool DemModel::owns_particle(std::int32_t local) const {
+  return !part_ || (local >= part_->layout.owned_begin && local < part_->layout.owned_end);
+}
+
 bool DemModel::computes_source_work() const { return !part_ || part_->source_rank == part_->rank(); }
 
 std::size_t DemModel::n_particles_total() const { return part_ ? part_->n_particles_total : packing_.n_particles(); }
@@ -807,7 +815,14 @@ std::size_t DemModel::memory_bytes() const {
 
 void DemModel::save_state(StateArchive& archive, const std::string& prefix) const {
   require(integrator_ != nullptr, "DemModel::save_state: call set_time_step() first");
-  require(part_ == nullptr, "checkpoints are not supported with more than one rank (MPI)");
+  // A rank's part: its own arrays (in its local numbering; the restart is on the same ranks, which
+  // coupled_participant.cpp checks), and its share of the whole model's sums.
+  if (part_) {
+    archive.put_integer(prefix + ".part.held_particles", static_cast<std::int64_t>(packing_.n_particles()));
+    archive.put(prefix + ".part.release_log", part_->release_log);
+    archive.put(prefix + ".part.released", part_->released);
+    archive.put_integer(prefix + ".part.n_owned_broken", part_->n_owned_broken);
+  }
   archive.put(prefix + ".displacement", integrator_->displacement());
   archive.put(prefix + ".velocity", integrator_->velocity());
   archive.put(prefix + ".acceleration", integrator_->acceleration());
@@ -847,7 +862,18 @@ void DemModel::save_state(StateArchive& archive, const std::string& prefix) cons
 
 void DemModel::load_state(const StateArchive& archive, const std::string& prefix) {
   require(integrator_ != nullptr, "DemModel::load_state: call set_time_step() first");
-  require(part_ == nullptr, "checkpoints are not supported with more than one rank (MPI)");
+  require((part_ != nullptr) == archive.contains(prefix + ".part.held_particles"),
+          archive.source() + (part_ ? ": a checkpoint of a DEM on one rank, and this run is decomposed"
+                                    : ": a checkpoint of one rank's part of a decomposed DEM, and this run is not"));
+  if (part_) {
+    require(archive.integer(prefix + ".part.held_particles") == static_cast<std::int64_t>(packing_.n_particles()),
+            archive.source() + ": written by a rank holding " +
+                std::to_string(archive.integer(prefix + ".part.held_particles")) + " particles, this rank holds " +
+                std::to_string(packing_.n_particles()) + ": restart on the ranks of the checkpoint");
+    part_->release_log = archive.doubles(prefix + ".part.release_log");
+    part_->released = archive.number(prefix + ".part.released");
+    part_->n_owned_broken = archive.integer(prefix + ".part.n_owned_broken");
+  }
   const std::size_t n_dofs = integrator_->n_dofs();
   integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
   integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);

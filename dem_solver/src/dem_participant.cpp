@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "cosim/common/config.hpp"
@@ -99,9 +100,17 @@ DemParticipant::DemParticipant(const DemConfig& config, const Communicator* rank
   seismograms_ = empty_seismograms(model_->receivers());
 }
 
-DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap)
+DemParticipant::DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap, const Communicator* ranks)
     : config_(config), overlap_(overlap) {
   overlap.validate();
+  if (ranks != nullptr && ranks->size() > 1) {
+    if (config_.contact) {
+      throw Error(config_.source_file + ": [" + config_.table_prefix + "contact]: contact and friction are not "
+                  "supported with more than one rank (this MPI participant has " + std::to_string(ranks->size()) +
+                  "): remove [contact] or run the participant on one rank");
+    }
+    ranks_ = ranks;  // the model is decomposed at the end of the set-up (set_coverage)
+  }
   config_.packing.region = patch_region(config, overlap);
   config_.packing.free_surface_edges = overlap.free_surface;
   Packing packing = build_packing(config_, &packing_report_);
@@ -194,6 +203,29 @@ void DemParticipant::set_coverage(const std::vector<std::uint8_t>& covered) {
                        (overlap_->multipliers == MultiplierPlacement::band ? ", and tied" : ""));
   }
   unweighted_.reset();  // the set-up copy is no longer needed
+  if (ranks_ != nullptr) decompose();
+}
+
+void DemParticipant::decompose() {
+  whole_points_ = interface_points();
+  whole_operator_ = interface_operator();
+  whole_material_ = interface_material();
+  if (config_.snapshots.every > 0 && ranks_->rank() == 0) {
+    whole_packing_ = std::make_unique<Packing>(model_->packing());
+  }
+  model_ = model_->part_for_rank(*ranks_);  // the whole model is released here
+  interface_local_.assign(interface_particles_.size(), -1);
+  interface_owned_.assign(interface_particles_.size(), 0);
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    interface_local_[k] = model_->held_particle(interface_particles_[k]);
+    interface_owned_[k] = interface_local_[k] >= 0 && model_->owns_particle(interface_local_[k]) ? 1 : 0;
+  }
+  seismograms_ = empty_seismograms(model_->receivers());
+}
+
+double DemParticipant::shared_multiplier_work() const {
+  if (ranks_ == nullptr) return multiplier_work_;
+  return ranks_->all_gather(std::vector<double>{multiplier_work_})[0];  // rank 0's sum
 }
 
 void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
@@ -287,10 +319,14 @@ void DemParticipant::finish_setup(const std::vector<std::uint8_t>& covered) {
                        "kept elastic; the others of the " + std::to_string(n_links) +
                        " can fail (docs/COUPLING.md, \"Fracture and the band\")");
   }
+  // One process: each interface particle is held and owned here.
+  interface_local_.assign(interface_particles_.begin(), interface_particles_.end());
+  interface_owned_.assign(interface_particles_.size(), 1);
   seismograms_ = empty_seismograms(model_->receivers());
 }
 
 protocol::InterfacePoints DemParticipant::interface_points() const {
+  if (whole_points_) return *whole_points_;
   protocol::InterfacePoints points;
   for (const std::size_t i : interface_particles_) {
     points.x_m.push_back(model_->packing().x[i]);
@@ -300,6 +336,7 @@ protocol::InterfacePoints DemParticipant::interface_points() const {
 }
 
 runtime::InterfaceMaterial DemParticipant::interface_material() const {
+  if (whole_material_) return *whole_material_;
   // Each particle's material is the one at its position (make_triangular_lattice).
   const MaterialModel materials = material_model(config_);
   runtime::InterfaceMaterial out;
@@ -312,6 +349,7 @@ runtime::InterfaceMaterial DemParticipant::interface_material() const {
 }
 
 InterfaceOperatorParts DemParticipant::interface_operator() const {
+  if (whole_operator_) return *whole_operator_;
   InterfaceOperatorParts h;  // C2 M2⁻¹ C2ᵀ with C2 = −selection: diag(1/m)
   h.matrix.n_rows = static_cast<std::int64_t>(2 * interface_particles_.size());
   const std::vector<double>& inverse_mass = model_->inverse_mass();
@@ -329,8 +367,13 @@ double DemParticipant::stable_time_step() const { return 0.98 * model_->time_ste
 void DemParticipant::set_time_step(double time_step) {
   model_->set_time_step(time_step);
   increment_.assign(2 * interface_particles_.size(), 0.0);
+  root_increment_.assign(2 * interface_particles_.size(), 0.0);
   multipliers_previous_.assign(2 * interface_particles_.size(), 0.0);
   multiplier_work_ = 0.0;
+  energy_multiplier_work_ = 0.0;
+  if (writes_snapshots_ && snapshot_every_ > 0 && !snapshots_) {
+    snapshots_ = std::make_unique<SnapshotWriter>(snapshot_directory_, snapshot_packing(), snapshot_attributes_);
+  }
   max_work_ = 0.0;
   for (Seismogram& s : seismograms_) {
     s.time.clear();
@@ -347,31 +390,90 @@ void DemParticipant::predict() {
   const auto& v = model_->integrator().velocity();
   const auto& a = model_->integrator().acceleration();
   for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    if (interface_owned_[k] == 0) continue;  // another rank's row
     for (int c = 0; c < 2; ++c) {
-      const std::size_t dof = 2 * interface_particles_[k] + c;
+      const std::size_t dof = 2 * static_cast<std::size_t>(interface_local_[k]) + c;
       increment_[2 * k + c] = dt * v[dof] + 0.5 * dt * dt * a[dof];
     }
   }
   model_->predict();
 }
 
+std::vector<double> DemParticipant::gather_interface_rows(
+    std::size_t per_row, const std::function<void(std::size_t, double*)>& values) const {
+  const std::size_t n_rows = interface_particles_.size();
+  if (ranks_ == nullptr) {
+    std::vector<double> rows(per_row * n_rows);
+    for (std::size_t k = 0; k < n_rows; ++k) values(k, rows.data() + per_row * k);
+    return rows;
+  }
+  // Each rank sends [k, values] for the rows it owns; rank 0 puts them in row order.
+  std::vector<double> mine;
+  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+    if (interface_owned_[k] == 0) continue;
+    mine.push_back(static_cast<double>(k));
+    mine.resize(mine.size() + per_row);
+    values(k, mine.data() + mine.size() - per_row);
+  }
+  const std::vector<std::vector<double>> all = ranks_->gather(mine, 0);
+  if (ranks_->rank() != 0) return {};
+  std::vector<double> rows(per_row * n_rows);
+  std::size_t n_received = 0;
+  for (const std::vector<double>& part : all) {
+    for (std::size_t j = 0; j + per_row + 1 <= part.size(); j += per_row + 1) {
+      const auto k = static_cast<std::size_t>(part[j]);
+      std::copy_n(part.begin() + static_cast<std::ptrdiff_t>(j + 1), per_row,
+                  rows.begin() + static_cast<std::ptrdiff_t>(per_row * k));
+      ++n_received;
+    }
+  }
+  require(n_received == n_rows, "DemParticipant: the ranks sent " + std::to_string(n_received) + " interface rows for " +
+                                    std::to_string(n_rows));
+  return rows;
+}
+
 void DemParticipant::interface_acceleration(double* out) const {
   const auto& a = model_->integrator().acceleration();
-  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
-    out[2 * k] = -a[2 * interface_particles_[k]];  // C2 ã2 = −ã2 at the particle
-    out[2 * k + 1] = -a[2 * interface_particles_[k] + 1];
+  if (ranks_ == nullptr) {
+    for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
+      out[2 * k] = -a[2 * interface_particles_[k]];  // C2 ã2 = −ã2 at the particle
+      out[2 * k + 1] = -a[2 * interface_particles_[k] + 1];
+    }
+    return;
+  }
+  // An MPI participant: each owner sends rank 0 its rows' −ã2 and the step's u⁺ − u (for the multipliers' work).
+  const std::vector<double> rows = gather_interface_rows(4, [&](std::size_t k, double* values) {
+    const auto i = static_cast<std::size_t>(interface_local_[k]);
+    values[0] = -a[2 * i];
+    values[1] = -a[2 * i + 1];
+    values[2] = increment_[2 * k];
+    values[3] = increment_[2 * k + 1];
+  });
+  for (std::size_t k = 0; k < rows.size() / 4; ++k) {
+    out[2 * k] = rows[4 * k];
+    out[2 * k + 1] = rows[4 * k + 1];
+    root_increment_[2 * k] = rows[4 * k + 2];
+    root_increment_[2 * k + 1] = rows[4 * k + 3];
   }
 }
 
 void DemParticipant::apply_interface_multipliers(const double* multipliers) {
   std::vector<double>& a = model_->acceleration();
   const std::vector<double>& inverse_mass = model_->inverse_mass();
+  // Every copy of a particle (owner, ghosts) takes Λ; rank 0 (or the one process) sums the work of every row.
+  const bool sums_work = ranks_ == nullptr || ranks_->rank() == 0;
+  const std::vector<double>& increment = ranks_ != nullptr ? root_increment_ : increment_;
   for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
-    const std::size_t i = interface_particles_[k];
+    const std::int32_t i = interface_local_[k];
     for (int c = 0; c < 2; ++c) {
       // ã − M2⁻¹ C2ᵀ Λ = ã + Λ/m: the interface force on the particle is −C2ᵀ Λ = +Λ.
-      a[2 * i + c] += inverse_mass[i] * multipliers[2 * k + c];
-      multiplier_work_ += 0.5 * (multipliers_previous_[2 * k + c] + multipliers[2 * k + c]) * increment_[2 * k + c];
+      if (i >= 0) {
+        const auto dof = 2 * static_cast<std::size_t>(i) + static_cast<std::size_t>(c);
+        a[dof] += inverse_mass[static_cast<std::size_t>(i)] * multipliers[2 * k + c];
+      }
+      if (sums_work) {
+        multiplier_work_ += 0.5 * (multipliers_previous_[2 * k + c] + multipliers[2 * k + c]) * increment[2 * k + c];
+      }
       multipliers_previous_[2 * k + c] = multipliers[2 * k + c];
     }
   }
@@ -383,8 +485,8 @@ void DemParticipant::record(std::int64_t level, std::int64_t n_steps) {
   if (level == 0 || level % config_.output.energy_every == 0 || last) {
     const DemEnergy& e = current_energy();
     energy_series_.append({model_->time(), e.kinetic, e.strain, e.contact, e.released, e.friction, e.source_work,
-                           multiplier_work_,
-                           e.balance() - multiplier_work_, static_cast<double>(model_->n_broken())});
+                           energy_multiplier_work_, e.balance() - energy_multiplier_work_,
+                           static_cast<double>(model_->n_broken())});
     if (level == 0) max_work_ = std::max(max_work_, e.total_mechanical());
     check_state();
     if (n_elastic_ > 0) report_band_damage(last);
@@ -460,17 +562,20 @@ std::vector<Seismogram> DemParticipant::gathered_seismograms() const {
 
 void DemParticipant::interface_displacement(double* out) const {
   const auto& u = model_->integrator().displacement();
-  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
-    out[2 * k] = -u[2 * interface_particles_[k]];
-    out[2 * k + 1] = -u[2 * interface_particles_[k] + 1];
-  }
+  const std::vector<double> rows = gather_interface_rows(2, [&](std::size_t k, double* values) {
+    const auto i = static_cast<std::size_t>(interface_local_[k]);
+    values[0] = -u[2 * i];
+    values[1] = -u[2 * i + 1];
+  });
+  std::copy(rows.begin(), rows.end(), out);
 }
 
 const DemEnergy& DemParticipant::current_energy() const {
   if (energy_level_ != model_->step_index()) {
     energy_ = model_->energy();
+    energy_multiplier_work_ = shared_multiplier_work();
     energy_level_ = model_->step_index();
-    max_work_ = std::max({max_work_, std::abs(energy_.source_work), std::abs(multiplier_work_)});
+    max_work_ = std::max({max_work_, std::abs(energy_.source_work), std::abs(energy_multiplier_work_)});
   }
   return energy_;
 }
@@ -483,7 +588,7 @@ std::map<std::string, double> DemParticipant::energies() const {
           {"released", e.released},
           {"friction", e.friction},
           {"source_work", e.source_work},
-          {"multiplier_work", multiplier_work_}};
+          {"multiplier_work", energy_multiplier_work_}};
 }
 
 void DemParticipant::check_state() const {

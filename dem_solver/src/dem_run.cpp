@@ -163,17 +163,13 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
   const std::string name = coupled ? coupled->name : std::string("dem");
   const Logger logger(name);
   const Communicator& ranks = world();
-  if (coupled && ranks.size() > 1) {
-    throw Error("dem_solver --participant: the coupled participant mode is not supported with more than one rank "
-                "(this MPI run has " + std::to_string(ranks.size()) + "): start the participant without mpirun");
-  }
   if (ranks.rank() > 0) set_thread_log_level(LogLevel::error);  // rank 0 logs for all (their errors stop the run)
 #ifdef COSIM_HAVE_OPENMP
   if (options.threads > 0) omp_set_num_threads(options.threads);
 #endif
   flush_denormals_to_zero();
   const auto wall_start = std::chrono::steady_clock::now();
-  std::unique_ptr<DemParticipant> participant = coupled ? std::make_unique<DemParticipant>(config, coupled->coupling->overlap)
+  std::unique_ptr<DemParticipant> participant = coupled ? std::make_unique<DemParticipant>(config, coupled->coupling->overlap, &ranks)
                                                         : std::make_unique<DemParticipant>(config, &ranks);
   participant->set_log_name(name);
   participant->report_progress(true);
@@ -211,19 +207,14 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
 
   const std::string program = coupled ? "dem_solver (coupled participant '" + name + "')" : std::string("dem_solver");
   Attributes attributes{{"program", program}, {"configuration", config.text}, {"configuration_file", config.source_file}};
-  std::unique_ptr<SnapshotWriter> snapshots;
   const bool writes = options.write_files && ranks.rank() == 0;
   if (options.write_files && config.snapshots.every > 0) {  // rank 0 writes, every rank takes part
-    if (writes) {
-      snapshots =
-          std::make_unique<SnapshotWriter>(options.output_directory, participant->snapshot_packing(), attributes);
-    }
-    participant->set_snapshots(snapshots.get(), config.snapshots.every);
+    participant->set_snapshots(options.output_directory, attributes, config.snapshots.every, writes);
   }
   const auto loop_start = std::chrono::steady_clock::now();
   if (coupled) {
     const auto loop = runtime::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
-                                                *participant, options.output_directory);
+                                                *participant, options.output_directory, &ranks);
     result.time_step = loop.time_step;
     result.n_steps = static_cast<long>(loop.last_level);
   } else {
@@ -252,7 +243,9 @@ RunResult run(const DemConfig& config, const RunOptions& options, const CoupledR
     write_broken_links(options.output_directory, result.break_events, attributes);
     logger.info("wrote " + options.output_directory + "/seismograms.h5, receivers/*.csv, energy.h5/.csv, " +
                 "broken_links.h5/.csv" +
-                (snapshots ? ", snapshots.h5 + snapshots.xdmf (" + std::to_string(snapshots->n_snapshots()) + ")" : ""));
+                (participant->n_snapshots() > 0
+                     ? ", snapshots.h5 + snapshots.xdmf (" + std::to_string(participant->n_snapshots()) + ")"
+                     : ""));
   }
   return result;
 }

@@ -205,22 +205,24 @@ SpectralMesh::SpectralMesh(QuadMesh mesh, int degree) : quad_(std::move(mesh)), 
   locator_ = std::make_shared<const ElementLocator>(quad_);
 }
 
-void SpectralMesh::number_points() {
-  const int n = basis_.degree;
+void SpectralMesh::number_points() { n_points_ = number_gll_points(quad_, basis_.degree, ibool_); }
+
+int SpectralMesh::number_gll_points(const QuadMesh& quad, int degree, std::vector<int>& ibool) {
+  const int n = degree;
   const int np = n + 1;
-  const int ne = quad_.n_elements();
-  ibool_.assign(static_cast<std::size_t>(ne) * np * np, -1);
-  std::vector<int> vertex_gid(quad_.n_vertices(), -1);
+  const int ne = quad.n_elements();
+  ibool.assign(static_cast<std::size_t>(ne) * np * np, -1);
+  std::vector<int> vertex_gid(quad.n_vertices(), -1);
   std::unordered_map<std::int64_t, int> edge_base;  // key min*nv+max → first id of its N−1 interior points
-  const std::int64_t nv = quad_.n_vertices();
+  const std::int64_t nv = quad.n_vertices();
   int next = 0;
   // Number in first-encounter order while sweeping the elements: neighbouring elements get nearby indices,
   // which keeps the gather/scatter of the stiffness kernel cache-friendly.
   for (int e = 0; e < ne; ++e) {
-    const auto& v = quad_.elements[e];
+    const auto& v = quad.elements[e];
     for (int j = 0; j < np; ++j) {
       for (int i = 0; i < np; ++i) {
-        int& gid = ibool_[static_cast<std::size_t>(e) * np * np + j * np + i];
+        int& gid = ibool[static_cast<std::size_t>(e) * np * np + j * np + i];
         const bool bi = (i == 0 || i == n);
         const bool bj = (j == 0 || j == n);
         if (bi && bj) {  // corner
@@ -260,7 +262,7 @@ void SpectralMesh::number_points() {
       }
     }
   }
-  n_points_ = next;
+  return next;
 }
 
 void SpectralMesh::compute_geometry() {

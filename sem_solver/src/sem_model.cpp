@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <sstream>
 
@@ -225,8 +226,9 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, 
   std::vector<int> part_of_element;
   QuadMesh global_quad;
   if (ranks_ != nullptr) {
-    require(!coupling.overlap, config.source_file + ": a coupled SEM participant runs on one rank (an MPI SEM "
-                                                    "participant is not implemented yet): start it without mpirun");
+    require(!(coupling.overlap && coupling.role == protocol::Role::point_owner),
+            config.source_file + ": the SEM as the point owner (the patch of an SEM-SEM coupling) runs on one rank: "
+                                 "start it without mpirun (the SEM with the hole, the point receiver, runs on several)");
     std::vector<std::array<double, 2>> keep_together;
     if (source_) keep_together.push_back({source_->x, source_->z});
     const int block = ElasticOperator::block_elements();
@@ -267,6 +269,21 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, 
   }
 
   if (ranks_ != nullptr) halo_ = std::make_unique<HaloExchange>(*mesh_, *part_, global_quad, part_of_element, *ranks_);
+  if (ranks_ != nullptr && coupling.overlap) {
+    // The whole mesh's numbering of this rank's points: the coupler's factor B of H1 is indexed by it, so that
+    // its columns (and the sums over them) come in the serial run's order. Set-up only; every rank numbers the
+    // whole mesh once (integers; docs/SEM.md "MPI").
+    std::vector<int> whole;
+    SpectralMesh::number_gll_points(global_quad, m.degree, whole);
+    const auto per_element = static_cast<std::size_t>(mesh_->points_per_element());
+    serial_point_.assign(static_cast<std::size_t>(mesh_->n_points()), -1);
+    for (std::size_t e = 0; e < part_->global_element.size(); ++e) {
+      const auto global = static_cast<std::size_t>(part_->global_element[e]);
+      for (std::size_t q = 0; q < per_element; ++q) {
+        serial_point_[static_cast<std::size_t>(mesh_->ibool()[e * per_element + q])] = whole[global * per_element + q];
+      }
+    }
+  }
   // MPI: whether this rank holds (x, z) in one of its own elements (the source's elements are all on one rank).
   auto on_own_element = [&](double x, double z) {
     if (ranks_ == nullptr) return true;
@@ -403,22 +420,34 @@ void SemModel::build_materials(const SemConfig& config, const std::vector<int>& 
 
 TimeStepLimits SemModel::time_step_limits() const {
   TimeStepLimits limits;
-  if (ranks_ == nullptr) {
-    limits.cfl_reference = operator_->min_gll_spacing_over_vp();
-    limits.stability = 2.0 / std::sqrt(operator_->max_eigenvalue_estimate());
-    return limits;
-  }
   // The own elements' spacings (the halo's are another rank's): the minimum is the serial one exactly.
-  limits.cfl_reference = ranks_->min(operator_->min_gll_spacing_over_vp());
-  limits.stability = 2.0 / std::sqrt(distributed_max_eigenvalue());
+  limits.cfl_reference = operator_->min_gll_spacing_over_vp();
+  if (ranks_ != nullptr) limits.cfl_reference = ranks_->min(limits.cfl_reference);
+  limits.stability = leading_bits(2.0 / std::sqrt(max_eigenvalue()), 30);
   return limits;
 }
 
-double SemModel::distributed_max_eigenvalue(int iterations) const {
+double SemModel::leading_bits(double value, int bits) {
+  int exponent = 0;
+  const double mantissa = std::frexp(value, &exponent);  // value = mantissa 2^exponent, 0.5 <= mantissa < 1
+  return std::ldexp(std::floor(std::ldexp(mantissa, bits)), exponent - bits);
+}
+
+double SemModel::max_eigenvalue(int iterations) const {
+  // Power iteration on M⁻¹K, the same on one rank and on many: the iterate is rescaled by powers of two (exact),
+  // so it does not depend on the round-off of the sums, which differ with the decomposition; only the closing
+  // Rayleigh quotient does, in its last bits, which time_step_limits() drops.
   const auto n_points = static_cast<std::size_t>(mesh_->n_points());
   const std::vector<double>& mass = operator_->mass();
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
-  const std::vector<std::uint8_t>& owned = halo_->owned_points();
+  const std::vector<std::uint8_t>* owned = halo_ ? &halo_->owned_points() : nullptr;
+  const auto sum_owned = [&](const auto& term) {
+    double sum = 0.0;
+    for (std::size_t g = 0; g < n_points; ++g) {
+      if (owned == nullptr || (*owned)[g] != 0) sum += term(g);
+    }
+    return ranks_ != nullptr ? ranks_->sum(sum) : sum;
+  };
   std::vector<double> y(2 * n_points), ky(2 * n_points);
   // A start vector that does not depend on the partition (a hash of the position), rich in every mode.
   for (std::size_t g = 0; g < n_points; ++g) {
@@ -428,32 +457,25 @@ double SemModel::distributed_max_eigenvalue(int iterations) const {
       y[2 * g + c] = 2.0 * (hashed - std::floor(hashed)) - 1.0;
     }
   }
-  halo_->exchange({y.data()});
-  auto normalise = [&]() {
-    double norm2 = 0.0;
-    for (std::size_t g = 0; g < n_points; ++g) {
-      if (owned[g] != 0) norm2 += mass[g] * (y[2 * g] * y[2 * g] + y[2 * g + 1] * y[2 * g + 1]);
-    }
-    const double scale = 1.0 / std::sqrt(ranks_->sum(norm2));
-    for (double& value : y) value *= scale;
+  if (halo_) halo_->exchange({y.data()});
+  const auto mass_norm2 = [&](std::size_t g) { return mass[g] * (y[2 * g] * y[2 * g] + y[2 * g + 1] * y[2 * g + 1]); };
+  const auto normalise = [&]() {
+    const int exponent = std::ilogb(sum_owned(mass_norm2)) / 2;  // yᵀMy brought to about 1
+    for (double& value : y) value = std::ldexp(value, -exponent);
   };
   normalise();
-  double lambda = 0.0;
   for (int it = 0; it < iterations; ++it) {
     operator_->apply_stiffness(y.data(), ky.data());  // complete at the points of own elements
-    double yky = 0.0;
-    for (std::size_t g = 0; g < n_points; ++g) {
-      if (owned[g] != 0) yky += y[2 * g] * ky[2 * g] + y[2 * g + 1] * ky[2 * g + 1];
-    }
-    lambda = ranks_->sum(yky);  // the Rayleigh quotient, yᵀMy = 1
     for (std::size_t g = 0; g < n_points; ++g) {
       y[2 * g] = ky[2 * g] * inverse_mass[g];
       y[2 * g + 1] = ky[2 * g + 1] * inverse_mass[g];
     }
-    halo_->exchange({y.data()});
+    if (halo_) halo_->exchange({y.data()});
     normalise();
   }
-  return lambda;
+  operator_->apply_stiffness(y.data(), ky.data());
+  const double yky = sum_owned([&](std::size_t g) { return y[2 * g] * ky[2 * g] + y[2 * g + 1] * ky[2 * g + 1]; });
+  return yky / sum_owned(mass_norm2);  // the Rayleigh quotient
 }
 
 void SemModel::exchange_ghost_accelerations() {
@@ -591,6 +613,8 @@ void SemModel::compute_free_acceleration() {
                              integrator_->acceleration().data(), options, block_energy_.data());
   prediction_pending_ = false;
   add_point_terms(time_ + integrator_->time_step());
+  // MPI, coupled: the interface rows read the free acceleration at ghost points too.
+  if (!interface_weights_.empty()) exchange_ghost_accelerations();
 }
 
 void SemModel::add_point_terms(double time_next) {
@@ -704,6 +728,11 @@ std::vector<std::uint8_t> SemModel::covers(const std::vector<double>& x, const s
   require(x.size() == z.size(), "SemModel::covers: need as many x as z");
   std::vector<std::uint8_t> covered(x.size(), 0);
   for (std::size_t k = 0; k < x.size(); ++k) covered[k] = covers(x[k], z[k]) ? 1 : 0;
+  if (ranks_ == nullptr) return covered;
+  const std::vector<std::int64_t> all = ranks_->all_gather(std::vector<std::int64_t>(covered.begin(), covered.end()));
+  for (std::size_t r = 1; r < static_cast<std::size_t>(ranks_->size()); ++r) {
+    for (std::size_t k = 0; k < x.size(); ++k) covered[k] |= static_cast<std::uint8_t>(all[r * x.size() + k]);
+  }
   return covered;
 }
 
@@ -721,8 +750,53 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
   require(x.size() == z.size() && !x.empty(), "SemModel::set_interface_points: need as many x as z, at least one");
   const std::vector<double>& damping = operator_->absorbing_damping();
   interface_weights_.clear();
+  interface_x_ = x;
+  interface_z_ = z;
+  // MPI: the rank computing each row owns the lowest element holding the point (the serial run's); the ranks
+  // holding that element as a halo element take its weights too (own points always have all their elements).
+  std::vector<std::int64_t> holder;  // the serial run's element of each point (MPI)
+  interface_rank_.assign(x.size(), 0);
+  if (ranks_ != nullptr) {
+    constexpr std::int64_t kNone = std::numeric_limits<std::int64_t>::max();
+    std::vector<std::int64_t> element(x.size(), kNone);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      try {
+        const int e = mesh_->locate(x[i], z[i]).element;
+        if (part_->own[static_cast<std::size_t>(e)] != 0) element[i] = part_->global_element[static_cast<std::size_t>(e)];
+      } catch (const Error&) {
+        // not in this rank's part
+      }
+    }
+    const std::vector<std::int64_t> all = ranks_->all_gather(element);
+    holder.assign(x.size(), kNone);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      for (int r = 0; r < ranks_->size(); ++r) {
+        const std::int64_t candidate = all[static_cast<std::size_t>(r) * x.size() + i];
+        if (candidate < holder[i]) {
+          holder[i] = candidate;
+          interface_rank_[i] = r;
+        }
+      }
+      if (holder[i] == kNone) {
+        throw Error("interface point " + std::to_string(i) + " at (x, z) = (" + format_number(x[i]) + ", " +
+                    format_number(z[i]) + ") m is not in the SEM mesh (no rank's part holds it)");
+      }
+    }
+  }
+  // MPI: the first row (over all ranks) touching a Stacey edge, so that every rank refuses the same point.
+  std::int64_t first_on_edge = std::numeric_limits<std::int64_t>::max();
   for (std::size_t i = 0; i < x.size(); ++i) {
     PointWeights weights;
+    if (ranks_ != nullptr && !std::binary_search(part_->global_element.begin(), part_->global_element.end(),
+                                                 static_cast<int>(holder[i]))) {
+      interface_weights_.push_back(std::move(weights));  // no point of this rank is in the row
+      continue;
+    }
+    if (ranks_ != nullptr) {
+      require(part_->global_element[static_cast<std::size_t>(mesh_->locate(x[i], z[i]).element)] == holder[i],
+              "SemModel::set_interface_points: rank " + std::to_string(ranks_->rank()) + " locates interface point " +
+                  std::to_string(i) + " in another element than the whole mesh does");
+    }
     try {
       weights.weights = mesh_->interpolation_weights(x[i], z[i]);
     } catch (const Error& error) {
@@ -735,13 +809,19 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
                list.end());
     for (const auto& [point, w] : list) {
       if (damping[2 * static_cast<std::size_t>(point)] != 0.0) {
-        throw Error("interface point " + std::to_string(i) + " at (x, z) = (" + format_number(x[i]) + ", " +
-                    format_number(z[i]) + ") m touches a Stacey absorbing edge; keep the overlap away from them");
+        first_on_edge = std::min(first_on_edge, static_cast<std::int64_t>(i));
       }
     }
     interface_weights_.push_back(std::move(weights));
   }
+  if (ranks_ != nullptr) first_on_edge = ranks_->min(first_on_edge);
+  if (first_on_edge != std::numeric_limits<std::int64_t>::max()) {
+    const auto i = static_cast<std::size_t>(first_on_edge);
+    throw Error("interface point " + std::to_string(i) + " at (x, z) = (" + format_number(x[i]) + ", " +
+                format_number(z[i]) + ") m touches a Stacey absorbing edge; keep the overlap away from them");
+  }
   interface_increment_.assign(n_interface_rows(), 0.0);
+  root_increment_.assign(n_interface_rows(), 0.0);
   interface_force_previous_.assign(n_interface_rows(), 0.0);
   multiplier_work_ = 0.0;
 }
@@ -806,22 +886,26 @@ SparseTriplets SemModel::interface_operator() const {
   return h;
 }
 
-InterfaceOperatorParts SemModel::interface_operator_factors() const {
+namespace {
+
+// H1's factors from C1's rows, each a list of (GLL point, weight), and 1/M at those points: B's columns are the
+// points touched, in increasing point index (interface_operator_factors).
+InterfaceOperatorParts factors_from_rows(const std::vector<std::vector<std::pair<std::int64_t, double>>>& rows,
+                                         const std::function<double(std::int64_t)>& inverse_mass) {
   InterfaceOperatorParts h;
-  h.matrix.n_rows = static_cast<std::int64_t>(n_interface_rows());
-  std::vector<int> points;
-  for (const PointWeights& weights : interface_weights_) {
-    for (const auto& [point, w] : weights.weights) points.push_back(point);
+  h.matrix.n_rows = static_cast<std::int64_t>(2 * rows.size());
+  std::vector<std::int64_t> points;
+  for (const auto& row : rows) {
+    for (const auto& [point, w] : row) points.push_back(point);
   }
   std::sort(points.begin(), points.end());
   points.erase(std::unique(points.begin(), points.end()), points.end());
   h.n_inner = static_cast<std::int64_t>(2 * points.size());
-  const std::vector<double>& inverse_mass = operator_->inverse_mass();
-  for (const int point : points) {
-    for (int c = 0; c < 2; ++c) h.inner.push_back(inverse_mass[static_cast<std::size_t>(point)]);
+  for (const std::int64_t point : points) {
+    for (int c = 0; c < 2; ++c) h.inner.push_back(inverse_mass(point));
   }
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    for (const auto& [point, w] : interface_weights_[i].weights) {
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    for (const auto& [point, w] : rows[i]) {
       const auto j = static_cast<std::int64_t>(std::lower_bound(points.begin(), points.end(), point) - points.begin());
       for (int c = 0; c < 2; ++c) {
         h.factor_rows.push_back(static_cast<std::int64_t>(2 * i + c));
@@ -833,30 +917,153 @@ InterfaceOperatorParts SemModel::interface_operator_factors() const {
   return h;
 }
 
+}  // namespace
+
+std::vector<double> SemModel::gather_interface_rows(std::size_t per_row,
+                                                    const std::function<void(std::size_t, double*)>& values) const {
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    if (interface_rank_[i] != ranks_->rank()) continue;
+    mine.resize(mine.size() + per_row);
+    values(i, mine.data() + mine.size() - per_row);
+  }
+  const std::vector<std::vector<double>> all = ranks_->gather(mine, 0);
+  if (ranks_->rank() != 0) return {};
+  std::vector<double> rows(per_row * interface_weights_.size());
+  std::vector<std::size_t> cursor(all.size(), 0);
+  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+    const auto r = static_cast<std::size_t>(interface_rank_[i]);
+    require(cursor[r] + per_row <= all[r].size(), "SemModel: rank " + std::to_string(r) + " sent fewer interface rows "
+                                                  "than it computes");
+    std::copy_n(all[r].begin() + static_cast<std::ptrdiff_t>(cursor[r]), per_row,
+                rows.begin() + static_cast<std::ptrdiff_t>(per_row * i));
+    cursor[r] += per_row;
+  }
+  return rows;
+}
+
+InterfaceOperatorParts SemModel::interface_operator_factors() const {
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  std::vector<std::vector<std::pair<std::int64_t, double>>> rows(interface_weights_.size());
+  if (ranks_ == nullptr) {
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      for (const auto& [point, w] : interface_weights_[i].weights) rows[i].emplace_back(point, w);
+    }
+    return factors_from_rows(rows, [&](std::int64_t point) { return inverse_mass[static_cast<std::size_t>(point)]; });
+  }
+  // MPI: each row from the rank computing it, [n, (point in the whole mesh's numbering, weight, 1/M) × n],
+  // padded to the largest row (rows of one element hold at most its points).
+  const auto per_element = static_cast<std::size_t>(mesh_->points_per_element());
+  const std::size_t per_row = 1 + 3 * per_element;
+  const std::vector<double> gathered = gather_interface_rows(per_row, [&](std::size_t i, double* out) {
+    const auto& weights = interface_weights_[i].weights;
+    out[0] = static_cast<double>(weights.size());
+    for (std::size_t k = 0; k < weights.size(); ++k) {
+      const auto point = static_cast<std::size_t>(weights[k].first);
+      out[1 + 3 * k] = static_cast<double>(serial_point_[point]);
+      out[2 + 3 * k] = weights[k].second;
+      out[3 + 3 * k] = inverse_mass[point];
+    }
+    std::fill(out + 1 + 3 * weights.size(), out + per_row, 0.0);
+  });
+  if (ranks_->rank() != 0) return {};
+  std::vector<std::pair<std::int64_t, double>> mass_of_point;  // (point, 1/M)
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const double* row = gathered.data() + per_row * i;
+    for (std::size_t k = 0; k < static_cast<std::size_t>(row[0]); ++k) {
+      const auto point = static_cast<std::int64_t>(row[1 + 3 * k]);
+      rows[i].emplace_back(point, row[2 + 3 * k]);
+      mass_of_point.emplace_back(point, row[3 + 3 * k]);
+    }
+  }
+  std::sort(mass_of_point.begin(), mass_of_point.end());
+  return factors_from_rows(rows, [&](std::int64_t point) {
+    return std::lower_bound(mass_of_point.begin(), mass_of_point.end(), std::make_pair(point, -1.0))->second;
+  });
+}
+
+namespace {
+
+// Row i of C1 applied to the field `f` (2 per point, interleaved): out[0], out[1].
+void interpolate_row(const std::vector<std::pair<int, double>>& weights, const std::vector<double>& f, double* out) {
+  double x = 0.0, z = 0.0;
+  for (const auto& [point, w] : weights) {
+    x += w * f[2 * static_cast<std::size_t>(point)];
+    z += w * f[2 * static_cast<std::size_t>(point) + 1];
+  }
+  out[0] = x;
+  out[1] = z;
+}
+
+}  // namespace
+
 void SemModel::interface_acceleration(double* out) const {
   const std::vector<double>& a = integrator_->acceleration();
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    double gx = 0.0, gz = 0.0;
-    for (const auto& [point, w] : interface_weights_[i].weights) {
-      gx += w * a[2 * static_cast<std::size_t>(point)];
-      gz += w * a[2 * static_cast<std::size_t>(point) + 1];
-    }
-    out[2 * i] = gx;
-    out[2 * i + 1] = gz;
+  if (ranks_ == nullptr) {
+    for (std::size_t i = 0; i < interface_weights_.size(); ++i) interpolate_row(interface_weights_[i].weights, a, out + 2 * i);
+    return;
+  }
+  // MPI: g1 and the step's C1 (u⁺ − u) of each row, from the rank computing it; rank 0 keeps the increments for
+  // the multipliers' work.
+  const std::vector<double> rows = gather_interface_rows(4, [&](std::size_t i, double* values) {
+    interpolate_row(interface_weights_[i].weights, a, values);
+    values[2] = interface_increment_[2 * i];
+    values[3] = interface_increment_[2 * i + 1];
+  });
+  for (std::size_t i = 0; i < rows.size() / 4; ++i) {
+    out[2 * i] = rows[4 * i];
+    out[2 * i + 1] = rows[4 * i + 1];
+    root_increment_[2 * i] = rows[4 * i + 2];
+    root_increment_[2 * i + 1] = rows[4 * i + 3];
   }
 }
 
 void SemModel::interface_displacement(double* out) const {
   const std::vector<double>& u = integrator_->displacement();
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    double ux = 0.0, uz = 0.0;
-    for (const auto& [point, w] : interface_weights_[i].weights) {
-      ux += w * u[2 * static_cast<std::size_t>(point)];
-      uz += w * u[2 * static_cast<std::size_t>(point) + 1];
-    }
-    out[2 * i] = ux;
-    out[2 * i + 1] = uz;
+  if (ranks_ == nullptr) {
+    for (std::size_t i = 0; i < interface_weights_.size(); ++i) interpolate_row(interface_weights_[i].weights, u, out + 2 * i);
+    return;
   }
+  const std::vector<double> rows = gather_interface_rows(
+      2, [&](std::size_t i, double* values) { interpolate_row(interface_weights_[i].weights, u, values); });
+  std::copy(rows.begin(), rows.end(), out);
+}
+
+double SemModel::multiplier_work() const {
+  if (ranks_ == nullptr) return multiplier_work_;
+  return ranks_->all_gather(std::vector<double>{multiplier_work_})[0];  // rank 0's sum
+}
+
+std::vector<std::pair<Material, std::string>> SemModel::interface_materials() const {
+  std::vector<std::pair<Material, std::string>> out;
+  if (ranks_ == nullptr) {
+    for (std::size_t i = 0; i < interface_x_.size(); ++i) out.push_back(material_at(interface_x_[i], interface_z_[i]));
+    return out;
+  }
+  // MPI: from the rank computing each row: the material's eight values and its region (−1: the background).
+  const std::vector<double> rows = gather_interface_rows(9, [&](std::size_t i, double* values) {
+    const Material m = material_at(interface_x_[i], interface_z_[i]).first;
+    const double fields[8] = {m.density, m.young_modulus, m.poisson_ratio, m.lambda,
+                              m.mu, m.p_wave_speed, m.s_wave_speed, m.rayleigh_wave_speed};
+    std::copy(fields, fields + 8, values);
+    values[8] = element_region_[static_cast<std::size_t>(mesh_->locate(interface_x_[i], interface_z_[i]).element)];
+  });
+  for (std::size_t i = 0; i < rows.size() / 9; ++i) {
+    const double* v = rows.data() + 9 * i;
+    Material m;
+    m.density = v[0];
+    m.young_modulus = v[1];
+    m.poisson_ratio = v[2];
+    m.lambda = v[3];
+    m.mu = v[4];
+    m.p_wave_speed = v[5];
+    m.s_wave_speed = v[6];
+    m.rayleigh_wave_speed = v[7];
+    const auto k = static_cast<int>(v[8]);
+    out.emplace_back(m, k >= 0 ? materials_.regions()[static_cast<std::size_t>(k)].origin
+                               : (materials_.has_grid() ? materials_.grid_source().origin : materials_.background_origin()));
+  }
+  return out;
 }
 
 void SemModel::apply_interface_multipliers(const double* multipliers) {
@@ -869,9 +1076,12 @@ void SemModel::apply_interface_multipliers(const double* multipliers) {
       a[2 * g + 1] -= inverse_mass[g] * w * multipliers[2 * i + 1];
     }
   }
-  // The interface force on the SEM is −C1ᵀ Λ: its work over the step, trapezoidal in Λ.
+  // The interface force on the SEM is −C1ᵀ Λ: its work over the step, trapezoidal in Λ (MPI: on rank 0, from
+  // every row's increment, in the serial order).
+  if (ranks_ != nullptr && ranks_->rank() != 0) return;
+  const std::vector<double>& increment = ranks_ != nullptr ? root_increment_ : interface_increment_;
   for (std::size_t r = 0; r < n_interface_rows(); ++r) {
-    multiplier_work_ -= 0.5 * (interface_force_previous_[r] + multipliers[r]) * interface_increment_[r];
+    multiplier_work_ -= 0.5 * (interface_force_previous_[r] + multipliers[r]) * increment[r];
     interface_force_previous_[r] = multipliers[r];
   }
 }
@@ -937,7 +1147,6 @@ std::size_t SemModel::memory_bytes() const {
 
 void SemModel::save_state(StateArchive& archive, const std::string& prefix) const {
   require(integrator_ != nullptr, "SemModel::save_state: call set_time_step() first");
-  require(ranks_ == nullptr, "SemModel::save_state: checkpoints of an MPI run are not implemented yet");
   archive.put(prefix + ".displacement", integrator_->displacement());
   archive.put(prefix + ".velocity", integrator_->velocity());
   archive.put(prefix + ".acceleration", integrator_->acceleration());
@@ -957,7 +1166,6 @@ void SemModel::save_state(StateArchive& archive, const std::string& prefix) cons
 
 void SemModel::load_state(const StateArchive& archive, const std::string& prefix) {
   require(integrator_ != nullptr, "SemModel::load_state: call set_time_step() first");
-  require(ranks_ == nullptr, "SemModel::load_state: checkpoints of an MPI run are not implemented yet");
   const std::size_t n_dofs = integrator_->n_dofs();
   integrator_->displacement() = archive.doubles(prefix + ".displacement", n_dofs);
   integrator_->velocity() = archive.doubles(prefix + ".velocity", n_dofs);

@@ -52,6 +52,10 @@ std::vector<std::uint8_t> SemParticipant::coverage(const protocol::CoverageQuery
 runtime::InterfaceMaterial SemParticipant::interface_material() const {
   runtime::InterfaceMaterial out;
   out.origin = config_.material.background_origin();
+  if (role_ == protocol::Role::point_receiver) {
+    for (const auto& [material, origin] : model_.interface_materials()) out.add_point(material, origin);
+    return out;
+  }
   for (std::size_t i = 0; i < interface_x_.size(); ++i) {
     const auto [material, origin] = model_.material_at(interface_x_[i], interface_z_[i]);
     out.add_point(material, origin);

@@ -125,7 +125,7 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
   }
   if (coupled) {
     const auto loop = runtime::connect_and_run(*coupled->coupling, coupled->config_file, name, coupled->url,
-                                                participant, options.output_directory);
+                                                participant, options.output_directory, distributed);
     result.time_step = loop.time_step;
     result.n_steps = static_cast<long>(loop.last_level);
   } else {

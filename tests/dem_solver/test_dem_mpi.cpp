@@ -267,7 +267,7 @@ TEST_CASE("DEM decomposition: owned slabs, ghosts, held links and the peers' lis
   CHECK_THROWS_WITH(cosim::dem::make_slab_partition(5, 3), Catch::Contains("too few for 3 ranks"));
 }
 
-TEST_CASE("DEM on 2 MPI ranks: contact and the coupled participant mode are refused, naming what is refused",
+TEST_CASE("DEM on 2 MPI ranks: contact is refused, standalone and as a coupled participant, naming the key",
           "[integration][dem][mpi][bad_input]") {
   require_mpirun();
   std::system(("mkdir -p " + kWork).c_str());
@@ -292,11 +292,14 @@ TEST_CASE("DEM on 2 MPI ranks: contact and the coupled participant mode are refu
   const Exec single = run(mpirun(1) + kBinary + "/bin/dem_solver " + one + " --check --output " + kWork + "/one",
                           kWork + "/refused_one.log");
   CHECK(single.exit_code == 0);
+  // A coupled participant on 2 ranks runs (tests/coupler/test_coupled_mpi.cpp), but not with contact: refused
+  // before it connects.
   const Exec participant = run(mpirun(2) + kBinary + "/bin/dem_solver " + kSource +
-                                   "/tests/coupler/lamb_coupled_tiny.toml --participant dem --connect "
+                                   "/configs/fracture_coupled_contact.toml --participant dem --connect "
                                    "tcp://127.0.0.1:1 --output " + kWork + "/refused_participant",
                                kWork + "/refused_participant.log");
   std::printf("[participant] exit %d: %s", participant.exit_code, participant.output.c_str());
   CHECK(participant.exit_code != 0);
-  CHECK(cosim::testing::contains(participant.output, "participant mode is not supported with more than one rank"));
+  CHECK(cosim::testing::contains(participant.output, "[dem.contact]"));
+  CHECK(cosim::testing::contains(participant.output, "not supported with more than one rank"));
 }

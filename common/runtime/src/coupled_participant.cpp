@@ -50,23 +50,45 @@ void CoupledModel::load_state(const StateArchive& /*archive*/) {
   throw Error("this model does not support checkpoints (cannot restart it)");
 }
 
-std::string checkpoint_file(const std::string& directory, std::int64_t level) {
-  return directory + "/checkpoint_" + std::to_string(level) + ".h5";
+std::string checkpoint_file(const std::string& directory, std::int64_t level, int rank, int n_ranks) {
+  const std::string base = directory + "/checkpoint_" + std::to_string(level);
+  return n_ranks > 1 ? base + "_rank" + std::to_string(rank) + ".h5" : base + ".h5";
 }
 
 namespace {
 
+// The participant's rank and number of ranks (0 of 1 for one process).
+struct RankOf {
+  int rank = 0, size = 1;
+};
+
+RankOf rank_of(const Communicator* ranks) {
+  return ranks == nullptr ? RankOf{} : RankOf{ranks->rank(), ranks->size()};
+}
+
 // What identifies a participant's checkpoint besides the model's own state.
-void put_identity(StateArchive& archive, const ParticipantOptions& options, std::int64_t level, double time_step) {
+void put_identity(StateArchive& archive, const ParticipantOptions& options, std::int64_t level, double time_step,
+                  RankOf ranks) {
   archive.put_text("participant", options.name);
   archive.put_text("config_hash", options.config_hash);
   archive.put_integer("level", level);
   archive.put("time_step", time_step);
+  archive.put_integer("rank", ranks.rank);
+  archive.put_integer("n_ranks", ranks.size);
 }
 
 void check_identity(const StateArchive& archive, const ParticipantOptions& options, std::int64_t level,
-                    double time_step) {
+                    double time_step, RankOf ranks) {
   const std::string& file = archive.source();
+  // Checkpoints written before MPI participants existed are of one process.
+  const std::int64_t written_ranks = archive.contains("n_ranks") ? archive.integer("n_ranks") : 1;
+  const std::int64_t written_rank = archive.contains("rank") ? archive.integer("rank") : 0;
+  if (written_ranks != ranks.size || written_rank != ranks.rank) {
+    throw Error(file + ": written by rank " + std::to_string(written_rank) + " of a participant on " +
+                std::to_string(written_ranks) + " rank(s); this is rank " + std::to_string(ranks.rank) + " of " +
+                std::to_string(ranks.size) + ": restart the participant on " + std::to_string(written_ranks) +
+                " rank(s) (mpirun -np " + std::to_string(written_ranks) + ")");
+  }
   if (archive.text("participant") != options.name) {
     throw Error(file + ": a checkpoint of participant '" + archive.text("participant") + "', not of '" + options.name +
                 "'");
@@ -85,20 +107,21 @@ void check_identity(const StateArchive& archive, const ParticipantOptions& optio
   }
 }
 
-// Writes checkpoint_<level>.h5 atomically and removes the ones older than the previous checkpoint (the
-// coupler may not have committed `level` yet if it crashes now: the previous one must stay).
+// Writes checkpoint_<level>.h5 (one per rank on an MPI participant) atomically and removes the ones older than
+// the previous checkpoint (the coupler may not have committed `level` yet if it crashes now: the previous one
+// must stay).
 void write_checkpoint(const CoupledModel& model, const ParticipantOptions& options, std::int64_t level,
-                      double time_step, std::vector<std::int64_t>& written_levels) {
+                      double time_step, RankOf ranks, std::vector<std::int64_t>& written_levels) {
   require(!options.checkpoint_directory.empty(), "participant '" + options.name + "' was asked for a checkpoint but "
                                                  "has no checkpoint directory");
   make_directory(options.checkpoint_directory);
   StateArchive archive;
-  put_identity(archive, options, level, time_step);
+  put_identity(archive, options, level, time_step, ranks);
   model.save_state(archive);
-  archive.write_atomically(checkpoint_file(options.checkpoint_directory, level));
+  archive.write_atomically(checkpoint_file(options.checkpoint_directory, level, ranks.rank, ranks.size));
   written_levels.push_back(level);
   while (written_levels.size() > 2) {
-    std::remove(checkpoint_file(options.checkpoint_directory, written_levels.front()).c_str());
+    std::remove(checkpoint_file(options.checkpoint_directory, written_levels.front(), ranks.rank, ranks.size).c_str());
     written_levels.erase(written_levels.begin());
   }
 }
@@ -130,56 +153,86 @@ void CoupledModel::step() {
   correct();
 }
 
-ParticipantSession::ParticipantSession(transport::Endpoint& endpoint, CoupledModel& model, ParticipantOptions options)
-    : endpoint_(endpoint), model_(model), options_(std::move(options)) {}
+ParticipantSession::ParticipantSession(transport::Endpoint* endpoint, CoupledModel& model, ParticipantOptions options,
+                                       const Communicator* ranks)
+    : endpoint_(endpoint), ranks_(ranks != nullptr && ranks->size() > 1 ? ranks : nullptr), model_(model),
+      options_(std::move(options)) {
+  const bool is_root = ranks_ == nullptr || ranks_->rank() == 0;
+  require(is_root == (endpoint_ != nullptr), "ParticipantSession: rank 0 (only) holds the connection to the coupler");
+}
+
+Bytes ParticipantSession::receive_shared(std::chrono::milliseconds timeout) {
+  Bytes bytes;
+  if (root()) bytes = endpoint_->receive_from("coupler", timeout);
+  if (ranks_ != nullptr) {
+    ranks_->broadcast(bytes, 0);
+    broadcast_bytes_ += bytes.size();
+  }
+  return bytes;
+}
+
+void ParticipantSession::send(const protocol::Message& message) {
+  if (root()) protocol::send_message(*endpoint_, "coupler", message);
+}
 
 void ParticipantSession::start() {
   const Logger logger(options_.name);
   const std::string coupler = "coupler";
-  protocol::Hello hello;
-  hello.participant = options_.name;
-  hello.role = model_.role();
-  hello.config_hash = options_.config_hash;
-  hello.process_id = protocol::current_process_id();
-  protocol::join_coupling(endpoint_, hello, options_.setup_timeout, coupler);
-  logger.info("joined the coupling as " + protocol::to_string(model_.role()));
+  if (root()) {
+    protocol::Hello hello;
+    hello.participant = options_.name;
+    hello.role = model_.role();
+    hello.config_hash = options_.config_hash;
+    hello.process_id = protocol::current_process_id();
+    protocol::join_coupling(*endpoint_, hello, options_.setup_timeout, coupler);
+  }
+  if (ranks_ != nullptr) ranks_->barrier();  // every rank past the handshake (a rejected one aborts them all)
+  logger.info("joined the coupling as " + protocol::to_string(model_.role()) +
+              (ranks_ != nullptr ? " on " + std::to_string(ranks_->size()) + " MPI ranks" : std::string()));
 
+  const auto timeout = options_.setup_timeout;
+  std::size_t n_points = 0;
   if (model_.role() == protocol::Role::point_owner) {
     const protocol::CoverageQuery query = model_.coverage_query();
-    protocol::send_message(endpoint_, coupler, query);
-    const auto coverage =
-        protocol::receive_message<protocol::Coverage>(endpoint_, coupler, options_.setup_timeout, "during setup");
+    send(query);
+    const auto coverage = protocol::decode_as<protocol::Coverage>(receive_shared(timeout), coupler, "during setup");
     require(coverage.covered.size() == query.n_points(),
             "the coverage answer holds " + std::to_string(coverage.covered.size()) + " values for " +
                 std::to_string(query.n_points()) + " queried points");
     model_.set_coverage(coverage.covered);
     const protocol::InterfacePoints points = model_.interface_points();
     n_rows_ = points.n_rows();
-    protocol::send_message(endpoint_, coupler, points);
+    n_points = points.n_points();
+    send(points);
   } else {
-    const auto query =
-        protocol::receive_message<protocol::CoverageQuery>(endpoint_, coupler, options_.setup_timeout, "during setup");
-    protocol::send_message(endpoint_, coupler, protocol::Coverage{model_.coverage(query)});
-    const auto points =
-        protocol::receive_message<protocol::InterfacePoints>(endpoint_, coupler, options_.setup_timeout, "during setup");
+    const auto query = protocol::decode_as<protocol::CoverageQuery>(receive_shared(timeout), coupler, "during setup");
+    send(protocol::Coverage{model_.coverage(query)});
+    const auto points = protocol::decode_as<protocol::InterfacePoints>(receive_shared(timeout), coupler, "during setup");
     model_.set_interface_points(points);
     n_rows_ = points.n_rows();
+    n_points = points.n_points();
   }
-  logger.info(std::to_string(n_rows_ / 2) + " interface points");
+  logger.info(std::to_string(n_points) + " interface points");
   InterfaceOperatorParts h = model_.interface_operator();
-  require(static_cast<std::size_t>(h.n_rows()) == n_rows_, "interface operator has " + std::to_string(h.n_rows()) +
-                                                               " rows for " + std::to_string(n_rows_) + " interface rows");
-  protocol::send_message(endpoint_, coupler,
-                         to_message(std::move(h), model_.stable_time_step(), model_.interface_material()));
+  const double stable_dt = model_.stable_time_step();
+  InterfaceMaterial material = model_.interface_material();
+  if (root()) {
+    require(static_cast<std::size_t>(h.n_rows()) == n_rows_, "interface operator has " + std::to_string(h.n_rows()) +
+                                                                 " rows for " + std::to_string(n_rows_) +
+                                                                 " interface rows");
+  }
+  send(to_message(std::move(h), stable_dt, std::move(material)));
 
-  settings_ = protocol::receive_message<protocol::RunSettings>(endpoint_, coupler, options_.setup_timeout, "during setup");
+  settings_ = protocol::decode_as<protocol::RunSettings>(receive_shared(timeout), coupler, "during setup");
   model_.set_time_step(settings_.time_step_s);
   if (settings_.start_level > 0) {
     require(!options_.checkpoint_directory.empty(),
             "participant '" + options_.name + "': the coupler resumes a run but this participant has no checkpoint "
             "directory");
-    const StateArchive archive = StateArchive::read(checkpoint_file(options_.checkpoint_directory, settings_.start_level));
-    check_identity(archive, options_, settings_.start_level, settings_.time_step_s);
+    const RankOf rank = rank_of(ranks_);
+    const StateArchive archive = StateArchive::read(
+        checkpoint_file(options_.checkpoint_directory, settings_.start_level, rank.rank, rank.size));
+    check_identity(archive, options_, settings_.start_level, settings_.time_step_s, rank);
     model_.load_state(archive);
     written_levels_.push_back(settings_.start_level);
     logger.info("resumed from " + archive.source() + " (time level " + std::to_string(settings_.start_level) + ")");
@@ -197,7 +250,7 @@ void ParticipantSession::send_energy(std::int64_t level) {
   report.energies_J_per_m = model_.energies();
   report.interface_displacement_m.resize(n_rows_);
   model_.interface_displacement(report.interface_displacement_m.data());
-  protocol::send_message(endpoint_, "coupler", report);
+  send(report);
 }
 
 void ParticipantSession::exchange(std::int64_t level) {
@@ -207,9 +260,9 @@ void ParticipantSession::exchange(std::int64_t level) {
   free_acceleration.time_s = static_cast<double>(level) * settings_.time_step_s;
   free_acceleration.values.resize(n_rows_);
   model_.interface_acceleration(free_acceleration.values.data());
-  protocol::send_message(endpoint_, coupler, free_acceleration);
+  send(free_acceleration);
   // The coupler may precede a level's Multipliers with a Checkpoint request for that level.
-  Bytes bytes = endpoint_.receive_from(coupler, options_.step_timeout);
+  Bytes bytes = receive_shared(options_.step_timeout);
   checkpoint_.reset();
   if (protocol::peek_header(bytes, coupler).type_tag == static_cast<std::uint64_t>(protocol::MessageType::checkpoint)) {
     checkpoint_ = protocol::decode_as<protocol::Checkpoint>(bytes, coupler);
@@ -217,7 +270,7 @@ void ParticipantSession::exchange(std::int64_t level) {
       throw protocol::ProtocolError("Checkpoint for level " + std::to_string(checkpoint_->level) + " from '" + coupler +
                                     "' arrived at level " + std::to_string(level));
     }
-    bytes = endpoint_.receive_from(coupler, options_.step_timeout);
+    bytes = receive_shared(options_.step_timeout);
   }
   const auto multipliers = protocol::decode_level<protocol::Multipliers>(bytes, coupler, level, n_rows_);
   model_.apply_interface_multipliers(multipliers.values.data());
@@ -230,18 +283,28 @@ bool ParticipantSession::finish_level(std::int64_t level) {
     send_energy(level);
   }
   if (!checkpoint_ || level == 0) return false;
-  write_checkpoint(model_, options_, level, settings_.time_step_s, written_levels_);
-  protocol::send_message(endpoint_, "coupler", protocol::CheckpointWritten{level});
+  write_checkpoint(model_, options_, level, settings_.time_step_s, rank_of(ranks_), written_levels_);
+  if (ranks_ != nullptr) ranks_->barrier();  // every rank's file is written before the coupler hears of it
+  send(protocol::CheckpointWritten{level});
   return checkpoint_->stop;
 }
 
 void ParticipantSession::close(const ParticipantResult& result) {
-  protocol::send_message(endpoint_, "coupler", protocol::Goodbye{});
-  endpoint_.expect_disconnect("coupler");
-  endpoint_.close();
-  Logger(options_.name)
-      .info(result.stopped ? "stopped after time level " + std::to_string(result.last_level) + " (checkpoint written)"
-                           : "finished " + std::to_string(settings_.n_steps) + " coupled steps");
+  if (root()) {
+    protocol::send_message(*endpoint_, "coupler", protocol::Goodbye{});
+    endpoint_->expect_disconnect("coupler");
+    endpoint_->close();
+  }
+  const Logger logger(options_.name);
+  logger.info(result.stopped ? "stopped after time level " + std::to_string(result.last_level) + " (checkpoint written)"
+                             : "finished " + std::to_string(settings_.n_steps) + " coupled steps");
+  if (ranks_ != nullptr && result.last_level > settings_.start_level) {
+    logger.info("rank 0 broadcast " + std::to_string(broadcast_bytes_) + " bytes of the coupler's messages to the " +
+                std::to_string(ranks_->size() - 1) + " other rank(s), " +
+                format_number(static_cast<double>(broadcast_bytes_) /
+                              static_cast<double>(result.last_level - settings_.start_level + 1)) +
+                " per time level");
+  }
 }
 
 ParticipantResult run_time_loop(CoupledModel& model, ParticipantSession* session, std::int64_t n_steps,
@@ -270,10 +333,10 @@ ParticipantResult run_time_loop(CoupledModel& model, ParticipantSession* session
   return result;
 }
 
-ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
-                                          const ParticipantOptions& options) {
+ParticipantResult run_coupled_participant(transport::Endpoint* endpoint, CoupledModel& model,
+                                          const ParticipantOptions& options, const Communicator* ranks) {
   try {
-    ParticipantSession session(endpoint, model, options);
+    ParticipantSession session(endpoint, model, options, ranks);
     session.start();
     const ParticipantResult result =
         run_time_loop(model, &session, session.n_steps(), session.start_level(), session.time_step());
@@ -282,26 +345,30 @@ ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, Coupled
   } catch (const protocol::PeerAborted&) {
     throw;  // the coupler stopped the run: nothing to tell it
   } catch (const std::exception& error) {
-    protocol::abort_peers(endpoint, {"coupler"}, options.name + ": " + error.what());
+    if (endpoint != nullptr) protocol::abort_peers(*endpoint, {"coupler"}, options.name + ": " + error.what());
     throw;
   }
 }
 
 ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::string& config_file,
                                   const std::string& name, const std::string& url, CoupledModel& model,
-                                  const std::string& output_directory) {
+                                  const std::string& output_directory, const Communicator* ranks) {
   const std::string address = url.empty() ? coupling.url : url;
   require(address != "auto", config_file + ": [coupling] url = \"auto\" is resolved by the coupler; start this "
                              "participant with --connect URL (coupler run passes it)");
-  auto endpoint =
-      transport::make_connected_endpoint(address, name, "coupler", participant_endpoint_options(coupling, name));
+  const bool root = ranks == nullptr || ranks->rank() == 0;
+  std::unique_ptr<transport::Endpoint> endpoint;  // rank 0's connection; the other ranks follow it
+  if (root) {
+    endpoint =
+        transport::make_connected_endpoint(address, name, "coupler", participant_endpoint_options(coupling, name));
+  }
   ParticipantOptions options;
   options.name = name;
   options.config_hash = coupling.config_hash;
   options.setup_timeout = coupling.setup_timeout;
   options.step_timeout = coupling.step_timeout;
   options.checkpoint_directory = output_directory + "/checkpoint";
-  return run_coupled_participant(*endpoint, model, options);
+  return run_coupled_participant(endpoint.get(), model, options, ranks);
 }
 
 }  // namespace cosim::runtime

@@ -104,6 +104,11 @@ class DemModel {
   /// Whether this rank computes receiver `receiver` (it holds its triangle; each receiver has one such rank; every
   /// receiver when not decomposed). receiver_displacement() is meaningful there only.
   [[nodiscard]] bool records_receiver(std::size_t receiver) const;
+  /// The local index of particle `particle` of the whole packing, −1 when this rank does not hold it (not
+  /// decomposed: `particle`).
+  [[nodiscard]] std::int32_t held_particle(std::size_t particle) const;
+  /// Whether this rank owns held particle `local` (computes it; the other holders have it as a ghost).
+  [[nodiscard]] bool owns_particle(std::int32_t local) const;
   /// The particles and links of the whole model (the part's own counts are packing().n_particles(), n_links()).
   [[nodiscard]] std::size_t n_particles_total() const;
   [[nodiscard]] std::size_t n_links_total() const;

@@ -10,6 +10,7 @@
 // which the coverage query asks the SEM at set-up (coverage_query, set_coverage; docs/PROTOCOL.md).
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -33,8 +34,11 @@ class DemParticipant final : public runtime::CoupledModel {
   /// run), this rank's part of the model (DemModel::part_for_rank; docs/DEM.md, "MPI"): every rank builds the whole
   /// packing, then keeps its part; [contact] is refused then (cosim::Error naming the file and key).
   explicit DemParticipant(const DemConfig& config, const Communicator* ranks = nullptr);
-  /// A participant of a coupled run whose patch is `overlap`.
-  DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap);
+  /// A participant of a coupled run whose patch is `overlap`. With `ranks` of more than one rank (an MPI
+  /// participant), every rank builds and weights the whole packing; set_coverage() then keeps this rank's part.
+  /// The interface rows are computed by the particles' owners and gathered to rank 0; Λ is applied to every copy
+  /// of a particle (owner and ghosts) with the same arithmetic, so the run is the serial one bit for bit.
+  DemParticipant(const DemConfig& config, const PartitionOfUnity& overlap, const Communicator* ranks = nullptr);
 
   [[nodiscard]] protocol::Role role() const override { return protocol::Role::point_owner; }
   /// The particles and link midpoints deeper than the band (in Q), in that order, then the source if any.
@@ -64,12 +68,17 @@ class DemParticipant final : public runtime::CoupledModel {
   void save_state(StateArchive& archive) const override;
   void load_state(const StateArchive& archive) override;
 
-  /// Writes a particle snapshot every `every` steps (and at t = 0) to `writer` (owned by the driver; null: none). A
-  /// decomposed model: every rank is given `every`, rank 0 the writer (the others null), of snapshot_packing().
-  void set_snapshots(SnapshotWriter* writer, int every) {
-    snapshots_ = writer;
+  /// Writes a particle snapshot every `every` steps (and at t = 0) to `directory`/snapshots.h5 + .xdmf, if
+  /// `write` (a decomposed model: rank 0 writes, every rank takes part). The writer is made by set_time_step(),
+  /// of the packing the run steps (snapshot_packing()): a coupled participant's is only final after its set-up.
+  void set_snapshots(const std::string& directory, const Attributes& attributes, int every, bool write) {
+    snapshot_directory_ = directory;
+    snapshot_attributes_ = attributes;
     snapshot_every_ = every;
+    writes_snapshots_ = write;
   }
+  /// The snapshots written so far (0 without a writer).
+  [[nodiscard]] std::size_t n_snapshots() const { return snapshots_ ? snapshots_->n_snapshots() : 0; }
   /// Progress lines every output.progress_interval s of wall time (off by default: tests).
   void report_progress(bool on) { progress_on_ = on; }
   /// The name its log lines carry ("dem" by default; a participant's name in a coupled run).
@@ -100,6 +109,14 @@ class DemParticipant final : public runtime::CoupledModel {
   /// Weights the set-up packing, chooses the interface particles and builds the model.
   void finish_setup(const std::vector<std::uint8_t>& covered);
   [[nodiscard]] std::size_t n_queried() const;
+  /// An MPI participant, after set-up: keeps what the coupler is sent whole, then this rank's part of the model.
+  void decompose();
+  /// `per_row` values of every interface row, given by `values(k, out)` where row k's particle is owned (an MPI
+  /// participant: gathered to rank 0, in row order; empty on the other ranks).
+  [[nodiscard]] std::vector<double> gather_interface_rows(
+      std::size_t per_row, const std::function<void(std::size_t, double*)>& values) const;
+  /// The multipliers' work, the same on every rank (rank 0 sums it: a collective on an MPI participant).
+  [[nodiscard]] double shared_multiplier_work() const;
 
   DemConfig config_;
   const Communicator* ranks_ = nullptr;      ///< a decomposed model's ranks; null on one rank
@@ -114,7 +131,16 @@ class DemParticipant final : public runtime::CoupledModel {
   std::vector<std::size_t> interface_particles_;
   std::vector<double> increment_;          ///< u⁺ − u at the interface dofs
   std::vector<double> multipliers_previous_;
-  double multiplier_work_ = 0.0;
+  double multiplier_work_ = 0.0;             ///< an MPI participant: rank 0's sum over every row
+  mutable double energy_multiplier_work_ = 0.0;  ///< shared_multiplier_work() at energy_level_
+  // An MPI participant: the interface as it was sent (kept before the decomposition), each interface particle's
+  // local index (−1: not held here) and whether this rank owns it; rank 0's copy of every row's u⁺ − u.
+  std::optional<protocol::InterfacePoints> whole_points_;
+  std::optional<InterfaceOperatorParts> whole_operator_;
+  std::optional<runtime::InterfaceMaterial> whole_material_;
+  std::vector<std::int32_t> interface_local_;
+  std::vector<std::uint8_t> interface_owned_;
+  mutable std::vector<double> root_increment_;
   std::vector<Seismogram> seismograms_;
   TimeSeriesTable energy_series_{
       {"t", "kinetic", "strain", "contact", "released", "friction", "source_work", "multiplier_work", "balance",
@@ -122,8 +148,11 @@ class DemParticipant final : public runtime::CoupledModel {
   mutable DemEnergy energy_;                 ///< of level energy_level_
   mutable std::int64_t energy_level_ = -1;
   mutable double max_work_ = 0.0;            ///< max of the initial energy and |work| of the source and multipliers
-  SnapshotWriter* snapshots_ = nullptr;
+  std::unique_ptr<SnapshotWriter> snapshots_;
+  std::string snapshot_directory_;
+  Attributes snapshot_attributes_;
   int snapshot_every_ = 0;
+  bool writes_snapshots_ = false;
   bool progress_on_ = false;
   std::size_t n_elastic_ = 0;                ///< links of the bridging band kept elastic (breaking on only)
   std::size_t most_elastic_past_strength_ = 0;  ///< the largest number of them past their strength at a record

@@ -102,6 +102,10 @@ class SpectralMesh {
   int global_index(int element, int i, int j) const {
     return ibool_[static_cast<std::size_t>(element) * points_per_element() + j * (basis_.degree + 1) + i];
   }
+  /// The numbering of every SpectralMesh of `quad` at `degree` (first encounter in element order): fills
+  /// `ibool` as ibool() and returns the number of points. (An MPI rank numbers its part's points with it in the
+  /// whole mesh's order: sem_model.cpp.)
+  static int number_gll_points(const QuadMesh& quad, int degree, std::vector<int>& ibool);
   /// Coordinates of the global points, m.
   const std::vector<double>& x() const { return x_; }
   const std::vector<double>& z() const { return z_; }

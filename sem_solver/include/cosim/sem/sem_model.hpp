@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -59,7 +60,10 @@ struct SemEnergy {
 /// Time-step limits of a model, seconds.
 struct TimeStepLimits {
   double cfl_reference = 0.0;  ///< smallest GLL spacing / vp (the step at Courant number 1)
-  double stability = 0.0;      ///< 2 / sqrt(λ_max(M⁻¹K)), central difference without damping
+  /// 2 / sqrt(λ_max(M⁻¹K)), central difference without damping: by 200 power iterations (good to ~1e-6 of
+  /// λ_max), kept to 30 leading bits and rounded down (9e-10 at most), so that the step a coupled run derives
+  /// from it is the same on any number of MPI ranks (the closing sums differ there in their last bits).
+  double stability = 0.0;
 };
 
 /// What the coupled problem adds to a standalone SEM model.
@@ -82,7 +86,10 @@ class SemModel {
   /// step limits are reduced over the ranks (collectives: every rank calls energy(), time_step_limits(),
   /// check_state() at the same steps), the source is on the one rank that holds its elements, and each receiver
   /// is recorded by one rank (receiver_rank()). The results equal the serial run's bit for bit (seismograms) and
-  /// to round-off (energies, summed in another order). Not yet with a coupling overlap or checkpoints.
+  /// to round-off (energies, summed in another order). A coupled point receiver (the SEM with the hole) runs so
+  /// too: each interface point's row is computed by the rank owning the element the serial run interpolates in,
+  /// gathered to rank 0, and every rank applies the whole Λ to the points it holds, in the serial order (the
+  /// coupling methods below are then collective). Checkpoints are per rank (save_state of this rank's part).
   explicit SemModel(const SemConfig& config, const SemCouplingOptions& coupling = {},
                     const Communicator* ranks = nullptr);
 
@@ -120,7 +127,7 @@ class SemModel {
   // ---- coupling (DESIGN §2; seed eqs. 14-15) -------------------------------------------------------------
   /// True when (x, z) lies in the (holed) mesh: what the point owner's CoverageQuery asks.
   [[nodiscard]] bool covers(double x, double z) const;
-  /// covers() at each point: 1 or 0 per point.
+  /// covers() at each point: 1 or 0 per point (MPI: a collective; 1 where any rank's part covers it).
   [[nodiscard]] std::vector<std::uint8_t> covers(const std::vector<double>& x, const std::vector<double>& z) const;
   /// Sets the interface points (the multipliers' positions, owned by the other participant) and builds C1:
   /// row 2i+c interpolates component c at point i, (C1 u)_{2i+c} = Σ_g φ_g(x_i) u_{2g+c}. Throws
@@ -144,8 +151,12 @@ class SemModel {
   /// a ← a − M1⁻¹ C1ᵀ Λ (Λ in N/m, n_interface_rows() entries), between compute_free_acceleration() and
   /// correct(). Accumulates the multipliers' work −Λ·C1 (u⁺ − u) with the trapezoidal rule.
   void apply_interface_multipliers(const double* multipliers);
-  /// Work done on the SEM by the interface forces −C1ᵀ Λ since t = 0, J/m.
-  [[nodiscard]] double multiplier_work() const { return multiplier_work_; }
+  /// Work done on the SEM by the interface forces −C1ᵀ Λ since t = 0, J/m (MPI: rank 0 sums it in the serial
+  /// order; a collective that gives every rank that value).
+  [[nodiscard]] double multiplier_work() const;
+  /// material_at() at every interface point (after set_interface_points()); MPI: a collective, the whole list on
+  /// rank 0 (empty elsewhere).
+  [[nodiscard]] std::vector<std::pair<Material, std::string>> interface_materials() const;
 
   /// Throws cosim::Error naming step, time and the place of the largest displacement when the state is
   /// not finite or its mechanical energy exceeds `energy_bound` (J/m).
@@ -223,8 +234,16 @@ class SemModel {
   /// MPI: copies the ghost points' accelerations from their owners, before the velocity correction (nothing in a
   /// serial run); their u and v then follow on this rank by the owner's arithmetic.
   void exchange_ghost_accelerations();
-  /// MPI: λ_max(M⁻¹K) by power iteration over the decomposed mesh (sums over owned points, reduced).
-  [[nodiscard]] double distributed_max_eigenvalue(int iterations = 200) const;
+  /// λ_max(M⁻¹K) by power iteration (MPI: over the decomposed mesh, sums over owned points reduced), the same
+  /// iterates on any number of ranks.
+  [[nodiscard]] double max_eigenvalue(int iterations = 200) const;
+  /// `value` rounded down to its `bits` leading bits.
+  [[nodiscard]] static double leading_bits(double value, int bits);
+
+  /// MPI, coupled: gathers `per_row` values of each interface row this rank computes (interface_rank_), given by
+  /// `values(i, out)`, to rank 0, which gets them in row order (elsewhere: empty).
+  [[nodiscard]] std::vector<double> gather_interface_rows(
+      std::size_t per_row, const std::function<void(std::size_t, double*)>& values) const;
 
   const Communicator* ranks_ = nullptr;
   std::unique_ptr<MeshPart> part_;
@@ -249,6 +268,12 @@ class SemModel {
   std::vector<double> interface_increment_;         ///< C1 (u⁺ − u) of the current step
   std::vector<double> interface_force_previous_;    ///< Λ of the previous step
   double multiplier_work_ = 0.0;
+  // MPI, coupled: each interface point's row is computed by one rank, the one owning the element the serial run
+  // interpolates in (its weights are also held by every rank holding that element, to apply Λ to its points).
+  std::vector<int> interface_rank_;
+  std::vector<double> interface_x_, interface_z_;   ///< the interface points, m
+  std::vector<std::int64_t> serial_point_;          ///< this rank's GLL point → the whole (serial) mesh's index
+  mutable std::vector<double> root_increment_;      ///< rank 0: every row's C1 (u⁺ − u), gathered each step
 
   double time_ = 0.0;
   long step_index_ = 0;

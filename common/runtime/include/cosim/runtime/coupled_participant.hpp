@@ -16,15 +16,25 @@
 //   (and with `stop`, end here); finally Goodbye. On a restart (RunSettings::start_level = k > 0) the state
 //   comes from checkpoint_<k>.h5 and the loop resumes at level k + 1. Any error: Abort to the coupler, then
 //   rethrow.
+//
+// A participant on several MPI ranks (an `mpirun -np N solver --participant ...` command line) is one
+// participant to the coupler: rank 0 holds the connection and the session, and every other rank runs a
+// follower of the same session (the ParticipantSession given the ranks' Communicator). Every message from the
+// coupler reaches rank 0 and is broadcast to all ranks as bytes, so every rank decodes the same messages and
+// calls the model's methods in the same order; the model gathers what it sends to rank 0 (docs/PROTOCOL.md,
+// "Participants on MPI ranks"). Each rank writes its own checkpoint file (checkpoint_<level>_rank<R>.h5) and a
+// restart needs the same number of ranks.
 
 #include <chrono>
 #include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cosim/common/checkpoint.hpp"
+#include "cosim/common/communicator.hpp"
 #include "cosim/common/material.hpp"
 #include "cosim/runtime/coupling_config.hpp"
 #include "cosim/runtime/protocol.hpp"
@@ -47,6 +57,10 @@ struct InterfaceMaterial {
   void add_point(const Material& material, const std::string& where);
 };
 
+/// A solver's model as the time loop and the session drive it. On an MPI participant every method is called on
+/// every rank, in the same order, with the same arguments (collectives are allowed inside); what a method
+/// returns or writes for the coupler (interface points, H_i, g_i, C_i U_i, energies, coverage, material) is used
+/// on rank 0 only, and the multipliers are given to every rank whole.
 class CoupledModel {
  public:
   CoupledModel() = default;
@@ -127,7 +141,12 @@ struct ParticipantResult {
 /// The participant's side of the protocol, driven by run_time_loop. Not thread-safe; one per coupled run.
 class ParticipantSession {
  public:
-  ParticipantSession(transport::Endpoint& endpoint, CoupledModel& model, ParticipantOptions options);
+  /// `endpoint`: the connection to the coupler, on rank 0 of `ranks` only (null on the other ranks). `ranks`:
+  /// the participant's MPI ranks (null: one process).
+  ParticipantSession(transport::Endpoint* endpoint, CoupledModel& model, ParticipantOptions options,
+                     const Communicator* ranks = nullptr);
+  ParticipantSession(transport::Endpoint& endpoint, CoupledModel& model, ParticipantOptions options)
+      : ParticipantSession(&endpoint, model, std::move(options)) {}
 
   /// Handshake and set-up (coverage, interface points, H_i, RunSettings); sets the model's dt (the coupler's);
   /// on a restart loads the checkpoint, else exchanges time level 0 and sends its energy report.
@@ -146,14 +165,21 @@ class ParticipantSession {
 
  private:
   void send_energy(std::int64_t level);
+  /// Rank 0 (or a serial participant): the one that speaks to the coupler.
+  [[nodiscard]] bool root() const { return endpoint_ != nullptr; }
+  /// The next message from the coupler, on every rank: received by rank 0 and broadcast.
+  [[nodiscard]] Bytes receive_shared(std::chrono::milliseconds timeout);
+  void send(const protocol::Message& message);
 
-  transport::Endpoint& endpoint_;
+  transport::Endpoint* endpoint_;
+  const Communicator* ranks_;
   CoupledModel& model_;
   ParticipantOptions options_;
   protocol::RunSettings settings_;
   std::size_t n_rows_ = 0;
   std::optional<protocol::Checkpoint> checkpoint_;  ///< requested for the current level
   std::vector<std::int64_t> written_levels_;         ///< this run's checkpoints still on disk
+  std::size_t broadcast_bytes_ = 0;                  ///< an MPI participant: rank 0's broadcasts so far
 };
 
 /// The time loop of every solver: levels start + 1 .. n_steps. Standalone (`session` null), each level is
@@ -162,20 +188,27 @@ class ParticipantSession {
 ParticipantResult run_time_loop(CoupledModel& model, ParticipantSession* session, std::int64_t n_steps,
                                 std::int64_t start, double time_step);
 
-/// Runs `model` through a coupled run over `endpoint` (connected to the coupler): a ParticipantSession and
-/// run_time_loop. On any error sends Abort to the coupler (best effort) and rethrows.
-ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
-                                          const ParticipantOptions& options);
+/// Runs `model` through a coupled run over `endpoint` (connected to the coupler; on an MPI participant, rank 0's,
+/// and null on the other ranks of `ranks`): a ParticipantSession and run_time_loop. On any error rank 0 sends
+/// Abort to the coupler (best effort), and the error is rethrown.
+ParticipantResult run_coupled_participant(transport::Endpoint* endpoint, CoupledModel& model,
+                                          const ParticipantOptions& options, const Communicator* ranks = nullptr);
+inline ParticipantResult run_coupled_participant(transport::Endpoint& endpoint, CoupledModel& model,
+                                                 const ParticipantOptions& options) {
+  return run_coupled_participant(&endpoint, model, options);
+}
 
-/// The file of this participant's checkpoint of time level `level` in `directory`.
-std::string checkpoint_file(const std::string& directory, std::int64_t level);
+/// The file of this participant's checkpoint of time level `level` in `directory`; on an MPI participant of
+/// `n_ranks` > 1 ranks, rank `rank`'s (checkpoint_<level>_rank<R>.h5).
+std::string checkpoint_file(const std::string& directory, std::int64_t level, int rank = 0, int n_ranks = 1);
 
 /// What a solver's `--participant NAME --connect URL` mode does: connects as `name` to `url` (the configuration's
 /// [coupling].url when empty; "auto" there is an error naming `config_file`: only the coupler resolves it), with
 /// the configuration's hash and timeouts, and runs `model` through the coupled run; its checkpoints go to
-/// `output_directory`/checkpoint.
+/// `output_directory`/checkpoint. On an MPI participant (`ranks` of more than one rank) rank 0 connects and the
+/// others follow it.
 ParticipantResult connect_and_run(const CouplingConfig& coupling, const std::string& config_file,
                                   const std::string& name, const std::string& url, CoupledModel& model,
-                                  const std::string& output_directory);
+                                  const std::string& output_directory, const Communicator* ranks = nullptr);
 
 }  // namespace cosim::runtime

@@ -25,6 +25,7 @@
 //
 // This header does not include msgpack: only protocol.cpp does.
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <map>
@@ -125,7 +126,9 @@ struct InterfacePoints {
   std::vector<double> z_m;     ///< Vertical coordinate of each point, m. Same length as x_m.
 
   std::size_t n_points() const { return x_m.size(); }
-  std::size_t n_rows() const { return 2 * x_m.size(); }  ///< Length of every interface vector.
+  /// Length of every interface vector: `dimension` components per point, interleaved (x, z of point 0, ...). The
+  /// messages of the time levels take their lengths from here, so only this message knows the dimension.
+  std::size_t n_rows() const { return static_cast<std::size_t>(std::max<std::int64_t>(dimension, 0)) * x_m.size(); }
   void validate(std::string_view sender = {}) const;
 };
 
