@@ -146,6 +146,8 @@ def scaled(record, value):
 def format_value(record):
     if record["shown"] == "round_off":
         return "round-off"
+    if record["shown"] == "wall_time":
+        return "wall time"
     if record["unit"] == "count":
         return str(int(record["value"]))
     return significant(scaled(record, record["value"])) + UNIT_SUFFIXES[record["unit"]]
@@ -213,8 +215,9 @@ def render(records, reference_records):
         "CI (`scripts/run_tests.sh`) runs `scripts/make_results.py --check` after the tests and fails when this "
         "file differs from what they recorded. Values have 3 significant digits (round-off differences between "
         "CPUs do not reach them); *round-off* marks a quantity at round-off (a drift, a residual, a solver's "
-        "tolerance), whose digits change with the CPU's vector unit and the compiler: the table shows only that it "
-        "meets its bound, the test prints it. Relative quantities marked % are fractions times 100. CTest runs "
+        "tolerance), whose digits change with the CPU's vector unit and the compiler, and *wall time* a time measured "
+        "on the clock, which varies with the machine's load: for both the table shows only that it meets its bound, "
+        "the test prints it. Relative quantities marked % are fractions times 100. CTest runs "
         "each test with OMP_NUM_THREADS=1. A test records with tests/support/results_record.hpp.",
         "",
         f"{len(records)} numbers, {n_met} meeting their targets.",

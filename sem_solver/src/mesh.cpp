@@ -222,7 +222,7 @@ int SpectralMesh::number_gll_points(const QuadMesh& quad, int degree, std::vecto
     const auto& v = quad.elements[e];
     for (int j = 0; j < np; ++j) {
       for (int i = 0; i < np; ++i) {
-        int& gid = ibool[static_cast<std::size_t>(e) * np * np + j * np + i];
+        int& gid = ibool[static_cast<std::size_t>(e) * np * np + static_cast<std::size_t>(j * np + i)];
         const bool bi = (i == 0 || i == n);
         const bool bj = (j == 0 || j == n);
         if (bi && bj) {  // corner

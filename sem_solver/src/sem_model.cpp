@@ -216,10 +216,24 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, 
     }
     // α1 at every GLL point; points of Q (the hole's edge, and the part of Q in the elements that straddle Γ1)
     // take the band's inner value, never 0. (The operator integrates each element with its own side's α at its
-    // edge points: on Γ2 the outside elements keep α1 = 1.)
+    // edge points: on Γ2 the outside elements keep α1 = 1.) α1 jumps at Γ2 (1 outside, the band's outer value
+    // on it); a GLL point inside an element that Γ2 crosses can lie on Γ2 exactly (a patch side through the
+    // elements' midlines). Such a point belongs to the band, as the DEM's particles on Γ2 do (their α2 is the
+    // band's edge value), within 1e-9 of the mesh's size: without that tolerance the round-off of the point's
+    // coordinates chose between 1 and the band's value, and the coupled seismograms moved by 0.45 % when the
+    // element map's last bits did (docs/COUPLING.md, "The partition of unity at Γ2").
     const double inner_value = pu.inner_continuum_weight();
-    options.weight = [pu, inner_value](double x, double z) {
-      return pu.in_discrete_only_region(x, z) ? inner_value : pu.continuum_weight(x, z);
+    const double outer_value = pu.outer_continuum_weight();
+    double extent = 0.0;  // the mesh's size (a Gmsh mesh has no [mesh] box)
+    for (const auto& vertex : quad.vertices) {
+      extent = std::max({extent, std::abs(vertex[0] - quad.vertices.front()[0]), std::abs(vertex[1] - quad.vertices.front()[1])});
+    }
+    const double on_gamma2 = 1e-9 * extent;
+    options.weight = [pu, inner_value, outer_value, on_gamma2](double x, double z) {
+      const double depth = pu.depth_in_patch(x, z);
+      if (depth > pu.overlap_width) return inner_value;
+      if (depth < 0.0 && depth >= -on_gamma2) return outer_value;
+      return pu.continuum_weight(x, z);
     };
   }
   // MPI: this rank's elements and their halo (mesh_partition.hpp), the source's elements kept on one rank.

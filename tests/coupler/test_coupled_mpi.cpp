@@ -50,9 +50,7 @@ std::string with_ranks(std::string text, int sem_ranks, int dem_ranks, double du
     const std::string program = "\"{bin}/" + solver;
     const std::size_t at = text.find(program);
     REQUIRE(at != std::string::npos);
-    // A waiting rank yields its core (Open MPI polls otherwise): the coupler and the other participant share them.
-    text.replace(at, program.size(),
-                 "\"" + cosim::testing::mpirun_command(n_ranks) + " --mca mpi_yield_when_idle 1 {bin}/" + solver);
+    text.replace(at, program.size(), "\"" + cosim::testing::mpirun_command(n_ranks) + " {bin}/" + solver);
   }
   if (duration > 0.0) {
     const std::regex line(R"(\nduration = [0-9.eE+-]+)");
@@ -203,7 +201,7 @@ TEST_CASE("A coupled run with a rank of its MPI SEM killed stops within 5 s, nam
   // A wall time (it varies with the machine's load): the table shows only that it meets the target.
   record_result("mpi.coupled.killed_rank.stop_seconds", stopped_after, at_most(5.0), Unit::ratio,
                 "seconds from SIGKILL of one of the MPI SEM participant's 2 ranks to the coupled run stopped",
-                Shown::round_off);
+                Shown::wall_time);
   CHECK(running);
   CHECK(stopped_after <= 5.0);
   CHECK(code == 1);

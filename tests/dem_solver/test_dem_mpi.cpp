@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/mpi_runs.hpp"
 #include "../support/run_program.hpp"
 #include "cosim/dem/decomposition.hpp"
 #include "cosim/dem/packing.hpp"
@@ -49,21 +50,11 @@ Exec run(const std::string& command, const std::string& log) {
   return result;
 }
 
-/// Fails the test when mpirun is not on PATH.
-void require_mpirun() {
-  if (std::system("command -v mpirun > /dev/null 2>&1") != 0) {
-    FAIL("mpirun is not on PATH: the MPI tests need Open MPI's launcher (Debian's openmpi-bin: bash "
-         "scripts/install_deps.sh)");
-  }
-}
+/// Fails the test when there is no MPI launcher (support/mpi_runs.hpp).
+void require_mpirun() { (void)cosim::testing::mpirun_command(1); }
 
-/// mpirun's command prefix for `n` ranks; fails the test when mpirun is not on PATH.
-std::string mpirun(int n) {
-  require_mpirun();
-  // As root, Open MPI asks for --allow-run-as-root; 4 ranks on 2 cores need --oversubscribe, and ranks that wait
-  // must yield their core (else busy polling makes an oversubscribed run 10x slower).
-  return "mpirun --allow-run-as-root --oversubscribe --mca mpi_yield_when_idle 1 -np " + std::to_string(n) + " ";
-}
+/// mpirun's command prefix for `n` ranks (support/mpi_runs.hpp); fails the test when there is no launcher.
+std::string mpirun(int n) { return cosim::testing::mpirun_command(n) + " "; }
 
 /// Every dataset of an HDF5 file by path, read as float64 (the integer datasets convert exactly).
 void read_group(const H5::Group& group, const std::string& path, std::map<std::string, std::vector<double>>& out) {

@@ -126,3 +126,35 @@ TEST_CASE("SEM interface points outside the mesh or on a Stacey edge are refused
   CHECK_THROWS_WITH(model.set_interface_points({220.0}, {-40.0}), Catch::Contains("is not in the SEM mesh"));
   CHECK_THROWS_WITH(model.set_interface_points({100.0}, {-200.0}), Catch::Contains("Stacey absorbing edge"));
 }
+
+TEST_CASE("SEM alpha1 on Gamma2 through the elements' midlines does not depend on the coordinates' round-off",
+          "[unit][sem][coupling]") {
+  // The patch's sides x = 150 and x = 290 run through the middle GLL column of 20 m elements of degree 4 (their
+  // points at x = 150 exactly, up to the round-off of the element map). α1 jumps there, from 1 outside to the
+  // band's outer value 1 − minimum: such a point belongs to the band (as the DEM's particles on Γ2 do), whatever
+  // the last bits of its x. The same patch moved by ±1e-13 m (a round-off-sized shift of Γ2 across those points)
+  // must give the same weights.
+  const auto config = small_config();
+  auto weights = [&](double shift) {
+    cosim::PartitionOfUnity pu = cosim::PartitionOfUnity::rectangle(150.0 + shift, 290.0 + shift, -120.0, 0.0, {"top"});
+    pu.overlap_width = 40.0;
+    pu.minimum = 0.1;
+    const cosim::sem::SemModel model(config, {pu});
+    return std::make_pair(model.elastic_operator().weight(), model.mesh().x());
+  };
+  const auto [reference, x] = weights(0.0);
+  std::size_t on_gamma2 = 0;
+  for (std::size_t g = 0; g < x.size(); ++g) {
+    if (std::abs(x[g] - 150.0) < 1e-9 || std::abs(x[g] - 290.0) < 1e-9) ++on_gamma2;
+  }
+  double worst = 0.0;
+  for (const double shift : {-1e-13, 1e-13}) {
+    const auto moved = weights(shift).first;
+    REQUIRE(moved.size() == reference.size());
+    for (std::size_t g = 0; g < moved.size(); ++g) worst = std::max(worst, std::abs(moved[g] - reference[g]));
+  }
+  std::printf("alpha1 at the %zu GLL points on the vertical sides of Gamma2: max change %.3g under a 1e-13 m shift\n",
+              on_gamma2, worst);
+  CHECK(on_gamma2 > 0);
+  CHECK(worst <= 1e-12);  // the ramp's own change over 1e-13 m is ~2e-15
+}

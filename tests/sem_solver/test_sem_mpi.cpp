@@ -267,7 +267,7 @@ TEST_CASE("A SEM rank killed mid-run stops the whole MPI run within 5 s, naming 
   if (count_ranks() > 0) std::system((ranks + " | xargs -r kill -9").c_str());
   // A wall time (it varies with the machine's load): the table shows only that it meets the target.
   record_result("mpi.sem.killed_rank.stop_seconds", stopped_after, at_most(5.0), Unit::ratio,
-                "seconds from SIGKILL of one of 2 SEM ranks to the whole run stopped", Shown::round_off);
+                "seconds from SIGKILL of one of 2 SEM ranks to the whole run stopped", Shown::wall_time);
   CHECK(stopped_after <= 5.0);
   CHECK(std::stoi(read_text(exit_file)) != 0);
   CHECK(cosim::testing::contains(said, "rank"));

@@ -19,14 +19,22 @@
 
 namespace cosim::testing {
 
-/// The MPI launcher found at configure time (FindMPI's MPIEXEC_EXECUTABLE), run as root when the tests are.
+/// The MPI launcher found at configure time (FindMPI's MPIEXEC_EXECUTABLE), run as root when the tests are, as
+/// the command prefix of `n_ranks` ranks. More ranks than cores need --oversubscribe, and a waiting rank must yield
+/// its core (Open MPI polls otherwise, and an oversubscribed run is 5-10x slower). Under AddressSanitizer
+/// (scripts/run_sanitized_tests.sh) the ranks do not check for leaks: Open MPI does not free its own memory at
+/// MPI_Finalize, and a leak report would make a correct run exit non-zero.
 inline std::string mpirun_command(int n_ranks) {
   const std::string launcher = COSIM_MPIEXEC;
   if (launcher.empty() || std::system(("test -x '" + launcher + "'").c_str()) != 0) {
     FAIL("no MPI launcher (mpirun) found at configure time ('" << launcher << "'): install Debian's openmpi-bin "
          "and libopenmpi-dev (scripts/install_deps.sh) and re-run cmake");
   }
-  return launcher + " --allow-run-as-root --oversubscribe -np " + std::to_string(n_ranks);
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  const std::string asan_options = std::string(asan != nullptr && *asan != '\0' ? std::string(asan) + ":" : "") +
+                                   "detect_leaks=0";
+  return launcher + " --allow-run-as-root --oversubscribe --mca mpi_yield_when_idle 1 -x 'ASAN_OPTIONS=" +
+         asan_options + "' -np " + std::to_string(n_ranks);
 }
 
 /// Runs `command` (a shell command line) with stderr into `log`; returns the exit code and prints the log's

@@ -61,9 +61,9 @@ inline Target within(double centre, double margin) { return {Target::Relation::w
 enum class Unit { fraction, ratio, metre, metre_per_second, joule_per_metre, degree, count };
 
 /// Whether the table shows the value. round_off: a quantity at round-off (an interface drift, a residual), whose
-/// digits change with the CPU's vector unit and the compiler's contractions: the table shows only that it meets
-/// its target.
-enum class Shown { value, round_off };
+/// digits change with the CPU's vector unit and the compiler's contractions; wall_time: a time measured on the
+/// clock, which varies with the machine and its load. For both the table shows only that it meets its target.
+enum class Shown { value, round_off, wall_time };
 
 namespace detail {
 
@@ -195,7 +195,7 @@ inline void record_result(const std::string& key, double value, const Target& ta
   if (target.relation == Target::Relation::within_margin) out << ", \"margin\": " << detail::json_number(target.margin);
   out << ", \"met\": " << (target.met_by(value) ? "true" : "false") << ", \"unit\": "
       << detail::json_string(detail::unit_name(unit)) << ", \"shown\": "
-      << detail::json_string(shown == Shown::round_off ? "round_off" : "value")
+      << detail::json_string(shown == Shown::round_off ? "round_off" : shown == Shown::wall_time ? "wall_time" : "value")
       << ", \"description\": " << detail::json_string(description) << ", \"test\": " << detail::json_string(test_name)
       << "}\n";
 }
