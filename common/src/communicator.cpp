@@ -64,6 +64,37 @@ std::vector<double> Communicator::fold_in_rank_order(std::vector<double> start,
   return {all.end() - static_cast<std::ptrdiff_t>(n), all.end()};
 }
 
+std::vector<double> Communicator::gather_rows(std::size_t n_rows, std::size_t per_row,
+                                              const std::function<bool(std::size_t)>& computes,
+                                              const std::function<void(std::size_t, double*)>& values,
+                                              int root) const {
+  std::vector<double> mine;  // [i, the row's values] for each row this rank computes
+  for (std::size_t i = 0; i < n_rows; ++i) {
+    if (!computes(i)) continue;
+    mine.push_back(static_cast<double>(i));
+    mine.resize(mine.size() + per_row);
+    values(i, mine.data() + mine.size() - per_row);
+  }
+  const std::vector<std::vector<double>> all = gather(mine, root);
+  if (rank() != root) return {};
+  std::vector<double> table(n_rows * per_row);
+  std::vector<std::uint8_t> received(n_rows, 0);
+  for (const std::vector<double>& part : all) {
+    for (std::size_t j = 0; j + per_row + 1 <= part.size(); j += per_row + 1) {
+      const auto i = static_cast<std::size_t>(part[j]);
+      require(i < n_rows && received[i] == 0, "Communicator::gather_rows: row " + std::to_string(i) +
+                                                  " sent twice or out of range");
+      received[i] = 1;
+      std::copy_n(part.begin() + static_cast<std::ptrdiff_t>(j + 1), per_row,
+                  table.begin() + static_cast<std::ptrdiff_t>(i * per_row));
+    }
+  }
+  const auto n_received = static_cast<std::size_t>(std::count(received.begin(), received.end(), std::uint8_t{1}));
+  require(n_received == n_rows, "Communicator::gather_rows: the ranks computed " + std::to_string(n_received) +
+                                    " of the " + std::to_string(n_rows) + " rows");
+  return table;
+}
+
 // ---- serial ----
 
 std::vector<std::vector<double>> SerialCommunicator::gather(const std::vector<double>& values, int /*root*/) const {

@@ -122,16 +122,14 @@ Packing restrict_packing(const Packing& packing, const RankLayout& layout) {
   part.law = packing.law;
   part.spacing = packing.spacing;
   // Per-particle and per-link arrays: copied where the packing has them (some are empty for some packings).
-  auto copy_particles = [&](const auto& from, auto& to) {
-    if (from.size() != n) return;
-    to.reserve(layout.particles.size());
-    for (const std::int32_t p : layout.particles) to.push_back(from[static_cast<std::size_t>(p)]);
+  // The held entries of a per-particle or per-link array (an array of another length, e.g. empty, stays empty).
+  auto copy_held = [](const auto& from, auto& to, std::size_t whole, const std::vector<std::int32_t>& held) {
+    if (from.size() != whole) return;
+    to.reserve(held.size());
+    for (const std::int32_t k : held) to.push_back(from[static_cast<std::size_t>(k)]);
   };
-  auto copy_links = [&](const auto& from, auto& to) {
-    if (from.size() != n_links) return;
-    to.reserve(layout.links.size());
-    for (const std::int32_t l : layout.links) to.push_back(from[static_cast<std::size_t>(l)]);
-  };
+  auto copy_particles = [&](const auto& from, auto& to) { copy_held(from, to, n, layout.particles); };
+  auto copy_links = [&](const auto& from, auto& to) { copy_held(from, to, n_links, layout.links); };
   copy_particles(packing.x, part.x);
   copy_particles(packing.z, part.z);
   copy_particles(packing.area, part.area);

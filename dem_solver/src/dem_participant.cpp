@@ -407,29 +407,7 @@ std::vector<double> DemParticipant::gather_interface_rows(
     for (std::size_t k = 0; k < n_rows; ++k) values(k, rows.data() + per_row * k);
     return rows;
   }
-  // Each rank sends [k, values] for the rows it owns; rank 0 puts them in row order.
-  std::vector<double> mine;
-  for (std::size_t k = 0; k < interface_particles_.size(); ++k) {
-    if (interface_owned_[k] == 0) continue;
-    mine.push_back(static_cast<double>(k));
-    mine.resize(mine.size() + per_row);
-    values(k, mine.data() + mine.size() - per_row);
-  }
-  const std::vector<std::vector<double>> all = ranks_->gather(mine, 0);
-  if (ranks_->rank() != 0) return {};
-  std::vector<double> rows(per_row * n_rows);
-  std::size_t n_received = 0;
-  for (const std::vector<double>& part : all) {
-    for (std::size_t j = 0; j + per_row + 1 <= part.size(); j += per_row + 1) {
-      const auto k = static_cast<std::size_t>(part[j]);
-      std::copy_n(part.begin() + static_cast<std::ptrdiff_t>(j + 1), per_row,
-                  rows.begin() + static_cast<std::ptrdiff_t>(per_row * k));
-      ++n_received;
-    }
-  }
-  require(n_received == n_rows, "DemParticipant: the ranks sent " + std::to_string(n_received) + " interface rows for " +
-                                    std::to_string(n_rows));
-  return rows;
+  return ranks_->gather_rows(n_rows, per_row, [&](std::size_t k) { return interface_owned_[k] != 0; }, values);
 }
 
 void DemParticipant::interface_acceleration(double* out) const {

@@ -935,25 +935,8 @@ InterfaceOperatorParts factors_from_rows(const std::vector<std::vector<std::pair
 
 std::vector<double> SemModel::gather_interface_rows(std::size_t per_row,
                                                     const std::function<void(std::size_t, double*)>& values) const {
-  std::vector<double> mine;
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    if (interface_rank_[i] != ranks_->rank()) continue;
-    mine.resize(mine.size() + per_row);
-    values(i, mine.data() + mine.size() - per_row);
-  }
-  const std::vector<std::vector<double>> all = ranks_->gather(mine, 0);
-  if (ranks_->rank() != 0) return {};
-  std::vector<double> rows(per_row * interface_weights_.size());
-  std::vector<std::size_t> cursor(all.size(), 0);
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    const auto r = static_cast<std::size_t>(interface_rank_[i]);
-    require(cursor[r] + per_row <= all[r].size(), "SemModel: rank " + std::to_string(r) + " sent fewer interface rows "
-                                                  "than it computes");
-    std::copy_n(all[r].begin() + static_cast<std::ptrdiff_t>(cursor[r]), per_row,
-                rows.begin() + static_cast<std::ptrdiff_t>(per_row * i));
-    cursor[r] += per_row;
-  }
-  return rows;
+  return ranks_->gather_rows(
+      interface_weights_.size(), per_row, [&](std::size_t i) { return interface_rank_[i] == ranks_->rank(); }, values);
 }
 
 InterfaceOperatorParts SemModel::interface_operator_factors() const {

@@ -39,8 +39,6 @@ protocol::InterfacePoints SemParticipant::interface_points() const {
 void SemParticipant::set_interface_points(const protocol::InterfacePoints& points) {
   require(role_ == protocol::Role::point_receiver, "SemParticipant: a point owner does not receive interface points");
   model_.set_interface_points(points.x_m, points.z_m);
-  interface_x_ = points.x_m;
-  interface_z_ = points.z_m;
 }
 
 std::vector<std::uint8_t> SemParticipant::coverage(const protocol::CoverageQuery& query) const {

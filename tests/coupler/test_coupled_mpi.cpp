@@ -104,6 +104,17 @@ int processes_naming(const fs::path& directory) {
   return n;
 }
 
+/// processes_naming(directory) once it reaches 0, or after 5 s (mpirun takes its ranks down after the coupler
+/// has stopped: the run's target, everything gone within 5 s).
+int processes_left(const fs::path& directory) {
+  int n = processes_naming(directory);
+  for (int i = 0; i < 100 && n != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    n = processes_naming(directory);
+  }
+  return n;
+}
+
 /// `coupler run` in the background (fork + sh -c), its log to `log`; its pid.
 pid_t start_coupled(const fs::path& config, const fs::path& output, const fs::path& log) {
   const std::string command = "exec " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run '" + config.string() +
@@ -191,8 +202,7 @@ TEST_CASE("A coupled run with a rank of its MPI SEM killed stops within 5 s, nam
   REQUIRE(std::system((ranks + " | tail -1 | xargs -r kill -9").c_str()) == 0);
   const int code = exit_code(coupler);
   const double stopped_after = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed_at).count();
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const int left = processes_naming(output);
+  const int left = processes_left(output);
   const std::string said = read_text(log);
   std::printf("[coupled mpi] killed one of the SEM's 2 ranks: the coupler exited %d after %.2f s, %d process(es) "
               "left; it said:\n%s\n",
@@ -216,6 +226,11 @@ TEST_CASE("An MPI coupled run killed with SIGKILL resumes from its per-rank chec
   text = std::regex_replace(text, std::regex(R"(\nduration = 0\.3)"), "\nduration = 0.6");
   text = std::regex_replace(text, std::regex(R"(\nstep_timeout = 30\.0)"), "\nstep_timeout = 30.0\ncheckpoint_every = 150");
   text = with_ranks(text, 2, 2);
+  // The DEM's rank count from the environment (the same configuration text, so the same hash): a resumed run
+  // on another count must be refused with the count to use.
+  const std::string dem_ranks = "-np 2 {bin}/dem_solver";
+  REQUIRE(text.find(dem_ranks) != std::string::npos);
+  text.replace(text.find(dem_ranks), dem_ranks.size(), "-np ${COSIM_TEST_DEM_RANKS:-2} {bin}/dem_solver");
   REQUIRE(run_coupled("restart_reference", text) == 0);
 
   // The same run, a DEM rank killed with SIGKILL once the second checkpoint (level 300) is written.
@@ -230,8 +245,18 @@ TEST_CASE("An MPI coupled run killed with SIGKILL resumes from its per-rank chec
   const int killed = exit_code(coupler);
   std::printf("[coupled mpi] killed run: coupler exit %d\n%s\n", killed, read_text(kDir / "restart_killed.log").c_str());
   CHECK(killed == 1);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  CHECK(processes_naming(output) == 0);
+  CHECK(processes_left(output) == 0);
+
+  // Resumed with the DEM on one process instead of two: refused, naming the count of the checkpoint.
+  const int refused = cosim::testing::run_command(
+      "COSIM_TEST_DEM_RANKS=1 timeout 600 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart '" +
+          output.string() + "' '" + config.string() + "' --threads 1 --quiet",
+      (kDir / "restart_refused.log").string());
+  const std::string refusal = read_text(kDir / "restart_refused.log");
+  std::printf("[coupled mpi] resumed on 1 DEM rank instead of 2: exit %d\n%s\n", refused, refusal.c_str());
+  CHECK(refused != 0);
+  CHECK(cosim::testing::contains(refusal, "restart it with mpirun -np 2"));
+  CHECK(processes_left(output) == 0);
 
   const int resumed = cosim::testing::run_command("timeout 600 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart '" +
                                                       output.string() + "' '" + config.string() + "' --threads 1 --quiet",

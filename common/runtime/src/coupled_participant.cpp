@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <optional>
 
 #include "cosim/common/error.hpp"
@@ -105,6 +106,25 @@ void check_identity(const StateArchive& archive, const ParticipantOptions& optio
     throw Error(file + ": written with dt = " + format_number(archive.number("time_step")) + " s, the coupler now "
                 "sets dt = " + format_number(time_step) + " s");
   }
+}
+
+// This rank's checkpoint file of `level`, or an error that names the number of ranks the checkpoint was written on
+// when this run has another (its file is then missing: checkpoint_<level>.h5 against checkpoint_<level>_rank<R>.h5).
+std::string checkpoint_to_read(const std::string& directory, std::int64_t level, RankOf ranks) {
+  const std::string file = checkpoint_file(directory, level, ranks.rank, ranks.size);
+  if (std::filesystem::exists(file)) return file;
+  int written_ranks = 0;  // checkpoint_<level>_rank0.h5, _rank1.h5, ...
+  while (std::filesystem::exists(checkpoint_file(directory, level, written_ranks, 2))) ++written_ranks;
+  const bool one_process = std::filesystem::exists(checkpoint_file(directory, level));
+  if (written_ranks > 0 || one_process) {
+    const std::string how = one_process ? "as one process: restart it without mpirun"
+                                        : "on " + std::to_string(written_ranks) + " MPI ranks: restart it with mpirun -np " +
+                                              std::to_string(written_ranks);
+    throw Error(file + " does not exist: the checkpoint of time level " + std::to_string(level) +
+                " was written by this participant " + how + " (this is rank " + std::to_string(ranks.rank) + " of " +
+                std::to_string(ranks.size) + ")");
+  }
+  return file;  // missing altogether: StateArchive::read says so
 }
 
 // Writes checkpoint_<level>.h5 (one per rank on an MPI participant) atomically and removes the ones older than
@@ -230,8 +250,8 @@ void ParticipantSession::start() {
             "participant '" + options_.name + "': the coupler resumes a run but this participant has no checkpoint "
             "directory");
     const RankOf rank = rank_of(ranks_);
-    const StateArchive archive = StateArchive::read(
-        checkpoint_file(options_.checkpoint_directory, settings_.start_level, rank.rank, rank.size));
+    const StateArchive archive =
+        StateArchive::read(checkpoint_to_read(options_.checkpoint_directory, settings_.start_level, rank));
     check_identity(archive, options_, settings_.start_level, settings_.time_step_s, rank);
     model_.load_state(archive);
     written_levels_.push_back(settings_.start_level);

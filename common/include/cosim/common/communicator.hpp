@@ -73,6 +73,14 @@ class Communicator {
   /// energies, docs/DEM.md "MPI"). The ranks run one after the other (the time of the serial pass).
   [[nodiscard]] std::vector<double> fold_in_rank_order(std::vector<double> start,
                                                        const std::function<void(std::vector<double>&)>& fold) const;
+
+  /// A table of `n_rows` rows of `per_row` values spread over the ranks: each row is computed by the one rank
+  /// for which `computes(i)` holds, which gives it by `values(i, out)`. On `root`, the whole table, row-major in
+  /// row order; elsewhere empty. (One variable-length gather; the rows travel with their index.)
+  [[nodiscard]] std::vector<double> gather_rows(std::size_t n_rows, std::size_t per_row,
+                                                const std::function<bool(std::size_t)>& computes,
+                                                const std::function<void(std::size_t, double*)>& values,
+                                                int root = 0) const;
 };
 
 /// The single rank of a run without MPI.

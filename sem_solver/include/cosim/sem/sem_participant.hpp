@@ -93,7 +93,7 @@ class SemParticipant final : public runtime::CoupledModel {
   protocol::Role role_;
   SemModel model_;
   std::vector<int> interface_nodes_;
-  std::vector<double> interface_x_, interface_z_;  ///< the interface points, m (either role)
+  std::vector<double> interface_x_, interface_z_;  ///< point owner: the interface points, m
   std::vector<Seismogram> seismograms_;
   TimeSeriesTable energy_series_{{"t", "kinetic", "strain", "absorbed", "source_work", "multiplier_work", "balance"}};
   mutable SemEnergy energy_;                 ///< of level energy_level_
