@@ -254,6 +254,7 @@ SemModel::SemModel(const SemConfig& config, const SemCouplingOptions& coupling, 
     options.own_elements = part_->own;
   }
   mesh_ = std::make_unique<SpectralMesh>(std::move(quad), m.degree);
+  weight_ = options.weight;
   materials_ = config.material;
   if (part_ && !gmsh_element.empty()) {  // the Gmsh index of each of this rank's elements
     std::vector<int> local(part_->global_element.size());
@@ -448,6 +449,10 @@ double SemModel::leading_bits(double value, int bits) {
 }
 
 double SemModel::max_eigenvalue(int iterations) const {
+  return max_eigenvalue([this](const double* y, double* ky) { operator_->apply_stiffness(y, ky); }, iterations);
+}
+
+double SemModel::max_eigenvalue(const std::function<void(const double*, double*)>& stiffness, int iterations) const {
   // Power iteration on M⁻¹K, the same on one rank and on many: the iterate is rescaled by powers of two (exact),
   // so it does not depend on the round-off of the sums, which differ with the decomposition; only the closing
   // Rayleigh quotient does, in its last bits, which time_step_limits() drops.
@@ -479,7 +484,7 @@ double SemModel::max_eigenvalue(int iterations) const {
   };
   normalise();
   for (int it = 0; it < iterations; ++it) {
-    operator_->apply_stiffness(y.data(), ky.data());  // complete at the points of own elements
+    stiffness(y.data(), ky.data());  // complete at the points of own elements
     for (std::size_t g = 0; g < n_points; ++g) {
       y[2 * g] = ky[2 * g] * inverse_mass[g];
       y[2 * g + 1] = ky[2 * g + 1] * inverse_mass[g];
@@ -487,7 +492,7 @@ double SemModel::max_eigenvalue(int iterations) const {
     if (halo_) halo_->exchange({y.data()});
     normalise();
   }
-  operator_->apply_stiffness(y.data(), ky.data());
+  stiffness(y.data(), ky.data());
   const double yky = sum_owned([&](std::size_t g) { return y[2 * g] * ky[2 * g] + y[2 * g + 1] * ky[2 * g + 1]; });
   return yky / sum_owned(mass_norm2);  // the Rayleigh quotient
 }
@@ -531,6 +536,21 @@ void SemModel::set_time_step(double time_step) {
   source_force_previous_ = source_ ? source_->time_function(0.0) : 0.0;
   add_source_acceleration(source_force_previous_, integrator_->acceleration());
   exchange_ghost_accelerations();
+  sub_level_ = 0;
+  if (local_) {
+    // The coarse part's terms: M⁻¹ F(0) on the coarse side if the source is there, Stacey at the coarse step.
+    slow_acceleration_.assign(integrator_->n_dofs(), 0.0);
+    whole_stiffness_.assign(integrator_->n_dofs(), 0.0);
+    if (!source_on_fine_points_) {
+      std::fill(integrator_->acceleration().begin(), integrator_->acceleration().end(), 0.0);
+      add_source_acceleration(source_force_previous_, slow_acceleration_);
+    }
+    const double coarse_step = time_step * local_->ratio();
+    for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+      const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+      absorbing_denominator_[k] = absorbing_mass_[k] + 0.5 * coarse_step * operator_->absorbing_damping()[dof];
+    }
+  }
 }
 
 void SemModel::add_source_acceleration(double amplitude, std::vector<double>& a) const {
@@ -573,6 +593,21 @@ void SemModel::set_state(const std::vector<double>& displacement, const std::vec
   }
   add_source_acceleration(source_force_previous_, a);
   if (halo_) halo_->exchange({integrator_->displacement().data(), integrator_->velocity().data(), a.data()});
+  if (local_) {
+    // The split: a = −M⁻¹ K_fine u at the fine points, M⁻¹ f_coarse at the slow points (the source on its side).
+    std::fill(a.begin(), a.end(), 0.0);
+    local_->fine_acceleration(displacement.data(), inverse_mass, a.data());
+    local_->subtract_fine_stiffness(internal_force.data());
+    slow_acceleration_.assign(n_dofs, 0.0);
+    for (const int point : local_->slow_points()) {
+      for (std::size_t c = 0; c < 2; ++c) {
+        const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+        slow_acceleration_[dof] = -(internal_force[dof] + damping[dof] * velocity[dof]) * inverse_mass[dof / 2];
+      }
+    }
+    add_source_acceleration(source_force_previous_, source_on_fine_points_ ? a : slow_acceleration_);
+    sub_level_ = 0;
+  }
 }
 
 double SemModel::time_step() const {
@@ -582,26 +617,37 @@ double SemModel::time_step() const {
 
 void SemModel::predict() {
   require(integrator_ != nullptr, "SemModel: set_time_step() has not been called");
+  if (local_) {
+    predict_local();
+    return;
+  }
+  compute_step_increments(true, true);
+  prediction_pending_ = true;  // u⁺, v* are computed by the sweep of compute_free_acceleration()
+}
+
+void SemModel::compute_step_increments(bool source_terms, bool absorbing_terms) {
   const double dt = integrator_->time_step();
   const std::vector<double>& v = integrator_->velocity();
   const std::vector<double>& a = integrator_->acceleration();
   // Displacement increments u⁺ − u where the work terms need them, before the update.
-  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+  for (std::size_t k = 0; absorbing_terms && k < absorbing_dofs_.size(); ++k) {
     const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
     absorbing_increment_[k] = dt * v[dof] + 0.5 * dt * dt * a[dof];
   }
-  source_increment_ = {0.0, 0.0};
-  for (const auto& [point, w] : source_weights_.weights) {
-    for (int c = 0; c < 2; ++c) {
-      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
-      source_increment_[c] += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+  if (source_terms) {
+    source_increment_ = {0.0, 0.0};
+    for (const auto& [point, w] : source_weights_.weights) {
+      for (int c = 0; c < 2; ++c) {
+        const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+        source_increment_[c] += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+      }
     }
-  }
-  moment_increment_ = 0.0;
-  for (const NodalForce& nodal : moment_forces_) {
-    for (std::size_t c = 0; c < 2; ++c) {
-      const std::size_t dof = 2 * static_cast<std::size_t>(nodal.point) + c;
-      moment_increment_ += nodal.force[c] * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+    moment_increment_ = 0.0;
+    for (const NodalForce& nodal : moment_forces_) {
+      for (std::size_t c = 0; c < 2; ++c) {
+        const std::size_t dof = 2 * static_cast<std::size_t>(nodal.point) + c;
+        moment_increment_ += nodal.force[c] * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
+      }
     }
   }
   for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
@@ -614,11 +660,14 @@ void SemModel::predict() {
       interface_increment_[2 * i + c] = increment;
     }
   }
-  prediction_pending_ = true;  // u⁺, v* are computed by the sweep of compute_free_acceleration()
 }
 
 void SemModel::compute_free_acceleration() {
   require(integrator_ != nullptr, "SemModel: set_time_step() has not been called");
+  if (local_) {
+    compute_free_acceleration_local();
+    return;
+  }
   ElasticOperator::StepOptions options;
   options.time_step = integrator_->time_step();
   options.predict = prediction_pending_;
@@ -667,6 +716,10 @@ void SemModel::add_point_terms(double time_next) {
 }
 
 void SemModel::correct() {
+  if (local_) {
+    correct_local();
+    return;
+  }
   exchange_ghost_accelerations();
   integrator_->correct();
   ++step_index_;
@@ -674,6 +727,12 @@ void SemModel::correct() {
 }
 
 void SemModel::step() {
+  if (local_) {
+    predict();
+    compute_free_acceleration();
+    correct();
+    return;
+  }
   // predict(), compute_free_acceleration() and correct() in one sweep over the elements: the sweep predicts,
   // computes a = −M⁻¹ K u⁺ and corrects the velocity at every point but the deferred ones (source, Stacey),
   // which add_point_terms() and the loop below finish with the same arithmetic as the separate calls.
@@ -698,6 +757,236 @@ void SemModel::step() {
   }
   ++step_index_;
   time_ = static_cast<double>(step_index_) * integrator_->time_step();
+}
+
+// ---- local time stepping ------------------------------------------------------------------------------------
+
+Material SemModel::material_at_element_point(int element, int local_point) const {
+  if (materials_.is_homogeneous()) return materials_.background();
+  if (!materials_.has_grid()) return element_materials_[static_cast<std::size_t>(element)];
+  const int np = mesh_->points_per_side();
+  const auto& nodes = mesh_->basis().nodes;
+  const auto p = mesh_->map_to_physical(element, nodes[static_cast<std::size_t>(local_point % np)],
+                                        nodes[static_cast<std::size_t>(local_point / np)]);
+  return material_in_element(element, p[0], p[1]);
+}
+
+std::vector<std::uint8_t> SemModel::coupled_fine_elements() const {
+  require(!interface_weights_.empty(), "SemModel::coupled_fine_elements: call set_interface_points() first");
+  const auto n_points = static_cast<std::size_t>(mesh_->n_points());
+  const auto n_elements = static_cast<std::size_t>(mesh_->n_elements());
+  const auto per_element = static_cast<std::size_t>(mesh_->points_per_element());
+  const std::vector<int>& ibool = mesh_->ibool();
+  // The points that must move with the fine levels: those C1 touches and those weighted by α1 < 1.
+  std::vector<std::uint8_t> tied(n_points, 0);
+  for (const PointWeights& row : interface_weights_) {
+    for (const auto& [point, w] : row.weights) tied[static_cast<std::size_t>(point)] = 1;
+  }
+  for (std::size_t g = 0; g < n_points; ++g) {
+    if (operator_->weight()[g] < 1.0) tied[g] = 1;
+  }
+  std::vector<std::uint8_t> core(n_elements, 0), near_core(n_points, 0);
+  for (std::size_t e = 0; e < n_elements; ++e) {
+    for (std::size_t q = 0; q < per_element && core[e] == 0; ++q) {
+      if (tied[static_cast<std::size_t>(ibool[e * per_element + q])] != 0) core[e] = 1;
+    }
+    if (core[e] == 0) continue;
+    for (std::size_t q = 0; q < per_element; ++q) near_core[static_cast<std::size_t>(ibool[e * per_element + q])] = 1;
+  }
+  std::vector<std::uint8_t> fine(n_elements, 0);  // the core and every element sharing a point with it
+  for (std::size_t e = 0; e < n_elements; ++e) {
+    for (std::size_t q = 0; q < per_element && fine[e] == 0; ++q) {
+      if (near_core[static_cast<std::size_t>(ibool[e * per_element + q])] != 0) fine[e] = 1;
+    }
+  }
+  return fine;
+}
+
+void SemModel::set_local_time_stepping(const std::vector<std::uint8_t>& fine_elements, int ratio) {
+  require(ratio >= 1, "SemModel::set_local_time_stepping: the ratio must be >= 1, got " + std::to_string(ratio));
+  integrator_.reset();  // set_time_step() again
+  if (ratio == 1) {
+    local_.reset();
+    return;
+  }
+  if (ranks_ != nullptr) {
+    throw Error("the SEM's local time stepping (each model at its own time step) runs on one process: start the SEM "
+                "without mpirun, or run both models at one step");
+  }
+  OperatorOptions options;
+  options.weight = weight_;
+  auto local = std::make_unique<LocalTimeStepping>(
+      *mesh_, fine_elements, ratio,
+      [this](int element, int local_point) { return material_at_element_point(element, local_point); }, options);
+  const std::vector<double>& damping = operator_->absorbing_damping();
+  for (const int point : local->fine_points()) {
+    if (damping[2 * static_cast<std::size_t>(point)] != 0.0 || damping[2 * static_cast<std::size_t>(point) + 1] != 0.0) {
+      throw Error("the SEM's fine region (the elements stepping at the fine step) touches a Stacey absorbing edge at "
+                  "(x, z) = (" + format_number(mesh_->x()[static_cast<std::size_t>(point)]) + ", " +
+                  format_number(mesh_->z()[static_cast<std::size_t>(point)]) +
+                  ") m; keep the DEM patch at least two elements away from the absorbing edges, or run both models "
+                  "at one step");
+    }
+  }
+  for (const PointWeights& row : interface_weights_) {
+    for (const auto& [point, w] : row.weights) {
+      require(!local->is_slow_point(point), "SemModel::set_local_time_stepping: interface point on GLL point " +
+                                                std::to_string(point) + " would take the coarse kicks; the fine "
+                                                "region must hold every point C1 touches and one layer beyond");
+    }
+  }
+  // The source goes with the side its points are on; across the two (an edge between them) it is refused.
+  std::vector<int> source_points;
+  for (const auto& [point, w] : source_weights_.weights) source_points.push_back(point);
+  for (const NodalForce& nodal : moment_forces_) source_points.push_back(nodal.point);
+  std::size_t on_fine = 0;
+  for (const int point : source_points) on_fine += local->is_fine_point(point) ? 1 : 0;
+  std::size_t on_coarse_only = 0;
+  for (const int point : source_points) on_coarse_only += local->is_fine_point(point) ? 0 : 1;
+  if (on_fine > 0 && on_coarse_only > 0) {
+    throw Error("the SEM's source at (x, z) = (" + format_number(source_->x) + ", " + format_number(source_->z) +
+                ") m lies on the edge of the fine region (the elements stepping at the fine step): move it into an "
+                "element wholly inside or outside that region");
+  }
+  source_on_fine_points_ = !source_points.empty() && on_coarse_only == 0;
+  local_ = std::move(local);
+  Logger("sem").info("local time stepping, " + std::to_string(local_->n_fine_elements()) + " of " +
+           std::to_string(mesh_->n_elements()) + " elements at the fine step (" +
+           std::to_string(local_->fine_points().size()) + " points), the others at " + std::to_string(ratio) +
+           " fine steps; the source steps with the " + (source_on_fine_points_ ? "fine" : "coarse") + " region");
+}
+
+double SemModel::coarse_stability_limit() const {
+  require(local_ != nullptr, "SemModel::coarse_stability_limit: no local time stepping set");
+  const double lambda = max_eigenvalue([this](const double* y, double* ky) {
+    local_->apply_coarse_stiffness(*operator_, y, ky);
+  }, 200);
+  return leading_bits(2.0 / std::sqrt(lambda), 30);
+}
+
+void SemModel::predict_local() {
+  const double dt = integrator_->time_step();
+  const double coarse_step = dt * local_->ratio();
+  std::vector<double>& u = integrator_->displacement();
+  std::vector<double>& v = integrator_->velocity();
+  const std::vector<double>& a = integrator_->acceleration();
+  if (sub_level_ == 0) {
+    // The first half of the coarse kick; the start of the coarse step's work increments.
+    for (const int point : local_->slow_points()) {
+      for (std::size_t c = 0; c < 2; ++c) {
+        const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+        v[dof] += 0.5 * coarse_step * slow_acceleration_[dof];
+      }
+    }
+    coarse_start_.clear();
+    if (!source_on_fine_points_) {
+      for (const auto& [point, w] : source_weights_.weights) {
+        coarse_start_.push_back(u[2 * static_cast<std::size_t>(point)]);
+        coarse_start_.push_back(u[2 * static_cast<std::size_t>(point) + 1]);
+      }
+      for (const NodalForce& nodal : moment_forces_) {
+        coarse_start_.push_back(u[2 * static_cast<std::size_t>(nodal.point)]);
+        coarse_start_.push_back(u[2 * static_cast<std::size_t>(nodal.point) + 1]);
+      }
+    }
+  }
+  compute_step_increments(source_on_fine_points_, false);
+  for (const int point : local_->fine_points()) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+      u[dof] += dt * v[dof] + 0.5 * dt * dt * a[dof];
+      v[dof] += 0.5 * dt * a[dof];
+    }
+  }
+}
+
+void SemModel::compute_free_acceleration_local() {
+  std::vector<double>& a = integrator_->acceleration();
+  local_->fine_acceleration(integrator_->displacement().data(), operator_->inverse_mass(), a.data());
+  if (!source_on_fine_points_ || !source_) return;
+  const double amplitude = source_->time_function(time_ + integrator_->time_step());
+  add_source_acceleration(amplitude, a);
+  if (source_->is_moment_source()) {
+    source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
+  } else {
+    for (int c = 0; c < 2; ++c) {
+      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
+    }
+  }
+  source_force_previous_ = amplitude;
+}
+
+void SemModel::correct_local() {
+  const double half_dt = 0.5 * integrator_->time_step();
+  std::vector<double>& v = integrator_->velocity();
+  const std::vector<double>& a = integrator_->acceleration();
+  for (const int point : local_->fine_points()) {
+    v[2 * static_cast<std::size_t>(point)] += half_dt * a[2 * static_cast<std::size_t>(point)];
+    v[2 * static_cast<std::size_t>(point) + 1] += half_dt * a[2 * static_cast<std::size_t>(point) + 1];
+  }
+  ++step_index_;
+  time_ = static_cast<double>(step_index_) * integrator_->time_step();
+  if (++sub_level_ == local_->ratio()) {
+    sub_level_ = 0;
+    finish_coarse_step();
+  }
+}
+
+void SemModel::finish_coarse_step() {
+  const double coarse_step = integrator_->time_step() * local_->ratio();
+  std::vector<double>& u = integrator_->displacement();
+  std::vector<double>& v = integrator_->velocity();
+  // The coarse-only points drift over the whole coarse step at the kicked velocity.
+  for (const int point : local_->coarse_only_points()) {
+    u[2 * static_cast<std::size_t>(point)] += coarse_step * v[2 * static_cast<std::size_t>(point)];
+    u[2 * static_cast<std::size_t>(point) + 1] += coarse_step * v[2 * static_cast<std::size_t>(point) + 1];
+  }
+  // f_coarse = −(K u − K_fine u) at the slow points; the whole sweep also gives the elements' strain energies.
+  operator_->apply_stiffness(u.data(), whole_stiffness_.data(), block_energy_.data());
+  local_->subtract_fine_stiffness(whole_stiffness_.data());
+  const std::vector<double>& inverse_mass = operator_->inverse_mass();
+  for (const int point : local_->slow_points()) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+      slow_acceleration_[dof] = -whole_stiffness_[dof] * inverse_mass[dof / 2];
+    }
+  }
+  if (source_ && !source_on_fine_points_) {
+    const double amplitude = source_->time_function(time_);
+    add_source_acceleration(amplitude, slow_acceleration_);
+    double work = 0.0;  // force · (u⁺ − u) over the coarse step, trapezoidal in the force
+    std::size_t k = 0;
+    for (const auto& [point, w] : source_weights_.weights) {
+      for (std::size_t c = 0; c < 2; ++c, ++k) {
+        const double increment = u[2 * static_cast<std::size_t>(point) + c] - coarse_start_[k];
+        work += w * source_->direction[c] * increment;
+      }
+    }
+    for (const NodalForce& nodal : moment_forces_) {
+      for (std::size_t c = 0; c < 2; ++c, ++k) {
+        work += nodal.force[c] * (u[2 * static_cast<std::size_t>(nodal.point) + c] - coarse_start_[k]);
+      }
+    }
+    source_work_ += 0.5 * (source_force_previous_ + amplitude) * work;
+    source_force_previous_ = amplitude;
+  }
+  // Stacey, implicit in the coarse kick as in the single-rate step (the Stacey points are coarse-only: their
+  // velocity v* is constant over the fine levels, and u⁺ − u = Δt v*).
+  const std::vector<double>& damping = operator_->absorbing_damping();
+  for (std::size_t k = 0; k < absorbing_dofs_.size(); ++k) {
+    const auto dof = static_cast<std::size_t>(absorbing_dofs_[k]);
+    const double residual = slow_acceleration_[dof] * absorbing_mass_[k] - damping[dof] * v[dof];
+    slow_acceleration_[dof] = residual / absorbing_denominator_[k];
+    const double damping_force = damping[dof] * (v[dof] + 0.5 * coarse_step * slow_acceleration_[dof]);
+    absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * (coarse_step * v[dof]);
+    absorbing_force_previous_[k] = damping_force;
+  }
+  for (const int point : local_->slow_points()) {
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+      v[dof] += 0.5 * coarse_step * slow_acceleration_[dof];
+    }
+  }
 }
 
 SemEnergy SemModel::energy() const {
@@ -1139,6 +1428,7 @@ std::size_t SemModel::memory_bytes() const {
   std::size_t bytes = mesh_->memory_bytes() + operator_->memory_bytes();
   bytes += block_energy_.capacity() * sizeof(double) + deferred_points_.capacity() * sizeof(int);
   if (integrator_) bytes += 3 * integrator_->n_dofs() * sizeof(double);
+  if (local_) bytes += local_->memory_bytes() + (slow_acceleration_.capacity() + whole_stiffness_.capacity()) * sizeof(double);
   return bytes;
 }
 
@@ -1159,6 +1449,13 @@ void SemModel::save_state(StateArchive& archive, const std::string& prefix) cons
   archive.put(prefix + ".multiplier_work", multiplier_work_);
   archive.put(prefix + ".time", time_);
   archive.put_integer(prefix + ".step_index", step_index_);
+  if (local_) {
+    require(sub_level_ == 0, "SemModel::save_state: a checkpoint of the SEM with local time stepping is taken at a "
+                             "coarse level (every " + std::to_string(local_->ratio()) + " levels), not at level " +
+                             std::to_string(step_index_));
+    archive.put_integer(prefix + ".local_time_step_ratio", local_->ratio());
+    archive.put(prefix + ".slow_acceleration", slow_acceleration_);
+  }
 }
 
 void SemModel::load_state(const StateArchive& archive, const std::string& prefix) {
@@ -1185,6 +1482,14 @@ void SemModel::load_state(const StateArchive& archive, const std::string& prefix
   time_ = archive.number(prefix + ".time");
   step_index_ = static_cast<long>(archive.integer(prefix + ".step_index"));
   prediction_pending_ = false;
+  const std::string ratio_key = prefix + ".local_time_step_ratio";
+  const std::int64_t saved_ratio = archive.contains(ratio_key) ? archive.integer(ratio_key) : 1;
+  require(saved_ratio == time_step_ratio(),
+          archive.source() + ": the checkpoint was written with " + std::to_string(saved_ratio) +
+              " levels per SEM step, this run takes " + std::to_string(time_step_ratio()) +
+              "; restart with the same time steps");
+  sub_level_ = 0;
+  if (local_) slow_acceleration_ = archive.doubles(prefix + ".slow_acceleration", n_dofs);
   // The elements' energies at the restored u (K u is not stored): the same sweep gives the same values.
   std::vector<double> internal_force(n_dofs);
   operator_->apply_stiffness(integrator_->displacement().data(), internal_force.data(), block_energy_.data());

@@ -43,14 +43,18 @@ std::string read_text(const fs::path& file) {
   return text.str();
 }
 
-/// configs/<name>.toml with its duration cut to `duration` s (fewer steps; the same physics), written to kDir.
+/// configs/<name>.toml with its duration cut to `duration` s (fewer steps; the same physics), written to kDir under
+/// a name that holds the duration: the test cases run concurrently under ctest -j, and one case rewriting another's
+/// copy with its own duration between that case's serial and MPI runs made their time series differ.
 fs::path shortened_config(const std::string& name, double duration, const fs::path& source_dir = fs::path(COSIM_SOURCE_DIR) / "configs") {
   fs::create_directories(kDir);
   std::string text = read_text(source_dir / (name + ".toml"));
   const std::regex line(R"(\nduration = [0-9.eE+-]+)");
   REQUIRE(std::regex_search(text, line));
   text = std::regex_replace(text, line, "\nduration = " + std::to_string(duration));
-  const fs::path file = kDir / (name + ".toml");
+  std::ostringstream file_name;
+  file_name << name << "_" << duration << "s.toml";
+  const fs::path file = kDir / file_name.str();
   std::ofstream(file) << text;
   return file;
 }

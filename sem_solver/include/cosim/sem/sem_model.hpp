@@ -39,6 +39,7 @@
 #include "cosim/common/sparse_triplets.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/elastic_operator.hpp"
+#include "cosim/sem/local_time_stepping.hpp"
 #include "cosim/sem/mesh.hpp"
 #include "cosim/sem/mesh_partition.hpp"
 #include "cosim/common/material_model.hpp"
@@ -181,6 +182,28 @@ class SemModel {
   [[nodiscard]] const CentralDifference& integrator() const { return *integrator_; }
   [[nodiscard]] std::size_t memory_bytes() const;
 
+  // ---- local time stepping (local_time_stepping.hpp; docs/THEORY.md, "Each model at its own time step") ----
+  /// The elements that must step at the level step when the SEM takes `ratio` levels per step of its own:
+  /// every element holding a point that C1 touches or a point with α1 < 1, and one layer of elements around them
+  /// (those sharing a GLL point), so that the coarse kicks never move a tied point. After set_interface_points().
+  [[nodiscard]] std::vector<std::uint8_t> coupled_fine_elements() const;
+  /// From the next set_time_step(dt) on, the elements flagged in `fine_elements` step at dt (a level) and the
+  /// others at ratio × dt, by the impulse splitting of local_time_stepping.hpp; ratio 1 turns it off (the
+  /// single-rate step, bit for bit). A level is then one fine step: predict(), compute_free_acceleration(),
+  /// correct() as before; every `ratio` levels correct() ends the coarse step. Between coarse levels the points
+  /// on coarse elements only hold the last coarse level's displacement, and energy() is that of the last coarse
+  /// level: record and report at coarse levels (at_coarse_level()). Throws cosim::Error on an MPI run, when a
+  /// fine element touches a Stacey edge, or when the source's points lie on both sides.
+  void set_local_time_stepping(const std::vector<std::uint8_t>& fine_elements, int ratio);
+  /// Levels per coarse step (1: single rate).
+  [[nodiscard]] int time_step_ratio() const { return local_ ? local_->ratio() : 1; }
+  /// True at a coarse level (always in a single-rate run).
+  [[nodiscard]] bool at_coarse_level() const { return sub_level_ == 0; }
+  /// The central-difference limit of the coarse part alone, 2 / sqrt(λ_max(M⁻¹ K_coarse)), rounded as
+  /// TimeStepLimits::stability: the largest stable coarse step (after set_local_time_stepping()).
+  [[nodiscard]] double coarse_stability_limit() const;
+  [[nodiscard]] const LocalTimeStepping* local_time_stepping() const { return local_.get(); }
+
   // ---- MPI (see the constructor) -------------------------------------------------------------------------
   /// True when this model is one rank's part of a decomposed mesh.
   [[nodiscard]] bool is_distributed() const { return halo_ != nullptr; }
@@ -234,9 +257,25 @@ class SemModel {
   /// MPI: copies the ghost points' accelerations from their owners, before the velocity correction (nothing in a
   /// serial run); their u and v then follow on this rank by the owner's arithmetic.
   void exchange_ghost_accelerations();
+  /// Local time stepping: the parts of a level (predict, free acceleration, correct) and the end of a coarse
+  /// step (the drift of the coarse-only points, the coarse kick).
+  void predict_local();
+  void compute_free_acceleration_local();
+  void correct_local();
+  void finish_coarse_step();
+  /// The increments u⁺ − u of the step that the work terms need, at the interface points, at the source's points
+  /// (`source_terms`) and at the Stacey points (`absorbing_terms`). A local time step takes the coarse points'
+  /// increments over the coarse step instead (finish_coarse_step()).
+  void compute_step_increments(bool source_terms, bool absorbing_terms);
+  /// The material element e models at its local GLL point q, as the whole operator takes it.
+  [[nodiscard]] Material material_at_element_point(int element, int local_point) const;
+
   /// λ_max(M⁻¹K) by power iteration (MPI: over the decomposed mesh, sums over owned points reduced), the same
   /// iterates on any number of ranks.
   [[nodiscard]] double max_eigenvalue(int iterations = 200) const;
+  /// The same for M⁻¹ applied to `stiffness(y, ky)` (ky = K y at every point).
+  [[nodiscard]] double max_eigenvalue(const std::function<void(const double*, double*)>& stiffness,
+                                      int iterations) const;
   /// `value` rounded down to its `bits` leading bits.
   [[nodiscard]] static double leading_bits(double value, int bits);
 
@@ -274,6 +313,15 @@ class SemModel {
   std::vector<double> interface_x_, interface_z_;   ///< the interface points, m
   std::vector<std::int64_t> serial_point_;          ///< this rank's GLL point → the whole (serial) mesh's index
   mutable std::vector<double> root_increment_;      ///< rank 0: every row's C1 (u⁺ − u), gathered each step
+
+  // Local time stepping (null: single rate).
+  std::function<double(double, double)> weight_;  ///< the operator's α(x, z) (empty: α ≡ 1)
+  std::unique_ptr<LocalTimeStepping> local_;
+  std::vector<double> slow_acceleration_;  ///< M⁻¹ f_coarse at the slow points of the last coarse level
+  std::vector<double> whole_stiffness_;    ///< K u of the whole mesh at the coarse level (work)
+  std::vector<double> coarse_start_;       ///< u at the coarse step's start at the slow source's and Stacey dofs
+  bool source_on_fine_points_ = false;     ///< the source steps with the fine region (else with the coarse)
+  int sub_level_ = 0;                      ///< levels done in the current coarse step
 
   double time_ = 0.0;
   long step_index_ = 0;
