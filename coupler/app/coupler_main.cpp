@@ -97,6 +97,7 @@ CouplerSettings settings_of(const cosim::CouplingConfig& coupling) {
   settings.time_step = coupling.time_step;
   settings.safety_factor = coupling.safety_factor;
   settings.energy_every = coupling.energy_every;
+  settings.time_step_ratio = coupling.time_step_ratio;
   settings.setup_timeout = coupling.setup_timeout;
   settings.step_timeout = coupling.step_timeout;
   settings.checkpoint_every = coupling.checkpoint_every;

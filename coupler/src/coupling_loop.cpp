@@ -100,7 +100,7 @@ class CouplingRun {
       solve(level);
       const std::optional<protocol::Checkpoint> checkpoint = checkpoint_due(level);
       broadcast_multipliers(level, checkpoint);
-      if (level % settings_.energy_every == 0 || level == result_.n_steps) record_energy(level);
+      if (level % energy_every_ == 0 || level == result_.n_steps) record_energy(level);
       progress.update(static_cast<long>(level), free_accelerations_.back().time_s);
       result_.timings.energy_s += seconds_since_mark();
       result_.last_level = level;
@@ -158,16 +158,24 @@ class CouplingRun {
     } else {
       result_.time_step = settings_.safety_factor * smallest_stable;
     }
+    choose_time_step_ratio(smallest_stable);
     result_.n_steps = static_cast<std::int64_t>(std::ceil(settings_.duration / result_.time_step - 1e-9));
+    const std::int64_t ratio = result_.time_step_ratio;
+    result_.n_steps = ratio * ((result_.n_steps + ratio - 1) / ratio);  // the run ends on a coarse level
+    energy_every_ = ratio * ((settings_.energy_every + ratio - 1) / ratio);
+    checkpoint_every_ = ratio * ((settings_.checkpoint_every + ratio - 1) / ratio);
     logger_.info("dt = " + format_number(result_.time_step) + " s, " + std::to_string(result_.n_steps) + " steps");
     if (settings_.restart) load_restart(*settings_.restart);
 
     protocol::RunSettings run_settings;
     run_settings.time_step_s = result_.time_step;
     run_settings.n_steps = result_.n_steps;
-    run_settings.energy_every = settings_.energy_every;
+    run_settings.energy_every = energy_every_;
     run_settings.start_level = result_.start_level;
-    for (const std::string& name : participants_) protocol::send_message(endpoint_, name, run_settings);
+    for (const std::string& name : participants_) {
+      run_settings.time_step_ratio = name == result_.subcycling_participant ? result_.time_step_ratio : 1;
+      protocol::send_message(endpoint_, name, run_settings);
+    }
     rhs_.assign(n_rows_, 0.0);
     multipliers_.assign(n_rows_, 0.0);
     free_accelerations_.resize(participants_.size());
@@ -188,6 +196,53 @@ class CouplingRun {
     protocol::send_message(endpoint_, settings_.point_owner, coverage);
   }
 
+  // Each model at its own time step: which participant takes steps of its own (the one that reported a coarse
+  // stable step), and how many levels each lasts. "auto": as many levels of today's step as its coarse step
+  // holds (never a smaller level step than a single-rate run's); N: its step N levels long, the level step lowered
+  // if needed so that this step is safety_factor × its coarse stable step at most (with dt "auto"), or refused
+  // (with a configured dt).
+  void choose_time_step_ratio(double smallest_stable) {
+    const int requested = settings_.time_step_ratio;
+    if (requested == 1) return;
+    std::string name;
+    double coarse = 0.0;
+    for (const auto& [participant, stable] : coarse_stable_) {
+      if (stable > coarse) {
+        name = participant;
+        coarse = stable;
+      }
+    }
+    const std::string asked = requested == 0 ? std::string("\"auto\"") : std::to_string(requested);
+    if (name.empty()) {
+      throw Error("coupler: [coupling] time_step_ratio = " + asked + " asks a participant to take steps of its own, "
+                  "but neither '" + participants_[0] + "' nor '" + participants_[1] + "' can (both reported a coarse "
+                  "stable step of 0: they step at every level); remove time_step_ratio or set it to 1");
+    }
+    const double scale = settings_.time_step ? 1.0 : settings_.safety_factor;
+    if (requested == 0) {
+      const auto fits = static_cast<std::int64_t>(std::floor(coarse / smallest_stable * (1.0 + 1e-12)));
+      result_.time_step_ratio = std::max<std::int64_t>(1, settings_.time_step ? static_cast<std::int64_t>(std::floor(
+                                                                                    coarse / result_.time_step))
+                                                                              : fits);
+    } else if (settings_.time_step) {
+      if (requested * result_.time_step > coarse) {
+        throw Error("coupler: [coupling] time_step_ratio = " + asked + " with dt = " +
+                    format_number(result_.time_step) + " s gives '" + name + "' steps of " +
+                    format_number(requested * result_.time_step) + " s, above its coarse stable step " +
+                    format_number(coarse) + " s; lower dt or the ratio");
+      }
+      result_.time_step_ratio = requested;
+    } else {
+      result_.time_step_ratio = requested;
+      result_.time_step = scale * std::min(smallest_stable, coarse / requested);
+    }
+    result_.subcycling_participant = result_.time_step_ratio > 1 ? name : std::string();
+    logger_.info("each model at its own time step: '" + name + "' takes " + std::to_string(result_.time_step_ratio) +
+                 " levels per step of its own (" + format_number(static_cast<double>(result_.time_step_ratio) * result_.time_step) +
+                 " s; its coarse stable step " + format_number(coarse) + " s, the levels' " +
+                 format_number(smallest_stable) + " s)");
+  }
+
   // Receives both InterfaceOperators, checks the materials at the points, factorises H; returns the smaller
   // stable step of the two.
   double build_condensed_system(const protocol::InterfacePoints& points) {
@@ -202,6 +257,7 @@ class CouplingRun {
                                       " rows; the interface has " + std::to_string(n_rows_));
       }
       smallest_stable = contributions.empty() ? h.stable_dt_s : std::min(smallest_stable, h.stable_dt_s);
+      coarse_stable_.emplace_back(name, h.coarse_stable_dt_s);
       logger_.info("'" + name + "': H with " + std::to_string(h.n_entries()) + " stored entries" +
                    (h.n_inner > 0 ? " and a factored part B D B^T (B " + std::to_string(h.factor_values.size()) +
                                         " entries, " + std::to_string(h.n_inner) + " inner values)"
@@ -234,11 +290,17 @@ class CouplingRun {
                   std::to_string(archive.integer("n_steps")) + " steps; the participants now give dt = " +
                   format_number(result_.time_step) + " s and " + std::to_string(result_.n_steps) + " steps");
     }
+    const std::int64_t ratio = archive.contains("time_step_ratio") ? archive.integer("time_step_ratio") : 1;
+    if (ratio != result_.time_step_ratio) {
+      throw Error(file + ": the checkpoint's run took " + std::to_string(ratio) + " levels per step of its own; the "
+                  "participants now give " + std::to_string(result_.time_step_ratio));
+    }
     result_.start_level = archive.integer("level");
     result_.last_checkpoint = result_.start_level;
     result_.energy = archive.get_table("energy");
     columns_ = result_.energy.columns;
     result_.max_drift = archive.number("max_drift");
+    result_.max_velocity_drift = archive.contains("max_velocity_drift") ? archive.number("max_velocity_drift") : 0.0;
     result_.max_relative_residual = archive.number("max_relative_residual");
     logger_.info("resuming after time level " + std::to_string(result_.start_level) + " from " + file);
   }
@@ -302,7 +364,7 @@ class CouplingRun {
       for (const std::string& name : participants_) {
         for (const auto& [key, value] : reports.at(name).energies_J_per_m) columns_.push_back(name + "." + key);
       }
-      columns_.insert(columns_.end(), {"total_mechanical", "balance", "drift"});
+      columns_.insert(columns_.end(), {"total_mechanical", "balance", "drift", "velocity_drift"});
       result_.energy = TimeSeriesTable(columns_);
     }
     std::vector<double> row{reports.at(participants_[0]).time_s};
@@ -325,7 +387,24 @@ class CouplingRun {
       drift = std::max(drift, std::abs(sum));
     }
     result_.max_drift = std::max(result_.max_drift, drift);
-    row.insert(row.end(), {mechanical, balance, drift});
+    // The same for the velocities, when every participant reports them (else the column holds 0).
+    double velocity_drift = 0.0;
+    bool velocities = true;
+    for (const std::string& name : participants_) {
+      const std::size_t n = reports.at(name).interface_velocity_m_per_s.size();
+      if (n == 0) velocities = false;
+      if (n != 0 && static_cast<std::int64_t>(n) != n_rows_) {
+        throw protocol::ProtocolError("EnergyReport from '" + name + "' carries " + std::to_string(n) +
+                                      " interface velocities, expected " + std::to_string(n_rows_));
+      }
+    }
+    for (std::int64_t k = 0; velocities && k < n_rows_; ++k) {
+      double sum = 0.0;
+      for (const std::string& name : participants_) sum += reports.at(name).interface_velocity_m_per_s[k];
+      velocity_drift = std::max(velocity_drift, std::abs(sum));
+    }
+    result_.max_velocity_drift = std::max(result_.max_velocity_drift, velocity_drift);
+    row.insert(row.end(), {mechanical, balance, drift, velocity_drift});
     if (row.size() != columns_.size()) {
       throw protocol::ProtocolError("EnergyReport at time level " + std::to_string(level) +
                                     " names other energies than the first report did");
@@ -337,7 +416,8 @@ class CouplingRun {
   std::optional<protocol::Checkpoint> checkpoint_due(std::int64_t level) const {
     if (level == 0 || level >= result_.n_steps) return std::nullopt;
     const bool stop = settings_.stop_requested != nullptr && settings_.stop_requested->load();
-    const bool by_level = settings_.checkpoint_every > 0 && level % settings_.checkpoint_every == 0;
+    if (level % result_.time_step_ratio != 0) return std::nullopt;  // a participant is inside a step of its own
+    const bool by_level = checkpoint_every_ > 0 && level % checkpoint_every_ == 0;
     const bool by_clock = settings_.checkpoint_interval > 0.0 &&
                           std::chrono::duration<double>(Clock::now() - last_checkpoint_time_).count() >=
                               settings_.checkpoint_interval;
@@ -365,8 +445,10 @@ class CouplingRun {
     archive.put_integer("level", checkpoint.level);
     archive.put("time_step", result_.time_step);
     archive.put_integer("n_steps", result_.n_steps);
+    archive.put_integer("time_step_ratio", result_.time_step_ratio);
     archive.put_table("energy", result_.energy);
     archive.put("max_drift", result_.max_drift);
+    archive.put("max_velocity_drift", result_.max_velocity_drift);
     archive.put("max_relative_residual", result_.max_relative_residual);
     archive.write_atomically(coupler_checkpoint_file(settings_.checkpoint_directory));
     result_.last_checkpoint = checkpoint.level;
@@ -377,7 +459,8 @@ class CouplingRun {
 
   void report_summary(std::int64_t first_level) const {
     std::ostringstream out;
-    out << "max interface drift |C1 U1 + C2 U2| = " << result_.max_drift << " m; max relative residual of H Lambda = S "
+    out << "max interface drift |C1 U1 + C2 U2| = " << result_.max_drift << " m, |C1 V1 + C2 V2| = "
+        << result_.max_velocity_drift << " m/s; max relative residual of H Lambda = S "
         << result_.max_relative_residual;
     logger_.info(out.str());
     const CouplerTimings& t = result_.timings;
@@ -404,6 +487,8 @@ class CouplingRun {
   const std::vector<std::string> participants_;  ///< the point owner, then the point receiver
   const Logger logger_{"coupler"};
   std::int64_t n_rows_ = 0;
+  std::vector<std::pair<std::string, double>> coarse_stable_;  ///< each participant's coarse stable step, s
+  std::int64_t energy_every_ = 1, checkpoint_every_ = 0;      ///< the settings', multiples of the ratio
   std::optional<CondensedSystem> system_;
   CouplerResult result_;
   std::vector<std::string> columns_;  ///< of the energy record

@@ -548,6 +548,17 @@ void DemParticipant::interface_displacement(double* out) const {
   std::copy(rows.begin(), rows.end(), out);
 }
 
+bool DemParticipant::interface_velocity(double* out) const {
+  const auto& v = model_->integrator().velocity();
+  const std::vector<double> rows = gather_interface_rows(2, [&](std::size_t k, double* values) {
+    const auto i = static_cast<std::size_t>(interface_local_[k]);
+    values[0] = -v[2 * i];
+    values[1] = -v[2 * i + 1];
+  });
+  std::copy(rows.begin(), rows.end(), out);
+  return true;
+}
+
 const DemEnergy& DemParticipant::current_energy() const {
   if (energy_level_ != model_->step_index()) {
     energy_ = model_->energy();

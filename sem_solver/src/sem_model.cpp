@@ -864,6 +864,13 @@ double SemModel::coarse_stability_limit() const {
   return leading_bits(2.0 / std::sqrt(lambda), 30);
 }
 
+double SemModel::coupled_coarse_stability_limit() {
+  set_local_time_stepping(coupled_fine_elements(), 2);  // the ratio does not enter the limit
+  const double limit = coarse_stability_limit();
+  set_local_time_stepping({}, 1);
+  return limit;
+}
+
 void SemModel::predict_local() {
   const double dt = integrator_->time_step();
   const double coarse_step = dt * local_->ratio();
@@ -1304,16 +1311,21 @@ void SemModel::interface_acceleration(double* out) const {
   }
 }
 
-void SemModel::interface_displacement(double* out) const {
-  const std::vector<double>& u = integrator_->displacement();
+void SemModel::interpolate_at_interface(const std::vector<double>& field, double* out) const {
   if (ranks_ == nullptr) {
-    for (std::size_t i = 0; i < interface_weights_.size(); ++i) interpolate_row(interface_weights_[i].weights, u, out + 2 * i);
+    for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
+      interpolate_row(interface_weights_[i].weights, field, out + 2 * i);
+    }
     return;
   }
   const std::vector<double> rows = gather_interface_rows(
-      2, [&](std::size_t i, double* values) { interpolate_row(interface_weights_[i].weights, u, values); });
+      2, [&](std::size_t i, double* values) { interpolate_row(interface_weights_[i].weights, field, values); });
   std::copy(rows.begin(), rows.end(), out);
 }
+
+void SemModel::interface_displacement(double* out) const { interpolate_at_interface(integrator_->displacement(), out); }
+
+void SemModel::interface_velocity(double* out) const { interpolate_at_interface(integrator_->velocity(), out); }
 
 double SemModel::multiplier_work() const {
   if (ranks_ == nullptr) return multiplier_work_;

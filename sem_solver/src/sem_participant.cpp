@@ -11,7 +11,8 @@
 namespace cosim::sem {
 
 SemParticipant::SemParticipant(const SemConfig& config, const SemCouplingOptions& coupling, const Communicator* ranks)
-    : config_(config), role_(coupling.role), model_(config, coupling, ranks) {
+    : config_(config), role_(coupling.role), model_(config, coupling, ranks),
+      local_time_stepping_(coupling.local_time_stepping) {
   if (role_ == protocol::Role::point_owner) {
     require(coupling.overlap.has_value(), "SemParticipant: a point owner needs the overlap ([coupling.overlap])");
     const RectangleMeshConfig& m = config.mesh;
@@ -70,6 +71,22 @@ InterfaceOperatorParts SemParticipant::interface_operator() const {
 
 double SemParticipant::stable_time_step() const { return 0.98 * model_.time_step_limits().stability; }
 
+double SemParticipant::coarse_stable_time_step() {
+  if (!local_time_stepping_) return 0.0;
+  if (role_ != protocol::Role::point_receiver) {
+    throw Error(config_.source_file + ": [coupling] time_step_ratio: the SEM takes steps of its own only as the point "
+                "receiver (the SEM around a DEM patch); as the point owner (an SEM patch) it steps at every level");
+  }
+  return 0.98 * model_.coupled_coarse_stability_limit();
+}
+
+void SemParticipant::set_time_step_ratio(std::int64_t ratio) {
+  if (ratio == 1) return;
+  require(local_time_stepping_, "SemParticipant: the coupler asks for " + std::to_string(ratio) +
+                                    " levels per SEM step, but the SEM reported no step of its own");
+  model_.set_local_time_stepping(model_.coupled_fine_elements(), static_cast<int>(ratio));
+}
+
 void SemParticipant::set_time_step(double time_step) {
   model_.set_time_step(time_step);
   for (Seismogram& s : seismograms_) {
@@ -84,6 +101,8 @@ void SemParticipant::set_time_step(double time_step) {
 }
 
 void SemParticipant::record(std::int64_t level, std::int64_t n_steps) {
+  // With local time stepping the state is whole only at the SEM's own steps (every time_step_ratio() levels).
+  if (!model_.at_coarse_level()) return;
   const bool last = level == n_steps;
   if (level % config_.output.seismogram_every == 0) record_receivers();
   if (level == 0 || level % config_.output.energy_every == 0 || last) {

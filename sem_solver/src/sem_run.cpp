@@ -63,6 +63,7 @@ RunResult run(const SemConfig& config, const RunOptions& options, const CoupledR
   SemCouplingOptions coupling_options;
   if (coupled) {
     coupling_options.overlap = coupled->coupling->overlap;
+    coupling_options.local_time_stepping = coupled->coupling->time_step_ratio != 1;
     coupling_options.role = config.coupling_role;
   }
   SemParticipant participant(config, coupling_options, distributed);

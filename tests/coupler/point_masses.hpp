@@ -82,6 +82,10 @@ class PointMasses final : public cosim::runtime::CoupledModel {
   void interface_displacement(double* out) const override {
     for (std::size_t i = 0; i < u_.size(); ++i) out[i] = -u_[i];
   }
+  bool interface_velocity(double* out) const override {
+    for (std::size_t i = 0; i < v_.size(); ++i) out[i] = -v_[i];
+    return true;
+  }
   std::map<std::string, double> energies() const override {
     double kinetic = 0.0;
     for (double v : v_) kinetic += 0.5 * mass_ * v * v;

@@ -38,7 +38,7 @@ except ImportError as missing:
     sys.exit(f"{PROGRAM}: error: {missing}: this participant needs Python >= 3.11 (tomllib) with Debian's "
              f"python3-zmq and python3-msgpack (scripts/install_deps.sh); run it with /usr/bin/python3")
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 HELLO, INTERFACE_POINTS, INTERFACE_OPERATOR, FREE_ACCELERATION, MULTIPLIERS, ENERGY_REPORT, ABORT, GOODBYE, \
     RUN_SETTINGS, CHECKPOINT, CHECKPOINT_WRITTEN, COVERAGE_QUERY, COVERAGE = range(1, 14)
 TYPE_NAMES = {HELLO: "Hello", INTERFACE_POINTS: "InterfacePoints", INTERFACE_OPERATOR: "InterfaceOperator",
@@ -47,7 +47,7 @@ TYPE_NAMES = {HELLO: "Hello", INTERFACE_POINTS: "InterfacePoints", INTERFACE_OPE
               CHECKPOINT_WRITTEN: "CheckpointWritten", COVERAGE_QUERY: "CoverageQuery", COVERAGE: "Coverage"}
 # Each message's fields (PROTOCOL.md section 4): every one present, no other.
 FIELDS = {HELLO: {"participant", "role", "schema_version", "config_hash", "process_id"},
-          RUN_SETTINGS: {"time_step", "n_steps", "energy_every", "start_level"},
+          RUN_SETTINGS: {"time_step", "n_steps", "energy_every", "start_level", "time_step_ratio"},
           MULTIPLIERS: {"level", "time", "n_values", "values"},
           CHECKPOINT: {"level", "stop"},
           COVERAGE: {"n_points", "covered"},
@@ -153,6 +153,9 @@ class PointMasses:
 
     def interface_displacement(self):
         return [-ui for ui in self.u]
+
+    def interface_velocity(self):
+        return [-vi for vi in self.v]
 
     def energies(self):
         kinetic = 0.0
@@ -410,12 +413,16 @@ def run(connection, model, name, settings):
         "n_rows": n, "n_entries": len(values), "rows": i64_blob(rows), "cols": i64_blob(cols),
         "values": f64_blob(values), "n_inner": 0, "n_factor_entries": 0, "factor_rows": b"", "factor_cols": b"",
         "factor_values": b"", "inner": b"", "stable_dt": model.stable_time_step(),
-        "n_material_points": 0, "density": b"", "lambda": b"", "mu": b"", "material_origin": ""})
+        "coarse_stable_dt": 0.0, "n_material_points": 0, "density": b"", "lambda": b"", "mu": b"", "material_origin": ""})
     run_settings = connection.expect(RUN_SETTINGS, setup_ms, "during setup")
     dt = number(run_settings, "time_step", RUN_SETTINGS)
     n_steps = integer(run_settings, "n_steps", RUN_SETTINGS, 1)
     energy_every = integer(run_settings, "energy_every", RUN_SETTINGS, 0)
     start_level = integer(run_settings, "start_level", RUN_SETTINGS, 0)
+    ratio = integer(run_settings, "time_step_ratio", RUN_SETTINGS, 1)
+    if ratio != 1:
+        raise CouplingError(f"the coupler asks this participant ({PROGRAM}) to take one step every {ratio} levels, "
+                            "but it steps at every level (it sent coarse_stable_dt = 0)")
     if dt <= 0.0:
         raise CouplingError(f"protocol error: RunSettings from 'coupler': time_step = {dt} is not positive")
     if start_level != 0:
@@ -447,7 +454,9 @@ def run(connection, model, name, settings):
         if energy_every > 0 and (level == 0 or level % energy_every == 0 or level == n_steps):
             connection.send(ENERGY_REPORT, {"level": level, "time": level * dt, "energies": model.energies(),
                                             "n_values": n,
-                                            "interface_displacement": f64_blob(model.interface_displacement())})
+                                            "interface_displacement": f64_blob(model.interface_displacement()),
+                                            "n_velocity_values": n,
+                                            "interface_velocity": f64_blob(model.interface_velocity())})
 
     exchange(0)  # level 0: the initial accelerations
     finish_level(0)

@@ -107,17 +107,24 @@ TEST_CASE("coupler run: SEM and a stand-in participant as separate processes", "
   std::printf("normal run: exit %d after %.2f s\n", run.exit_code, run.seconds);
   if (run.exit_code != 0) std::printf("%s\n", run.output.c_str());
   REQUIRE(run.exit_code == 0);
-  // The coupler's energy record ends with the drift column: it must stay at round-off.
+  // The coupler's energy record ends with the drift columns, of displacement and of velocity: they must stay at
+  // round-off.
   std::ifstream csv(run.directory + "/out/energy.csv");
   std::string header, line, last;
   std::getline(csv, header);
-  CHECK(header.substr(header.rfind(',') + 1) == "drift");
-  double max_drift = 0.0;
+  CHECK(header.substr(header.rfind(',') + 1) == "velocity_drift");
+  const std::string before = header.substr(0, header.rfind(','));
+  CHECK(before.substr(before.rfind(',') + 1) == "drift");
+  double max_drift = 0.0, max_velocity_drift = 0.0;
   while (std::getline(csv, line)) {
-    max_drift = std::max(max_drift, std::stod(line.substr(line.rfind(',') + 1)));
+    const std::size_t last_comma = line.rfind(',');
+    const std::size_t drift_comma = line.rfind(',', last_comma - 1);
+    max_drift = std::max(max_drift, std::stod(line.substr(drift_comma + 1, last_comma - drift_comma - 1)));
+    max_velocity_drift = std::max(max_velocity_drift, std::strtod(line.substr(last_comma + 1).c_str(), nullptr));
     last = line;
   }
-  std::printf("max interface drift over the run %.3e m\n", max_drift);
+  std::printf("max interface drift over the run %.3e m, of the velocities %.3e m/s\n", max_drift, max_velocity_drift);
+  CHECK(max_velocity_drift < 1e-14);  // velocities ~1e-6 m/s: round-off
   record_run_number("coupling_run.sem_point_masses.drift", max_drift, cosim::testing::below(1e-17),
                            "`coupler run`, SEM + point masses as processes: max interface drift (m)",
                            cosim::testing::Unit::metre);
@@ -545,6 +552,55 @@ TEST_CASE("coupler run: SIGTERM checkpoints and stops, --restart finishes bit fo
     const std::string file = "/out/" + std::string(model) + "/snapshots.xdmf";
     CHECK(cosim::testing::check_xdmf(stopped.directory + file + " --same-as " + reference.directory + file) == 0);
   }
+}
+
+TEST_CASE("each model at its own time step: --single-process the same numbers, and a run killed mid-run resumes "
+          "bit for bit", "[integration][coupler][restart][multirate]") {
+  // The tiny coupled Lamb with the SEM taking one step of its own every 2 levels: the checkpoints (every 150
+  // levels) fall on its own steps and hold its coarse accelerations.
+  std::string text = restart_config_text();
+  replace_all(text, "energy_every = 10", "energy_every = 10\ntime_step_ratio = 2");
+  const RunOutcome reference = run_coupler_on("multirate_reference", text, "");
+  if (reference.exit_code != 0) std::printf("%s\n", reference.output.c_str());
+  REQUIRE(reference.exit_code == 0);
+  CHECK(reference.output.find("'sem' takes 2 levels per step of its own") != std::string::npos);
+  const RunOutcome single = run_coupler_on("multirate_single", text, "--quiet --single-process");
+  REQUIRE(single.exit_code == 0);
+  const std::size_t single_differing = count_differences(reference, single);
+
+  RunOutcome killed;
+  killed.directory = std::string(COSIM_BINARY_DIR) + "/test_coupler_run/multirate_killed";
+  std::system(("rm -rf " + killed.directory + " && mkdir -p " + killed.directory).c_str());
+  const std::string config = killed.directory + "/multirate_killed.toml";
+  std::ofstream(config) << text;
+  const std::string output = killed.directory + "/out";
+  const BackgroundRun run = start_coupler(config + " --output " + output + " --quiet", killed.directory + "/run.log");
+  REQUIRE(wait_for_file(run, output + "/sem/checkpoint/checkpoint_300.h5"));
+  CHECK(std::system(("pkill -KILL -f '[s]em_solver " + config + "'").c_str()) == 0);
+  CHECK(wait_exit_code(run) == 1);
+  CHECK(leftover_processes(killed) == 0);
+  const int status = std::system(("timeout 120 " + std::string(COSIM_BINARY_DIR) + "/bin/coupler run --restart " +
+                                  output + " " + config + " > " + killed.directory + "/restart.log 2>&1")
+                                     .c_str());
+  const std::string restart_log = read_file(killed.directory + "/restart.log");
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) std::printf("%s\n", restart_log.c_str());
+  REQUIRE(WIFEXITED(status));
+  REQUIRE(WEXITSTATUS(status) == 0);
+  CHECK(restart_log.find("resuming after time level") != std::string::npos);
+  const std::size_t restart_differing = count_differences(reference, killed);
+  std::printf("each model at its own time step (ratio 2): --single-process %zu values differ; restarted after SIGKILL "
+              "%zu values differ (seismograms of both models and the energy record)\n",
+              single_differing, restart_differing);
+  record_run_number("coupling_run.multirate.single_vs_multi_process.differing_values",
+                    static_cast<double>(single_differing), cosim::testing::equal_to(0.0),
+                    "tiny coupled Lamb, the SEM at 2 levels per step: `--single-process` against processes, values "
+                    "not bit for bit equal");
+  record_run_number("coupling_run.multirate.restart_after_kill.differing_values",
+                    static_cast<double>(restart_differing), cosim::testing::equal_to(0.0),
+                    "tiny coupled Lamb, the SEM at 2 levels per step, killed mid-run and resumed: values that differ "
+                    "from the uninterrupted run");
+  CHECK(single_differing == 0);
+  CHECK(restart_differing == 0);
 }
 
 TEST_CASE("coupler run: checkpoints by wall-clock time, and checkpointing changes no number", "[integration][coupler][restart]") {

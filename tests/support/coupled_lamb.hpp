@@ -50,7 +50,7 @@ inline std::vector<double> resample(const std::vector<double>& t, const std::vec
 }
 
 inline void report_target(const char* what, double misfit, double target) {
-  std::printf("  %s: %.2f %% (target %.0f %%: %s)\n", what, 100.0 * misfit, 100.0 * target,
+  std::printf("  %s: %.2f %% (target %.3g %%: %s)\n", what, 100.0 * misfit, 100.0 * target,
               misfit <= target ? "met" : "MISSED");
 }
 

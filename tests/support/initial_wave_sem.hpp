@@ -19,8 +19,11 @@ namespace cosim::testing {
 
 class InitialWaveSem : public runtime::CoupledModel {
  public:
-  InitialWaveSem(const sem::SemConfig& config, const PartitionOfUnity& pu)
-      : model_(config, sem::SemCouplingOptions{pu}) {}
+  /// `local_time_stepping`: the SEM may take steps of its own (SemCouplingOptions::local_time_stepping), as
+  /// SemParticipant does.
+  InitialWaveSem(const sem::SemConfig& config, const PartitionOfUnity& pu, bool local_time_stepping = false)
+      : model_(config, sem::SemCouplingOptions{pu, protocol::Role::point_receiver, local_time_stepping}),
+        local_time_stepping_(local_time_stepping) {}
 
   [[nodiscard]] protocol::Role role() const final { return protocol::Role::point_receiver; }
   void set_interface_points(const protocol::InterfacePoints& points) final {
@@ -34,6 +37,13 @@ class InitialWaveSem : public runtime::CoupledModel {
   }
   /// The margin SemParticipant takes.
   [[nodiscard]] double stable_time_step() const final { return 0.98 * model_.time_step_limits().stability; }
+  /// As SemParticipant: the coarse part's limit around coupled_fine_elements(), with the same margin.
+  [[nodiscard]] double coarse_stable_time_step() final {
+    return local_time_stepping_ ? 0.98 * model_.coupled_coarse_stability_limit() : 0.0;
+  }
+  void set_time_step_ratio(std::int64_t ratio) final {
+    if (ratio != 1) model_.set_local_time_stepping(model_.coupled_fine_elements(), static_cast<int>(ratio));
+  }
   void set_time_step(double time_step) final {
     model_.set_time_step(time_step);
     start(model_, time_step);
@@ -49,6 +59,10 @@ class InitialWaveSem : public runtime::CoupledModel {
     sample(model_);
   }
   void interface_displacement(double* out) const final { model_.interface_displacement(out); }
+  bool interface_velocity(double* out) const final {
+    model_.interface_velocity(out);
+    return true;
+  }
   [[nodiscard]] std::map<std::string, double> energies() const final {
     return sem::energy_terms(model_.energy(), model_.multiplier_work());
   }
@@ -65,6 +79,7 @@ class InitialWaveSem : public runtime::CoupledModel {
 
  private:
   sem::SemModel model_;
+  bool local_time_stepping_ = false;
   double initial_energy_ = 0.0;
 };
 

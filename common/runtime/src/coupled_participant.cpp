@@ -146,7 +146,8 @@ void write_checkpoint(const CoupledModel& model, const ParticipantOptions& optio
   }
 }
 
-protocol::InterfaceOperator to_message(InterfaceOperatorParts h, double stable_dt, InterfaceMaterial material) {
+protocol::InterfaceOperator to_message(InterfaceOperatorParts h, double stable_dt, double coarse_stable_dt,
+                                       InterfaceMaterial material) {
   protocol::InterfaceOperator message;  // both triangles, as SparseTriplets holds them
   message.n_rows = h.matrix.n_rows;
   message.rows = std::move(h.matrix.rows);
@@ -158,6 +159,7 @@ protocol::InterfaceOperator to_message(InterfaceOperatorParts h, double stable_d
   message.factor_values = std::move(h.factor_values);
   message.inner = std::move(h.inner);
   message.stable_dt_s = stable_dt;
+  message.coarse_stable_dt_s = coarse_stable_dt;
   message.density_kg_per_m3 = std::move(material.density);
   message.lambda_Pa = std::move(material.lambda);
   message.mu_Pa = std::move(material.mu);
@@ -166,6 +168,13 @@ protocol::InterfaceOperator to_message(InterfaceOperatorParts h, double stable_d
 }
 
 }  // namespace
+
+void CoupledModel::set_time_step_ratio(std::int64_t ratio) {
+  if (ratio != 1) {
+    throw Error("the coupler asks this participant to take one step every " + std::to_string(ratio) +
+                " levels, but it steps at every level (it reported no step of its own)");
+  }
+}
 
 void CoupledModel::step() {
   predict();
@@ -235,15 +244,17 @@ void ParticipantSession::start() {
   logger.info(std::to_string(n_points) + " interface points");
   InterfaceOperatorParts h = model_.interface_operator();
   const double stable_dt = model_.stable_time_step();
+  const double coarse_stable_dt = model_.coarse_stable_time_step();
   InterfaceMaterial material = model_.interface_material();
   if (root()) {
     require(static_cast<std::size_t>(h.n_rows()) == n_rows_, "interface operator has " + std::to_string(h.n_rows()) +
                                                                  " rows for " + std::to_string(n_rows_) +
                                                                  " interface rows");
   }
-  send(to_message(std::move(h), stable_dt, std::move(material)));
+  send(to_message(std::move(h), stable_dt, coarse_stable_dt, std::move(material)));
 
   settings_ = protocol::decode_as<protocol::RunSettings>(receive_shared(timeout), coupler, "during setup");
+  model_.set_time_step_ratio(settings_.time_step_ratio);
   model_.set_time_step(settings_.time_step_s);
   if (settings_.start_level > 0) {
     require(!options_.checkpoint_directory.empty(),
@@ -270,6 +281,8 @@ void ParticipantSession::send_energy(std::int64_t level) {
   report.energies_J_per_m = model_.energies();
   report.interface_displacement_m.resize(n_rows_);
   model_.interface_displacement(report.interface_displacement_m.data());
+  report.interface_velocity_m_per_s.resize(n_rows_);
+  if (!model_.interface_velocity(report.interface_velocity_m_per_s.data())) report.interface_velocity_m_per_s.clear();
   send(report);
 }
 

@@ -78,6 +78,14 @@ CouplingConfig parse_coupling(ConfigTable table, const ConfigDocument& document)
   config.time_step = table.number_or_auto("dt", Range::positive(), "s");
   config.safety_factor = table.number_or("safety_factor", 0.9, Range{0.0, 1.0, false, true});
   config.energy_every = static_cast<int>(table.integer_or("energy_every", 10, 1, 1000000));
+  if (table.has("time_step_ratio")) {
+    const std::optional<double> ratio = table.number_or_auto("time_step_ratio", Range::closed(1.0, 1000.0));
+    if (ratio && *ratio != std::floor(*ratio)) {
+      throw table.error("time_step_ratio", "time_step_ratio = " + format_number(*ratio) +
+                                               " must be a whole number of levels per step (or \"auto\")");
+    }
+    config.time_step_ratio = ratio ? static_cast<int>(*ratio) : 0;
+  }
   config.url = table.string_or("url", "auto");
   config.setup_timeout = std::chrono::milliseconds(
       static_cast<long>(1000.0 * table.number_or("setup_timeout", 60.0, Range::positive(), "s")));

@@ -197,7 +197,7 @@ void encode_body(Encoder& e, const InterfacePoints& m) {
   e.blob("z", m.z_m);
 }
 void encode_body(Encoder& e, const InterfaceOperator& m) {
-  e.header(InterfaceOperator::kType, 17);
+  e.header(InterfaceOperator::kType, 18);
   e.field("n_rows", m.n_rows);
   e.field("n_entries", count_of(m.n_entries()));
   e.blob("rows", m.rows);
@@ -210,6 +210,7 @@ void encode_body(Encoder& e, const InterfaceOperator& m) {
   e.blob("factor_values", m.factor_values);
   e.blob("inner", m.inner);
   e.field("stable_dt", m.stable_dt_s);
+  e.field("coarse_stable_dt", m.coarse_stable_dt_s);
   e.field("n_material_points", count_of(m.density_kg_per_m3.size()));
   e.blob("density", m.density_kg_per_m3);
   e.blob("lambda", m.lambda_Pa);
@@ -228,11 +229,12 @@ void encode_body(Encoder& e, const Coverage& m) {
   e.bytes("covered", m.covered);
 }
 void encode_body(Encoder& e, const RunSettings& m) {
-  e.header(RunSettings::kType, 4);
+  e.header(RunSettings::kType, 5);
   e.field("time_step", m.time_step_s);
   e.field("n_steps", m.n_steps);
   e.field("energy_every", m.energy_every);
   e.field("start_level", m.start_level);
+  e.field("time_step_ratio", m.time_step_ratio);
 }
 void encode_body(Encoder& e, const Checkpoint& m) {
   e.header(Checkpoint::kType, 2);
@@ -254,12 +256,14 @@ void encode_level_body(Encoder& e, const LevelMessage& m) {
 void encode_body(Encoder& e, const FreeAcceleration& m) { encode_level_body(e, m); }
 void encode_body(Encoder& e, const Multipliers& m) { encode_level_body(e, m); }
 void encode_body(Encoder& e, const EnergyReport& m) {
-  e.header(EnergyReport::kType, 5);
+  e.header(EnergyReport::kType, 7);
   e.field("level", m.level);
   e.field("time", m.time_s);
   e.energies("energies", m.energies_J_per_m);
   e.field("n_values", count_of(m.interface_displacement_m.size()));
   e.blob("interface_displacement", m.interface_displacement_m);
+  e.field("n_velocity_values", count_of(m.interface_velocity_m_per_s.size()));
+  e.blob("interface_velocity", m.interface_velocity_m_per_s);
 }
 void encode_body(Encoder& e, const Abort& m) {
   e.header(Abort::kType, 1);
@@ -545,6 +549,7 @@ Message decode_body(MessageType type, Body& b) {
       m.factor_values = b.blob<double>("factor_values", n_factor, "n_factor_entries");
       m.inner = b.blob<double>("inner", m.n_inner, "n_inner");
       m.stable_dt_s = b.real("stable_dt");
+      m.coarse_stable_dt_s = b.real("coarse_stable_dt");
       const std::int64_t n_points = b.count("n_material_points");
       m.density_kg_per_m3 = b.blob<double>("density", n_points, "n_material_points");
       m.lambda_Pa = b.blob<double>("lambda", n_points, "n_material_points");
@@ -571,6 +576,7 @@ Message decode_body(MessageType type, Body& b) {
       m.n_steps = b.integer("n_steps");
       m.energy_every = b.integer("energy_every");
       m.start_level = b.integer("start_level");
+      m.time_step_ratio = b.integer("time_step_ratio");
       return m;
     }
     case MessageType::checkpoint: {
@@ -599,6 +605,8 @@ Message decode_body(MessageType type, Body& b) {
       m.energies_J_per_m = b.energies("energies");
       const std::int64_t n = b.count("n_values");
       m.interface_displacement_m = b.blob<double>("interface_displacement", n, "n_values");
+      const std::int64_t n_velocity = b.count("n_velocity_values");
+      m.interface_velocity_m_per_s = b.blob<double>("interface_velocity", n_velocity, "n_velocity_values");
       return m;
     }
     case MessageType::abort:
@@ -769,6 +777,10 @@ void InterfaceOperator::validate(std::string_view sender) const {
   if (!std::isfinite(stable_dt_s) || stable_dt_s <= 0.0) {
     fail(type_name, sender, "stable_dt_s = " + format_double(stable_dt_s) + " s must be finite and > 0");
   }
+  if (!std::isfinite(coarse_stable_dt_s) || coarse_stable_dt_s < 0.0) {
+    fail(type_name, sender,
+         "coarse_stable_dt_s = " + format_double(coarse_stable_dt_s) + " s must be finite and >= 0 (0: no step of its own)");
+  }
   const auto n_points = static_cast<std::size_t>(n_rows / 2);
   const std::size_t n_material = density_kg_per_m3.size();
   if ((n_material != 0 && n_material != n_points) || lambda_Pa.size() != n_material || mu_Pa.size() != n_material) {
@@ -822,6 +834,15 @@ void RunSettings::validate(std::string_view sender) const {
     fail(type_name, sender,
          "start_level = " + std::to_string(start_level) + " must be >= 0 and < n_steps = " + std::to_string(n_steps));
   }
+  if (time_step_ratio < 1) {
+    fail(type_name, sender, "time_step_ratio = " + std::to_string(time_step_ratio) + " must be >= 1");
+  }
+  if (n_steps % time_step_ratio != 0 || start_level % time_step_ratio != 0 || energy_every % time_step_ratio != 0) {
+    fail(type_name, sender,
+         "n_steps = " + std::to_string(n_steps) + ", start_level = " + std::to_string(start_level) +
+             " and energy_every = " + std::to_string(energy_every) + " must be multiples of time_step_ratio = " +
+             std::to_string(time_step_ratio) + " (the participant's own steps end there)");
+  }
 }
 
 void Checkpoint::validate(std::string_view sender) const {
@@ -843,6 +864,12 @@ void Multipliers::validate(std::string_view sender) const {
 void EnergyReport::validate(std::string_view sender) const {
   const std::string type_name = to_string(kType);
   check_level_vector(level, time_s, interface_displacement_m, "interface_displacement_m", true, type_name, sender);
+  check_level_vector(level, time_s, interface_velocity_m_per_s, "interface_velocity_m_per_s", true, type_name, sender);
+  if (!interface_velocity_m_per_s.empty() && interface_velocity_m_per_s.size() != interface_displacement_m.size()) {
+    fail(type_name, sender,
+         "interface_velocity has " + std::to_string(interface_velocity_m_per_s.size()) + " values and "
+         "interface_displacement " + std::to_string(interface_displacement_m.size()) + "; expected as many (or none)");
+  }
   for (const auto& [name, value] : energies_J_per_m) {
     if (!is_valid_name(name)) fail(type_name, sender, "energy name '" + name + "' must be 1 to 64 of [A-Za-z0-9_.-]");
     if (!std::isfinite(value)) {

@@ -141,7 +141,7 @@ Fields valid_acceleration() {
 Fields valid_operator() {
   return {{"n_rows", std::int64_t{4}},           {"n_entries", std::int64_t{2}},
           {"rows", int64s({0, 1})},              {"cols", int64s({0, 3})},
-          {"values", doubles({1e-3, 2e-4})},     {"stable_dt", 1e-5},
+          {"values", doubles({1e-3, 2e-4})},     {"stable_dt", 1e-5}, {"coarse_stable_dt", 0.0},
           {"n_inner", std::int64_t{0}},          {"n_factor_entries", std::int64_t{0}},
           {"factor_rows", int64s({})},           {"factor_cols", int64s({})},
           {"factor_values", doubles({})},        {"inner", doubles({})},
@@ -237,12 +237,13 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
     CHECK(decode_as<Coverage>(encode(coverage)).covered == coverage.covered);
   }
   SECTION("RunSettings") {
-    const RunSettings in{1.0 / 3.0 * 1e-5, 20000, 10, 4000};
+    const RunSettings in{1.0 / 3.0 * 1e-5, 20000, 10, 4000, 5};
     const auto out = decode_as<RunSettings>(encode(in), "coupler");
     CHECK(same_bits(out.time_step_s, in.time_step_s));
     CHECK(out.n_steps == 20000);
     CHECK(out.energy_every == 10);
     CHECK(out.start_level == 4000);
+    CHECK(out.time_step_ratio == 5);
   }
   SECTION("Checkpoint and CheckpointWritten") {
     const auto request = decode_as<Checkpoint>(encode(Checkpoint{250, true}), "coupler");
@@ -273,11 +274,18 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
                            {"absorbed", 1e-300},
                            {"multiplier_work", -7.25}};
     in.interface_displacement_m = values;
+    std::vector<double> velocities(values.size());
+    for (std::size_t k = 0; k < values.size(); ++k) velocities[k] = -0.5 * values[k];
+    in.interface_velocity_m_per_s = velocities;
     const auto out = decode_as<EnergyReport>(encode(in));
     CHECK(out.level == 99);
     REQUIRE(out.energies_J_per_m.size() == 5);
     for (const auto& [name, value] : in.energies_J_per_m) CHECK(same_bits(out.energies_J_per_m.at(name), value));
     CHECK(same_bits(out.interface_displacement_m, values));
+    CHECK(same_bits(out.interface_velocity_m_per_s, velocities));
+    in.interface_velocity_m_per_s.resize(values.size() - 2);  // as many velocities as displacements, or none
+    CHECK_THROWS_WITH(decode_as<EnergyReport>(encode(in)), Catch::Contains("expected as many (or none)"));
+    in.interface_velocity_m_per_s.clear();
     in.interface_displacement_m.clear();  // optional: may be empty
     CHECK(decode_as<EnergyReport>(encode(in)).interface_displacement_m.empty());
   }
@@ -289,9 +297,9 @@ TEST_CASE("every message survives encode and decode bit for bit", "[unit][protoc
 }
 
 TEST_CASE("the envelope has the layout documented in docs/PROTOCOL.md", "[unit][protocol]") {
-  // [ "cosim", 4, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 4 (the schema version), fixint 8, fixmap(0).
+  // [ "cosim", 5, 8, {} ]: fixarray(4), fixstr(5) "cosim", fixint 5 (the schema version), fixint 8, fixmap(0).
   const Bytes goodbye = encode(Goodbye{});
-  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x04, 0x08, 0x80};
+  const Bytes expected = {0x94, 0xa5, 'c', 'o', 's', 'i', 'm', 0x05, 0x08, 0x80};
   CHECK(goodbye == expected);
   const Header header = peek_header(encode(Multipliers{3, 0.0, {1.0, 2.0}}));
   CHECK(header.schema_version == kSchemaVersion);
@@ -380,8 +388,13 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     const Fields settings = {{"time_step", 1e-5},
                              {"n_steps", std::int64_t{100}},
                              {"energy_every", std::int64_t{0}},
-                             {"start_level", std::int64_t{0}}};
+                             {"start_level", std::int64_t{0}},
+                             {"time_step_ratio", std::int64_t{1}}};
     CHECK(decode_as<RunSettings>(craft(9, settings)).n_steps == 100);
+    CHECK(contains(decode_error(craft(9, with(settings, "time_step_ratio", std::int64_t{0}))),
+                   "time_step_ratio = 0 must be >= 1"));
+    CHECK(contains(decode_error(craft(9, with(settings, "time_step_ratio", std::int64_t{3}))),
+                   "must be multiples of time_step_ratio = 3"));
     CHECK(contains(decode_error(craft(9, with(settings, "time_step", -1e-5))), "RunSettings from 'sem': time_step_s"));
     CHECK(contains(decode_error(craft(9, with(settings, "n_steps", std::int64_t{0}))), "n_steps = 0 must be >= 1"));
     CHECK(contains(decode_error(craft(9, with(settings, "energy_every", std::int64_t{-2}))), "energy_every = -2"));
@@ -396,6 +409,8 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
     CHECK(contains(text, "stable_dt_s = -1.0000000000000001e-05 s must be finite and > 0"));
     text = decode_error(craft(kOperatorTag, with(valid_operator(), "stable_dt", 0.0)));
     CHECK(contains(text, "stable_dt_s = 0 s"));
+    text = decode_error(craft(kOperatorTag, with(valid_operator(), "coarse_stable_dt", -1.0)));
+    CHECK(contains(text, "coarse_stable_dt_s = -1 s must be finite and >= 0"));
   }
   SECTION("wrong schema version, magic or type tag") {
     auto text = decode_error(craft(kFreeAccelerationTag, valid_acceleration(), kSchemaVersion + 1));
@@ -491,7 +506,7 @@ TEST_CASE("validate() catches each kind of corruption with a message naming type
 TEST_CASE("corrupted bytes give a ProtocolError or a valid message, never anything else", "[unit][protocol]") {
   // Deterministic single-byte corruptions of every message type (run under the sanitizers too): a foreign
   // or broken peer must not be able to crash the decoder or make it allocate without bound.
-  EnergyReport energy{5, 0.25, {{"kinetic", 1.0}, {"strain", 2.0}}, {1.0, 2.0}};
+  EnergyReport energy{5, 0.25, {{"kinetic", 1.0}, {"strain", 2.0}}, {1.0, 2.0}, {0.5, 0.25}};
   const std::vector<Message> messages = {sample_hello(),
                                          InterfacePoints{2, {0.0, 1.0}, {-1.0, -1.0}},
                                          sample_operator(),

@@ -30,6 +30,11 @@ struct CouplerSettings {
   std::optional<double> time_step;         ///< s; nullopt: safety_factor × the smallest participant limit
   double safety_factor = 0.9;
   int energy_every = 10;
+  /// Each model at its own time step ([coupling] time_step_ratio): 1, every participant steps at every level;
+  /// N > 1, the participant that reported a coarse stable step takes one step of its own every N levels; 0,
+  /// N = its coarse stable step × safety_factor / dt, rounded down ("auto"). The run's length, energy_every and
+  /// checkpoint_every are then rounded up to multiples of N (and a stop waits for the next multiple).
+  int time_step_ratio = 1;
   std::chrono::milliseconds setup_timeout{60000};
   std::chrono::milliseconds step_timeout{30000};
   double progress_interval = 5.0;  ///< s of wall time between progress lines
@@ -56,11 +61,14 @@ struct CouplerTimings {
 
 struct CouplerResult {
   double time_step = 0.0;
+  std::int64_t time_step_ratio = 1;      ///< levels per step of the sub-cycling participant (1: none)
+  std::string subcycling_participant;    ///< its name (empty: none)
   std::int64_t n_steps = 0;
   std::int64_t n_interface_rows = 0;
-  /// t, then for each participant P: P.<energy name> columns, then total_mechanical, balance, drift.
+  /// t, then for each participant P: P.<energy name> columns, then total_mechanical, balance, drift, velocity_drift.
   TimeSeriesTable energy{{"t"}};
   double max_drift = 0.0;          ///< max over the run of max_k |Σ_i (C_i U_i)_k|, m
+  double max_velocity_drift = 0.0; ///< the same for Σ_i C_i V_i, m/s (0 when a participant does not report V)
   double max_relative_residual = 0.0;  ///< of the H Λ = S solves checked (first and last step)
   std::vector<double> last_multipliers;
   CouplerTimings timings;

@@ -63,6 +63,7 @@ class DemParticipant final : public runtime::CoupledModel {
   /// the last level; snapshots every snapshots.every and at the last level; progress lines.
   void record(std::int64_t level, std::int64_t n_steps) override;
   void interface_displacement(double* out) const override;
+  bool interface_velocity(double* out) const override;
   [[nodiscard]] std::map<std::string, double> energies() const override;
   void check_state() const override;
   void save_state(StateArchive& archive) const override;

@@ -75,6 +75,9 @@ struct SemCouplingOptions {
   /// Point owner (the SEM is the patch P, patch_coupling.hpp): no hole, α2 = 1 − α1 weights them instead.
   std::optional<PartitionOfUnity> overlap;
   protocol::Role role = protocol::Role::point_receiver;
+  /// [coupling] time_step_ratio is not 1: the coupled run may ask the SEM to take steps of its own (local time
+  /// stepping, the fine region around the interface at the level step), so it reports its coarse stable step.
+  bool local_time_stepping = false;
 };
 
 class SemModel {
@@ -149,6 +152,8 @@ class SemModel {
   void interface_acceleration(double* out) const;
   /// C1 u (m) at the current displacement.
   void interface_displacement(double* out) const;
+  /// C1 v (m/s) at the current velocity.
+  void interface_velocity(double* out) const;
   /// a ← a − M1⁻¹ C1ᵀ Λ (Λ in N/m, n_interface_rows() entries), between compute_free_acceleration() and
   /// correct(). Accumulates the multipliers' work −Λ·C1 (u⁺ − u) with the trapezoidal rule.
   void apply_interface_multipliers(const double* multipliers);
@@ -202,6 +207,9 @@ class SemModel {
   /// The central-difference limit of the coarse part alone, 2 / sqrt(λ_max(M⁻¹ K_coarse)), rounded as
   /// TimeStepLimits::stability: the largest stable coarse step (after set_local_time_stepping()).
   [[nodiscard]] double coarse_stability_limit() const;
+  /// coarse_stability_limit() with the fine region coupled_fine_elements(), which is built for the estimate and
+  /// dropped again (the model is single-rate until set_local_time_stepping(); call set_time_step() after).
+  [[nodiscard]] double coupled_coarse_stability_limit();
   [[nodiscard]] const LocalTimeStepping* local_time_stepping() const { return local_.get(); }
 
   // ---- MPI (see the constructor) -------------------------------------------------------------------------
@@ -279,6 +287,8 @@ class SemModel {
   /// `value` rounded down to its `bits` leading bits.
   [[nodiscard]] static double leading_bits(double value, int bits);
 
+  /// C1 `field` (interleaved like u) into `out` (rank 0 of an MPI run: every row, gathered).
+  void interpolate_at_interface(const std::vector<double>& field, double* out) const;
   /// MPI, coupled: gathers `per_row` values of each interface row this rank computes (interface_rank_), given by
   /// `values(i, out)`, to rank 0, which gets them in row order (elsewhere: empty).
   [[nodiscard]] std::vector<double> gather_interface_rows(

@@ -44,6 +44,11 @@ class SemParticipant final : public runtime::CoupledModel {
   [[nodiscard]] InterfaceOperatorParts interface_operator() const override;
   /// 0.98 × 2/sqrt(λ_max(M⁻¹K)) (the same margin as a standalone run).
   [[nodiscard]] double stable_time_step() const override;
+  /// With SemCouplingOptions::local_time_stepping (a point receiver): the stable step of its elements away from
+  /// the interface (SemModel::coupled_fine_elements() at the fine step, the rest as the coarse part), × 0.98 as
+  /// stable_time_step(); else 0.
+  [[nodiscard]] double coarse_stable_time_step() override;
+  void set_time_step_ratio(std::int64_t ratio) override;
   void set_time_step(double time_step) override;
   void predict() override { model_.predict(); }
   void compute_free_acceleration() override { model_.compute_free_acceleration(); }
@@ -58,6 +63,10 @@ class SemParticipant final : public runtime::CoupledModel {
   /// the last level; snapshots every snapshots.every and at the last level; progress lines.
   void record(std::int64_t level, std::int64_t n_steps) override;
   void interface_displacement(double* out) const override { model_.interface_displacement(out); }
+  bool interface_velocity(double* out) const override {
+    model_.interface_velocity(out);
+    return true;
+  }
   [[nodiscard]] std::map<std::string, double> energies() const override;
   void check_state() const override;
   void save_state(StateArchive& archive) const override;
@@ -93,6 +102,7 @@ class SemParticipant final : public runtime::CoupledModel {
   protocol::Role role_;
   SemModel model_;
   std::vector<int> interface_nodes_;
+  bool local_time_stepping_ = false;  ///< the coupled run may ask for a step of its own (SemCouplingOptions)
   std::vector<double> interface_x_, interface_z_;  ///< point owner: the interface points, m
   std::vector<Seismogram> seismograms_;
   TimeSeriesTable energy_series_{{"t", "kinetic", "strain", "absorbed", "source_work", "multiplier_work", "balance"}};

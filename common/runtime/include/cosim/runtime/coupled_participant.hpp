@@ -7,8 +7,8 @@
 // checkpoints). The session speaks the protocol over a transport Endpoint:
 //   Hello ↔ Hello; point owner: send CoverageQuery, receive Coverage, send InterfacePoints; point receiver:
 //   receive the CoverageQuery, answer Coverage, receive the InterfacePoints and build C_i;
-//   send InterfaceOperator (H_i, stable dt, the material at the points); receive RunSettings (the coupler's dt
-//   and step count);
+//   send InterfaceOperator (H_i, stable dt, the coarse part's stable dt, the material at the points); receive
+//   RunSettings (the coupler's dt, step count and the participant's levels per step of its own);
 //   time level 0: send g_i of the initial acceleration, receive Λ, correct it (same initial kinematics);
 //   each step to level k: predict; free acceleration; send g_i = C_i ã_i; receive Λ; ã ← ã − M_i⁻¹ C_iᵀ Λ;
 //   correct; record; at level 0 and every `energy_every` levels (and the last): send EnergyReport (energies,
@@ -88,6 +88,14 @@ class CoupledModel {
   [[nodiscard]] virtual InterfaceMaterial interface_material() const { return {}; }
   /// The largest stable time step of this model alone, s.
   [[nodiscard]] virtual double stable_time_step() const = 0;
+  /// Each model at its own time step: the largest stable step of the part of this model that can take steps of
+  /// its own, longer than the level step (the SEM's elements away from the interface, local_time_stepping.hpp),
+  /// s; 0 (the default): this model steps at every level. Called after interface_operator().
+  [[nodiscard]] virtual double coarse_stable_time_step() { return 0.0; }
+  /// Called with RunSettings::time_step_ratio before set_time_step(): from then on, one step of its own every
+  /// `ratio` levels (its records, energy reports and checkpoints at those levels). The default refuses a
+  /// ratio other than 1.
+  virtual void set_time_step_ratio(std::int64_t ratio);
   /// Sets dt and resets the state to rest at t = 0, with the free initial acceleration M⁻¹F(0) (the
   /// runner then sends its C_i a(0) and applies the level-0 multipliers).
   virtual void set_time_step(double time_step) = 0;
@@ -109,6 +117,9 @@ class CoupledModel {
 
   /// C_i U_i (m), n_rows entries.
   virtual void interface_displacement(double* out) const = 0;
+  /// C_i V_i (m/s), n_rows entries, for the coupler's velocity drift; returns false (the default) when this model
+  /// does not report it.
+  virtual bool interface_velocity(double* /*out*/) const { return false; }
   /// Named energies and work terms, J/m (e.g. kinetic, strain, absorbed, source_work, multiplier_work).
   [[nodiscard]] virtual std::map<std::string, double> energies() const = 0;
   /// Throws cosim::Error if the state is not finite or has blown up.

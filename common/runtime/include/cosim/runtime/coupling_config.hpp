@@ -85,6 +85,10 @@ struct CouplingConfig {
   std::optional<double> time_step;
   double safety_factor = 0.9;
   int energy_every = 10;
+  /// Each model at its own time step: levels per step of the participant that can take steps of its own (the
+  /// SEM), 1 (the default: every model at the level step), N, or 0 for "auto" (the ratio of its coarse stable
+  /// step to the level step, rounded down).
+  int time_step_ratio = 1;
   std::string url = "auto";
   std::chrono::milliseconds setup_timeout{60000};
   std::chrono::milliseconds step_timeout{30000};

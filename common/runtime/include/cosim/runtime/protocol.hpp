@@ -46,7 +46,7 @@ namespace cosim::protocol {
 /// InterfaceOperator the material at the interface points and the factored part B diag(d) Bᵀ; 4: the time level
 /// a message belongs to is the field `level` (was `step`) in FreeAcceleration, Multipliers, EnergyReport,
 /// Checkpoint and CheckpointWritten (a step advances from one level to the next).
-inline constexpr std::int64_t kSchemaVersion = 4;
+inline constexpr std::int64_t kSchemaVersion = 5;
 
 /// First element of every envelope.
 inline constexpr std::string_view kMagic = "cosim";
@@ -179,6 +179,10 @@ struct InterfaceOperator {
   std::vector<double> factor_values;       ///< B entries (dimensionless for interpolation weights). Finite.
   std::vector<double> inner;               ///< d, n_inner entries, m/kg. Finite, >= 0.
   double stable_dt_s = 0.0;        ///< Largest stable time step of the sender, s. Finite, > 0.
+  /// The largest stable step of the part of the sender's model that can take steps of its own, longer than the
+  /// level step (the SEM's local time stepping: its elements away from the interface), s; 0: the sender steps
+  /// at every level. Finite, >= 0. Asked for only when [coupling] time_step_ratio is not 1 (else 0).
+  double coarse_stable_dt_s = 0.0;
   /// The sender's material at each interface point (n_rows / 2 entries each, or none when the sender models no
   /// continuum there, e.g. point masses): density ρ > 0 (kg/m³) and the Lamé parameters λ, μ (Pa) with μ > 0 and
   /// λ + μ > 0 (plane strain). Finite. On the wire: n_material_points and the blobs density, lambda, mu.
@@ -205,6 +209,10 @@ struct RunSettings {
   /// 0: a fresh start (level 0 is exchanged). k >= 1: resume after time level k from the participant's own
   /// checkpoint of level k; levels k+1 .. n_steps are exchanged. 0 <= start_level < n_steps.
   std::int64_t start_level = 0;
+  /// Levels per step of the receiving participant (each model at its own time step): 1, it steps at every level;
+  /// r > 1, it takes one step of its own (its coarse part) every r levels, and its EnergyReports, checkpoints
+  /// and the run's end fall on those levels (n_steps, start_level and energy_every are multiples of r). >= 1.
+  std::int64_t time_step_ratio = 1;
 
   void validate(std::string_view sender = {}) const;
 };
@@ -242,6 +250,8 @@ struct EnergyReport {
   std::map<std::string, double> energies_J_per_m;
   /// C_i U_i, the sender's interface displacement, m, length n_rows (or empty when not reported). Finite.
   std::vector<double> interface_displacement_m;
+  /// C_i V_i, the sender's interface velocity, m/s, length n_rows (or empty when not reported). Finite.
+  std::vector<double> interface_velocity_m_per_s;
 
   void validate(std::string_view sender = {}) const;
 };
