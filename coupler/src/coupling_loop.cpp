@@ -218,12 +218,11 @@ class CouplingRun {
                   "but neither '" + participants_[0] + "' nor '" + participants_[1] + "' can (both reported a coarse "
                   "stable step of 0: they step at every level); remove time_step_ratio or set it to 1");
     }
-    const double scale = settings_.time_step ? 1.0 : settings_.safety_factor;
     if (requested == 0) {
-      const auto fits = static_cast<std::int64_t>(std::floor(coarse / smallest_stable * (1.0 + 1e-12)));
-      result_.time_step_ratio = std::max<std::int64_t>(1, settings_.time_step ? static_cast<std::int64_t>(std::floor(
-                                                                                    coarse / result_.time_step))
-                                                                              : fits);
+      // With dt "auto" the level step is safety_factor × smallest_stable, and the participant's step may be
+      // safety_factor × coarse: the ratio of the two limits. With a configured dt, as many as fit in coarse.
+      const double levels = settings_.time_step ? coarse / result_.time_step : coarse / smallest_stable;
+      result_.time_step_ratio = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(levels * (1.0 + 1e-12))));
     } else if (settings_.time_step) {
       if (requested * result_.time_step > coarse) {
         throw Error("coupler: [coupling] time_step_ratio = " + asked + " with dt = " +
@@ -234,13 +233,13 @@ class CouplingRun {
       result_.time_step_ratio = requested;
     } else {
       result_.time_step_ratio = requested;
-      result_.time_step = scale * std::min(smallest_stable, coarse / requested);
+      result_.time_step = settings_.safety_factor * std::min(smallest_stable, coarse / requested);
     }
     result_.subcycling_participant = result_.time_step_ratio > 1 ? name : std::string();
+    const double own_step = static_cast<double>(result_.time_step_ratio) * result_.time_step;
     logger_.info("each model at its own time step: '" + name + "' takes " + std::to_string(result_.time_step_ratio) +
-                 " levels per step of its own (" + format_number(static_cast<double>(result_.time_step_ratio) * result_.time_step) +
-                 " s; its coarse stable step " + format_number(coarse) + " s, the levels' " +
-                 format_number(smallest_stable) + " s)");
+                 " levels per step of its own (" + format_number(own_step) + " s; its coarse stable step " +
+                 format_number(coarse) + " s, the levels' " + format_number(smallest_stable) + " s)");
   }
 
   // Receives both InterfaceOperators, checks the materials at the points, factorises H; returns the smaller
@@ -301,6 +300,11 @@ class CouplingRun {
     columns_ = result_.energy.columns;
     result_.max_drift = archive.number("max_drift");
     result_.max_velocity_drift = archive.contains("max_velocity_drift") ? archive.number("max_velocity_drift") : 0.0;
+    if (archive.contains("drift_correction_level")) {
+      correction_level_ = archive.integer("drift_correction_level");
+      correction_ = archive.doubles("drift_correction", correction_level_ >= 0 ? static_cast<std::size_t>(n_rows_) : 0);
+      second_correction_ = archive.doubles("drift_correction_next");
+    }
     result_.max_relative_residual = archive.number("max_relative_residual");
     logger_.info("resuming after time level " + std::to_string(result_.start_level) + " from " + file);
   }
@@ -320,6 +324,16 @@ class CouplingRun {
     std::fill(rhs_.begin(), rhs_.end(), 0.0);
     for (const auto& g : free_accelerations_) {
       for (std::int64_t k = 0; k < n_rows_; ++k) rhs_[k] += g.values[k];
+    }
+    // The drift correction planned from the last energy reports (plan_drift_correction), due at this level.
+    applied_correction_level_ = -1;
+    if (correction_level_ == level) {
+      for (std::int64_t k = 0; k < n_rows_; ++k) rhs_[k] += correction_[static_cast<std::size_t>(k)];
+      applied_correction_.swap(correction_);
+      applied_correction_level_ = level;
+      correction_.swap(second_correction_);  // the plan's second level, due at the next one (if this was its first)
+      correction_level_ = correction_.empty() ? -1 : level + 1;
+      second_correction_.clear();
     }
     system_->solve(rhs_.data(), multipliers_.data());
     if (level == 1 || level == result_.n_steps) {
@@ -404,12 +418,42 @@ class CouplingRun {
       velocity_drift = std::max(velocity_drift, std::abs(sum));
     }
     result_.max_velocity_drift = std::max(result_.max_velocity_drift, velocity_drift);
+    if (velocities) plan_drift_correction(level, reports);
     row.insert(row.end(), {mechanical, balance, drift, velocity_drift});
     if (row.size() != columns_.size()) {
       throw protocol::ProtocolError("EnergyReport at time level " + std::to_string(level) +
                                     " names other energies than the first report did");
     }
     result_.energy.append(row);
+  }
+
+  // The ties act on the accelerations, so the round-off of the interface velocities (Σ C_i V_i, a drift with a
+  // non-zero mean) integrates into the displacements: over 2·10⁵ levels to 2e-10 of max|u| (docs/COUPLING.md).
+  // Solving H Λ = S + c makes Σ C_i a_i = −c at that level. From a level k's reports (d_u = Σ C_i U_i and
+  // d_v = Σ C_i V_i, after the level's correction c_k, if any), central differences take the drift to zero at
+  // level k + 3, with nothing left to correct there, by c = (U1 + dt W) / dt² at level k + 1 and c = −U1 / dt² at
+  // level k + 2, where W = d_v − dt/2 c_k and U1 = d_u + dt W are level k + 1's predicted velocity and displacement
+  // drifts (a single correction would zero the displacements and leave the velocities drifting: it grows). A plan
+  // replaces the previous one (which the reports already include). In exact arithmetic d_u = d_v = 0 and c = 0:
+  // the correction changes the run at round-off only.
+  void plan_drift_correction(std::int64_t level, const std::map<std::string, protocol::EnergyReport>& reports) {
+    const double dt = result_.time_step, dt2 = dt * dt;
+    const auto n = static_cast<std::size_t>(n_rows_);
+    correction_.assign(n, 0.0);
+    second_correction_.assign(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) {
+      double du = 0.0, dv = 0.0;
+      for (const std::string& name : participants_) {
+        du += reports.at(name).interface_displacement_m[k];
+        dv += reports.at(name).interface_velocity_m_per_s[k];
+      }
+      const double applied = applied_correction_level_ == level ? applied_correction_[k] : 0.0;
+      const double w = dv - 0.5 * dt * applied;
+      const double u1 = du + dt * w;
+      correction_[k] = (u1 + dt * w) / dt2;
+      second_correction_[k] = -u1 / dt2;
+    }
+    correction_level_ = level + 1;
   }
 
   // A checkpoint is taken after a level, never after level 0 or the last one.
@@ -449,6 +493,9 @@ class CouplingRun {
     archive.put_table("energy", result_.energy);
     archive.put("max_drift", result_.max_drift);
     archive.put("max_velocity_drift", result_.max_velocity_drift);
+    archive.put_integer("drift_correction_level", correction_level_);
+    archive.put("drift_correction", correction_);
+    archive.put("drift_correction_next", second_correction_);
     archive.put("max_relative_residual", result_.max_relative_residual);
     archive.write_atomically(coupler_checkpoint_file(settings_.checkpoint_directory));
     result_.last_checkpoint = checkpoint.level;
@@ -489,6 +536,10 @@ class CouplingRun {
   std::int64_t n_rows_ = 0;
   std::vector<std::pair<std::string, double>> coarse_stable_;  ///< each participant's coarse stable step, s
   std::int64_t energy_every_ = 1, checkpoint_every_ = 0;      ///< the settings', multiples of the ratio
+  // The drift correction (plan_drift_correction): the one due at correction_level_, the one applied at
+  // applied_correction_level_ (m/s², per row).
+  std::vector<double> correction_, second_correction_, applied_correction_;
+  std::int64_t correction_level_ = -1, applied_correction_level_ = -1;
   std::optional<CondensedSystem> system_;
   CouplerResult result_;
   std::vector<std::string> columns_;  ///< of the energy record

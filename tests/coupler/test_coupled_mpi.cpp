@@ -158,10 +158,12 @@ TEST_CASE("Coupled Lamb, the SEM on 2 MPI ranks and the DEM on 2: the serial run
     double duration;  // 0: the configuration's
   };
   // The issue's case (2 + 2, the whole run), and each solver swapped alone (a shorter run: the same code paths).
+  bool short_reference_run = false;  // made by this test's run, never left over from an earlier build's
   for (const Case& c : {Case{"sem2_dem2", 2, 2, 0.0}, Case{"sem3_dem1", 3, 1, 0.3}, Case{"sem1_dem3", 1, 3, 0.3}}) {
     const fs::path reference = kDir / (c.duration > 0.0 ? "serial_short" : "serial");
-    if (c.duration > 0.0 && !fs::exists(reference / "energy.h5")) {
+    if (c.duration > 0.0 && !short_reference_run) {
       REQUIRE(run_coupled("serial_short", with_ranks(text, 1, 1, c.duration)) == 0);
+      short_reference_run = true;
     }
     REQUIRE(run_coupled(c.name, with_ranks(text, c.sem_ranks, c.dem_ranks, c.duration)) == 0);
     const Differences d = compare(reference, kDir / c.name);
