@@ -31,9 +31,9 @@ wall() {  # wall seconds of "$@" (its output into the log named first)
   local log="$1"; shift
   local start end
   start=$(date +%s%N)
-  "$@" > "$log" 2>&1
+  if ! "$@" > "$log" 2>&1; then echo "failed: $* (see $log)" >&2; tail -3 "$log" >&2; exit 1; fi
   end=$(date +%s%N)
-  echo $(( (end - start) / 1000000 )) | sed -E 's/^([0-9]*)([0-9]{3})$/\1.\2/; s/^\./0./' 
+  awk -v ns=$((end - start)) 'BEGIN { printf "%.3f\n", ns / 1e9 }' 
 }
 
 echo "== multi-rate run (spacing $spacing m, time_step_ratio = $ratio)"
@@ -61,9 +61,9 @@ patch = {k: re.search(rf"^\[coupling\.overlap\][^\[]*?^{k} = ([-0-9.]+)", text, 
          for k in ("xmin", "xmax", "zmin", "zmax")}
 dem = text[text.index("[dem.material]"):]
 dem = dem.replace("[dem.", "[").replace("[[dem.", "[[")
-dem = dem.replace("[packing]", "[packing]", 1)
 region = "\n[packing.region]\ntype = \"rectangle\"\n" + "".join(f"{k} = {v}\n" for k, v in patch.items())
-dem = re.sub(r"(\[packing\][^\[]*)", lambda m: m.group(1) + region, dem, count=1)
+# After the [packing] table's last key (the table ends at the next line that opens a table).
+dem = re.sub(r"(^\[packing\]\n(?:(?!\[).*\n)*)", lambda m: m.group(1) + region, dem, count=1, flags=re.M)
 x0 = 0.5 * (float(patch["xmin"]) + float(patch["xmax"]))
 print(dem)
 print(f"""[source]

@@ -680,23 +680,26 @@ void SemModel::compute_free_acceleration() {
   if (!interface_weights_.empty()) exchange_ghost_accelerations();
 }
 
+void SemModel::add_source_term(double time_next) {
+  // The source at t⁺, and its work over the step, trapezoidal in the force.
+  if (!source_) return;
+  const double amplitude = source_->time_function(time_next);
+  add_source_acceleration(amplitude, integrator_->acceleration());
+  if (source_->is_moment_source()) {
+    source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
+  } else {
+    for (int c = 0; c < 2; ++c) {
+      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
+    }
+  }
+  source_force_previous_ = amplitude;
+}
+
 void SemModel::add_point_terms(double time_next) {
   const std::vector<double>& v_star = integrator_->velocity();
   double* acc = integrator_->acceleration().data();
   const std::vector<double>& damping = operator_->absorbing_damping();
-  // The source at t⁺, and its work over the step, trapezoidal in the force.
-  if (source_) {
-    const double amplitude = source_->time_function(time_next);
-    add_source_acceleration(amplitude, integrator_->acceleration());
-    if (source_->is_moment_source()) {
-      source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
-    } else {
-      for (int c = 0; c < 2; ++c) {
-        source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
-      }
-    }
-    source_force_previous_ = amplitude;
-  }
+  add_source_term(time_next);
   // Stacey damping, implicit in v⁺ as in SPECFEM2D: with v⁺ = v* + dt/2 a⁺, the equation
   // M a⁺ = R − C v⁺ (R = F − K u⁺) gives (M + dt/2 C) a⁺ = R − C v*, diagonal per dof. Unlike the explicit
   // −C v* form, this never lowers the stability limit of the undamped scheme (the explicit form is unstable
@@ -910,17 +913,7 @@ void SemModel::predict_local() {
 void SemModel::compute_free_acceleration_local() {
   std::vector<double>& a = integrator_->acceleration();
   local_->fine_acceleration(integrator_->displacement().data(), operator_->inverse_mass(), a.data());
-  if (!source_on_fine_points_ || !source_) return;
-  const double amplitude = source_->time_function(time_ + integrator_->time_step());
-  add_source_acceleration(amplitude, a);
-  if (source_->is_moment_source()) {
-    source_work_ += 0.5 * (source_force_previous_ + amplitude) * moment_increment_;
-  } else {
-    for (int c = 0; c < 2; ++c) {
-      source_work_ += 0.5 * (source_force_previous_ + amplitude) * source_->direction[c] * source_increment_[c];
-    }
-  }
-  source_force_previous_ = amplitude;
+  if (source_on_fine_points_) add_source_term(time_ + integrator_->time_step());
 }
 
 void SemModel::correct_local() {

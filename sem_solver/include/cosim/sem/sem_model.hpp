@@ -260,6 +260,8 @@ class SemModel {
   bool prediction_pending_ = false;      ///< predict() ran; the sweep of compute_free_acceleration() updates u, v
   std::vector<int> deferred_points_;     ///< source (force or moment) and Stacey points: finished after the sweep
 
+  /// The source at t⁺ added to a, and its work over the step (trapezoidal in the force, on the step's increments).
+  void add_source_term(double time_next);
   /// The source at t⁺ and the implicit Stacey damping, on a = −M⁻¹ K u⁺ (after the sweep).
   void add_point_terms(double time_next);
   /// MPI: copies the ghost points' accelerations from their owners, before the velocity correction (nothing in a
