@@ -61,7 +61,10 @@ endif()
 target_compile_options(cosim_options INTERFACE $<$<CONFIG:Release>:-O3>)
 if(COSIM_SANITIZE)
   # GCC 12 reports many false -Wmaybe-uninitialized under the sanitizers' instrumentation (inside libstdc++).
-  target_compile_options(cosim_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+  # -O1 (the optimisation level the sanitizers' documentation suggests; the last -O wins over the -O3 above):
+  # the instrumented build compiles in half the time of -O3 (35 s against 16 s for sem_model.cpp), which keeps
+  # CI's second build short; the sanitized tests are the unit, transport and bad-input cases, not the long runs.
+  target_compile_options(cosim_options INTERFACE -O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
                          $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   target_link_options(cosim_options INTERFACE -fsanitize=address,undefined)
 endif()

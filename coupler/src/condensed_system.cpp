@@ -8,8 +8,10 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <thread>
 
 #include "cosim/common/error.hpp"
+#include "cosim/coupler/range_team.hpp"
 
 namespace cosim::coupler {
 
@@ -103,6 +105,16 @@ class CholmodFactor {
 // level: each row's dot products are a gather in ascending column order (the order of Eigen's column-wise scatter
 // of the same matrix, so that the sums are the same), with all right-hand-side columns done in one pass over
 // the matrix.
+// The products with B and Bᵀ run on a team of threads when B has this many entries or more (the reference
+// band's 612 000 at 1.25 m: 0.6 ms a product on one thread); below it a futex wake per product would cost more
+// than it saves.
+constexpr std::int64_t kParallelEntries = 100000;
+
+int default_solve_threads(std::int64_t entries) {
+  if (entries < kParallelEntries) return 1;
+  return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1U, 4U));
+}
+
 struct RowCompressed {
   std::vector<std::int64_t> row_start;  // n_rows + 1
   std::vector<std::int32_t> column;
@@ -123,20 +135,46 @@ struct RowCompressed {
   }
   [[nodiscard]] std::int64_t n_rows() const { return static_cast<std::int64_t>(row_start.size()) - 1; }
 
-  // For each row r: sums[c] = Σ_j M(r, j) x(j, c) for the `Columns` columns, then done(r, sums).
+  // For each row r: sums[c] = Σ_j M(r, j) x(j, c) for the `Columns` columns, then done(r, sums). With a team,
+  // the rows are split into its ranges by their entries (each row still summed by one thread, in order: the
+  // same bits on any number of threads); `done` must write row r's outputs only.
   template <int Columns, class Input, class Done>
-  void multiply(const Input& x, const Done& done) const {
-    const std::int64_t rows = n_rows();
-    for (std::int64_t r = 0; r < rows; ++r) {
-      double sums[Columns] = {};
-      for (std::int64_t k = row_start[static_cast<std::size_t>(r)]; k < row_start[static_cast<std::size_t>(r) + 1]; ++k) {
-        const double entry = value[static_cast<std::size_t>(k)];
-        const std::int32_t j = column[static_cast<std::size_t>(k)];
-        for (int c = 0; c < Columns; ++c) sums[c] += entry * x(j, c);
+  void multiply(const Input& x, const Done& done, RangeTeam* team) const {
+    const auto rows_of = [&](std::int64_t first, std::int64_t last) {
+      for (std::int64_t r = first; r < last; ++r) {
+        double sums[Columns] = {};
+        for (std::int64_t k = row_start[static_cast<std::size_t>(r)]; k < row_start[static_cast<std::size_t>(r) + 1]; ++k) {
+          const double entry = value[static_cast<std::size_t>(k)];
+          const std::int32_t j = column[static_cast<std::size_t>(k)];
+          for (int c = 0; c < Columns; ++c) sums[c] += entry * x(j, c);
+        }
+        done(r, sums);
       }
-      done(r, sums);
+    };
+    if (team == nullptr) {
+      rows_of(0, n_rows());
+      return;
+    }
+    team->run(team->size(), [&](std::int64_t first_part, std::int64_t last_part) {
+      for (std::int64_t part = first_part; part < last_part; ++part) {
+        rows_of(part_start[static_cast<std::size_t>(part)], part_start[static_cast<std::size_t>(part) + 1]);
+      }
+    });
+  }
+
+  // part_start[k]: the first row of part k of `parts` with about equal numbers of entries (for a team).
+  void split(int parts) {
+    part_start.assign(static_cast<std::size_t>(parts) + 1, n_rows());
+    part_start[0] = 0;
+    const std::int64_t entries = row_start.back();
+    std::int64_t r = 0;
+    for (int k = 1; k < parts; ++k) {
+      const std::int64_t target = entries * k / parts;
+      while (r < n_rows() && row_start[static_cast<std::size_t>(r)] < target) ++r;
+      part_start[static_cast<std::size_t>(k)] = r;
     }
   }
+  std::vector<std::int64_t> part_start;
 };
 
 SparseMatrix assemble(std::int64_t n_rows, std::int64_t n_cols, const std::vector<Triplet>& triplets,
@@ -235,12 +273,14 @@ struct CondensedSystem::Impl {
   std::vector<double> y, first, residual;
   std::vector<double> inner_work;
   std::unique_ptr<CholmodFactor> factor;
+  // Threads for the products with B and Bᵀ (null: this thread alone; see kParallelEntries).
+  std::unique_ptr<RangeTeam> team;
   std::int64_t n_solved = 0;  // rows per component block solved: n_rows, or n_rows / 2 when split
   int n_columns = 1;
 };
 
 CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<OperatorContribution>& contributions,
-                                 double symmetry_tolerance)
+                                 double symmetry_tolerance, int threads)
     : impl_(std::make_unique<Impl>()), n_rows_(n_rows) {
   require(n_rows > 0, "condensed system: no interface degrees of freedom");
   require(!contributions.empty(), "condensed system: no participant contributed an interface operator");
@@ -327,6 +367,13 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
   const SparseMatrix solve_bt = solve_b.transpose();
   impl.solve_b = RowCompressed::from(solve_b);
   impl.solve_bt = RowCompressed::from(solve_bt);
+  require(threads >= 0, "condensed system: threads must be >= 0 (0: chosen), got " + std::to_string(threads));
+  const int team_size = threads > 0 ? threads : default_solve_threads(solve_b.nonZeros());
+  if (team_size > 1) {
+    impl.team = std::make_unique<RangeTeam>(team_size);
+    impl.solve_b.split(team_size);
+    impl.solve_bt.split(team_size);
+  }
   impl.solve_inverse_a.resize(solved_a.size());
   for (std::size_t k = 0; k < solved_a.size(); ++k) impl.solve_inverse_a[k] = 1.0 / solved_a[k];
   const Eigen::Map<const Eigen::VectorXd> inverse_a(impl.solve_inverse_a.data(), static_cast<std::int64_t>(solved_a.size()));
@@ -362,6 +409,8 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
 CondensedSystem::~CondensedSystem() = default;
 
 bool CondensedSystem::supernodal() const { return impl_->factor->supernodal(); }
+
+int CondensedSystem::solve_threads() const { return impl_->team ? impl_->team->size() : 1; }
 
 std::int64_t CondensedSystem::n_factor_rows() const { return impl_->factor->n_rows(); }
 
@@ -414,28 +463,28 @@ void CondensedSystem::solve_woodbury(Impl& impl, const double* s, double* lambda
     impl.solve_bt.multiply<Columns>([&](std::int32_t i, int c) { return impl.y[Columns * i + c]; },
                                     [&](std::int64_t g, const double* sums) {
                                       for (int c = 0; c < Columns; ++c) t[c * n_inner + g] = sums[c];
-                                    });
+                                    }, impl.team.get());
     const double* u = impl.factor->solve();
     impl.solve_b.multiply<Columns>([&](std::int32_t g, int c) { return u[c * n_inner + g]; },
                                    [&](std::int64_t i, const double* sums) {
                                      for (int c = 0; c < Columns; ++c) {
                                        out[Columns * i + c] = impl.y[Columns * i + c] - inverse_a[i] * sums[c];
                                      }
-                                   });
+                                   }, impl.team.get());
   };
   apply_inverse(s, lambda);
   // The residual of the first solution: S − A Λ − B (D Bᵀ Λ).
   impl.solve_bt.multiply<Columns>([&](std::int32_t i, int c) { return lambda[Columns * i + c]; },
                                   [&](std::int64_t g, const double* sums) {
                                     for (int c = 0; c < Columns; ++c) impl.inner_work[c * n_inner + g] = impl.solve_d[g] * sums[c];
-                                  });
+                                  }, impl.team.get());
   impl.solve_b.multiply<Columns>([&](std::int32_t g, int c) { return impl.inner_work[c * n_inner + g]; },
                                  [&](std::int64_t i, const double* sums) {
                                    for (int c = 0; c < Columns; ++c) {
                                      const std::int64_t k = Columns * i + c;
                                      impl.residual[k] = (s[k] - impl.solve_a[i] * lambda[k]) - sums[c];
                                    }
-                                 });
+                                 }, impl.team.get());
   apply_inverse(impl.residual.data(), impl.first.data());
   for (std::int64_t k = 0; k < Columns * impl.n_solved; ++k) lambda[k] += impl.first[k];
 }
@@ -469,6 +518,7 @@ std::string CondensedSystem::describe() const {
   }
   out << ", reciprocal condition estimate " << rcond_;
   if (split_components_) out << "; the two components share one half-size block, solved at once";
+  if (solve_threads() > 1) out << "; the products with B on " << solve_threads() << " threads";
   return out.str();
 }
 

@@ -8,6 +8,11 @@
 
 namespace cosim::sem {
 
+namespace {
+// Loops over this many points run on the OpenMP threads (pointwise arithmetic: the same on any thread count).
+constexpr std::ptrdiff_t kParallelPoints = 8192;
+}  // namespace
+
 LocalTimeStepping::LocalTimeStepping(const SpectralMesh& mesh, const std::vector<std::uint8_t>& fine_elements,
                                      int ratio, const ElasticOperator::ElementPointMaterial& material,
                                      const OperatorOptions& options)
@@ -61,16 +66,24 @@ LocalTimeStepping::LocalTimeStepping(const SpectralMesh& mesh, const std::vector
   fine_ku_.assign(2 * fine_to_whole_.size(), 0.0);
 }
 
+void LocalTimeStepping::gather_fine(const double* whole) {
+  const auto n = static_cast<std::ptrdiff_t>(fine_to_whole_.size());
+#pragma omp parallel for schedule(static) if (n >= kParallelPoints)
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    const auto g = static_cast<std::size_t>(fine_to_whole_[static_cast<std::size_t>(i)]);
+    fine_u_[2 * i] = whole[2 * g];
+    fine_u_[2 * i + 1] = whole[2 * g + 1];
+  }
+}
+
 void LocalTimeStepping::fine_acceleration(const double* u, const std::vector<double>& inverse_mass,
                                           double* acceleration) {
-  for (std::size_t i = 0; i < fine_to_whole_.size(); ++i) {
-    const auto g = static_cast<std::size_t>(fine_to_whole_[i]);
-    fine_u_[2 * i] = u[2 * g];
-    fine_u_[2 * i + 1] = u[2 * g + 1];
-  }
+  gather_fine(u);
   fine_operator_->apply_stiffness(fine_u_.data(), fine_ku_.data());
-  for (std::size_t i = 0; i < fine_to_whole_.size(); ++i) {
-    const auto g = static_cast<std::size_t>(fine_to_whole_[i]);
+  const auto n = static_cast<std::ptrdiff_t>(fine_to_whole_.size());
+#pragma omp parallel for schedule(static) if (n >= kParallelPoints)
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    const auto g = static_cast<std::size_t>(fine_to_whole_[static_cast<std::size_t>(i)]);
     acceleration[2 * g] = -fine_ku_[2 * i] * inverse_mass[g];
     acceleration[2 * g + 1] = -fine_ku_[2 * i + 1] * inverse_mass[g];
   }
@@ -87,11 +100,7 @@ void LocalTimeStepping::subtract_fine_stiffness(double* ku) const {
 
 void LocalTimeStepping::apply_coarse_stiffness(const ElasticOperator& whole, const double* y, double* ky) {
   whole.apply_stiffness(y, ky);
-  for (std::size_t i = 0; i < fine_to_whole_.size(); ++i) {
-    const auto g = static_cast<std::size_t>(fine_to_whole_[i]);
-    fine_u_[2 * i] = y[2 * g];
-    fine_u_[2 * i + 1] = y[2 * g + 1];
-  }
+  gather_fine(y);
   fine_operator_->apply_stiffness(fine_u_.data(), fine_ku_.data());
   subtract_fine_stiffness(ky);
   for (const int g : fine_points_) {

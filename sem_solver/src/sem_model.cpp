@@ -18,6 +18,21 @@ namespace cosim::sem {
 
 namespace {
 
+// Loops over this many points or interface rows and more run on the OpenMP threads; each point's or row's
+// arithmetic is the same on any number of threads (no sums across points), so the results are too.
+constexpr std::ptrdiff_t kParallelPoints = 8192;
+
+// y += step · x at both components of the given points (the kicks and drifts of the local time stepping).
+void kick(const std::vector<int>& points, double step, const std::vector<double>& x, std::vector<double>& y) {
+  const auto n = static_cast<std::ptrdiff_t>(points.size());
+#pragma omp parallel for schedule(static) if (n >= kParallelPoints)
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    const std::size_t dof = 2 * static_cast<std::size_t>(points[static_cast<std::size_t>(i)]);
+    y[dof] += step * x[dof];
+    y[dof + 1] += step * x[dof + 1];
+  }
+}
+
 BoundaryTag tag_from_name(const std::string& name) {
   if (name == "left") return BoundaryTag::left;
   if (name == "right") return BoundaryTag::right;
@@ -650,16 +665,16 @@ void SemModel::compute_step_increments(bool source_terms, bool absorbing_terms) 
       }
     }
   }
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    for (int c = 0; c < 2; ++c) {
-      double increment = 0.0;
-      for (const auto& [point, w] : interface_weights_[i].weights) {
-        const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
-        increment += w * (dt * v[dof] + 0.5 * dt * dt * a[dof]);
-      }
-      interface_increment_[2 * i + c] = increment;
-    }
+  if (interface_weights_.empty()) return;
+  // C1 (u⁺ − u) per row: u⁺ − u once at each point the rows touch, then the rows' interpolation of it.
+  const std::vector<int>& touched = interface_point_rows_.point;
+  const auto n_touched = static_cast<std::ptrdiff_t>(touched.size());
+#pragma omp parallel for schedule(static) if (n_touched >= kParallelPoints)
+  for (std::ptrdiff_t p = 0; p < n_touched; ++p) {
+    const std::size_t dof = 2 * static_cast<std::size_t>(touched[static_cast<std::size_t>(p)]);
+    for (std::size_t c = 0; c < 2; ++c) point_increment_[dof + c] = dt * v[dof + c] + 0.5 * dt * dt * a[dof + c];
   }
+  interpolate_rows(interface_weights_, point_increment_, interface_increment_.data());
 }
 
 void SemModel::compute_free_acceleration() {
@@ -882,12 +897,7 @@ void SemModel::predict_local() {
   const std::vector<double>& a = integrator_->acceleration();
   if (sub_level_ == 0) {
     // The first half of the coarse kick; the start of the coarse step's work increments.
-    for (const int point : local_->slow_points()) {
-      for (std::size_t c = 0; c < 2; ++c) {
-        const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
-        v[dof] += 0.5 * coarse_step * slow_acceleration_[dof];
-      }
-    }
+    kick(local_->slow_points(), 0.5 * coarse_step, slow_acceleration_, v);
     coarse_start_.clear();
     if (!source_on_fine_points_) {
       for (const auto& [point, w] : source_weights_.weights) {
@@ -901,9 +911,12 @@ void SemModel::predict_local() {
     }
   }
   compute_step_increments(source_on_fine_points_, false);
-  for (const int point : local_->fine_points()) {
+  const std::vector<int>& fine = local_->fine_points();
+  const auto n_fine = static_cast<std::ptrdiff_t>(fine.size());
+#pragma omp parallel for schedule(static) if (n_fine >= kParallelPoints)
+  for (std::ptrdiff_t i = 0; i < n_fine; ++i) {
     for (std::size_t c = 0; c < 2; ++c) {
-      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
+      const std::size_t dof = 2 * static_cast<std::size_t>(fine[static_cast<std::size_t>(i)]) + c;
       u[dof] += dt * v[dof] + 0.5 * dt * dt * a[dof];
       v[dof] += 0.5 * dt * a[dof];
     }
@@ -917,13 +930,7 @@ void SemModel::compute_free_acceleration_local() {
 }
 
 void SemModel::correct_local() {
-  const double half_dt = 0.5 * integrator_->time_step();
-  std::vector<double>& v = integrator_->velocity();
-  const std::vector<double>& a = integrator_->acceleration();
-  for (const int point : local_->fine_points()) {
-    v[2 * static_cast<std::size_t>(point)] += half_dt * a[2 * static_cast<std::size_t>(point)];
-    v[2 * static_cast<std::size_t>(point) + 1] += half_dt * a[2 * static_cast<std::size_t>(point) + 1];
-  }
+  kick(local_->fine_points(), 0.5 * integrator_->time_step(), integrator_->acceleration(), integrator_->velocity());
   ++step_index_;
   time_ = static_cast<double>(step_index_) * integrator_->time_step();
   if (++sub_level_ == local_->ratio()) {
@@ -937,19 +944,17 @@ void SemModel::finish_coarse_step() {
   std::vector<double>& u = integrator_->displacement();
   std::vector<double>& v = integrator_->velocity();
   // The coarse-only points drift over the whole coarse step at the kicked velocity.
-  for (const int point : local_->coarse_only_points()) {
-    u[2 * static_cast<std::size_t>(point)] += coarse_step * v[2 * static_cast<std::size_t>(point)];
-    u[2 * static_cast<std::size_t>(point) + 1] += coarse_step * v[2 * static_cast<std::size_t>(point) + 1];
-  }
+  kick(local_->coarse_only_points(), coarse_step, v, u);
   // f_coarse = −(K u − K_fine u) at the slow points; the whole sweep also gives the elements' strain energies.
   operator_->apply_stiffness(u.data(), whole_stiffness_.data(), block_energy_.data());
   local_->subtract_fine_stiffness(whole_stiffness_.data());
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
-  for (const int point : local_->slow_points()) {
-    for (std::size_t c = 0; c < 2; ++c) {
-      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
-      slow_acceleration_[dof] = -whole_stiffness_[dof] * inverse_mass[dof / 2];
-    }
+  const std::vector<int>& slow = local_->slow_points();
+  const auto n_slow = static_cast<std::ptrdiff_t>(slow.size());
+#pragma omp parallel for schedule(static) if (n_slow >= kParallelPoints)
+  for (std::ptrdiff_t i = 0; i < n_slow; ++i) {
+    const auto point = static_cast<std::size_t>(slow[static_cast<std::size_t>(i)]);
+    for (std::size_t c = 0; c < 2; ++c) slow_acceleration_[2 * point + c] = -whole_stiffness_[2 * point + c] * inverse_mass[point];
   }
   if (source_ && !source_on_fine_points_) {
     const double amplitude = source_->time_function(time_);
@@ -981,12 +986,7 @@ void SemModel::finish_coarse_step() {
     absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * (coarse_step * v[dof]);
     absorbing_force_previous_[k] = damping_force;
   }
-  for (const int point : local_->slow_points()) {
-    for (std::size_t c = 0; c < 2; ++c) {
-      const std::size_t dof = 2 * static_cast<std::size_t>(point) + c;
-      v[dof] += 0.5 * coarse_step * slow_acceleration_[dof];
-    }
-  }
+  kick(local_->slow_points(), 0.5 * coarse_step, slow_acceleration_, v);
 }
 
 SemEnergy SemModel::energy() const {
@@ -1127,6 +1127,8 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
   root_increment_.assign(n_interface_rows(), 0.0);
   interface_force_previous_.assign(n_interface_rows(), 0.0);
   multiplier_work_ = 0.0;
+  interface_point_rows_ = InterfacePointRows::of(interface_weights_);
+  point_increment_.assign(2 * static_cast<std::size_t>(mesh_->n_points()), 0.0);
 }
 
 void SemModel::set_interface_nodes(const std::vector<int>& points) {
@@ -1146,6 +1148,39 @@ void SemModel::set_interface_nodes(const std::vector<int>& points) {
   interface_increment_.assign(n_interface_rows(), 0.0);
   interface_force_previous_.assign(n_interface_rows(), 0.0);
   multiplier_work_ = 0.0;
+  interface_point_rows_ = InterfacePointRows::of(interface_weights_);
+  point_increment_.assign(2 * static_cast<std::size_t>(mesh_->n_points()), 0.0);
+}
+
+SemModel::InterfacePointRows SemModel::InterfacePointRows::of(const std::vector<PointWeights>& rows) {
+  // Counting sort of the (row, point, weight) entries by point; within a point the rows stay in row order.
+  int max_point = -1;
+  for (const PointWeights& row : rows) {
+    for (const auto& [point, w] : row.weights) max_point = std::max(max_point, point);
+  }
+  std::vector<std::size_t> count(static_cast<std::size_t>(max_point + 1), 0);
+  for (const PointWeights& row : rows) {
+    for (const auto& [point, w] : row.weights) ++count[static_cast<std::size_t>(point)];
+  }
+  InterfacePointRows out;
+  std::vector<std::size_t> slot(count.size(), 0);
+  out.start.assign(1, 0);
+  for (std::size_t g = 0; g < count.size(); ++g) {
+    if (count[g] == 0) continue;
+    slot[g] = out.start.back();
+    out.point.push_back(static_cast<int>(g));
+    out.start.push_back(out.start.back() + count[g]);
+  }
+  out.row.resize(out.start.back());
+  out.weight.resize(out.start.back());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    for (const auto& [point, w] : rows[i].weights) {
+      const std::size_t k = slot[static_cast<std::size_t>(point)]++;
+      out.row[k] = static_cast<std::int32_t>(i);
+      out.weight[k] = w;
+    }
+  }
+  return out;
 }
 
 SparseTriplets SemModel::interface_operator() const {
@@ -1283,10 +1318,16 @@ void interpolate_row(const std::vector<std::pair<int, double>>& weights, const s
 
 }  // namespace
 
+void SemModel::interpolate_rows(const std::vector<PointWeights>& rows, const std::vector<double>& f, double* out) {
+  const auto n = static_cast<std::ptrdiff_t>(rows.size());
+#pragma omp parallel for schedule(static) if (n >= kParallelPoints)
+  for (std::ptrdiff_t i = 0; i < n; ++i) interpolate_row(rows[static_cast<std::size_t>(i)].weights, f, out + 2 * i);
+}
+
 void SemModel::interface_acceleration(double* out) const {
   const std::vector<double>& a = integrator_->acceleration();
   if (ranks_ == nullptr) {
-    for (std::size_t i = 0; i < interface_weights_.size(); ++i) interpolate_row(interface_weights_[i].weights, a, out + 2 * i);
+    interpolate_rows(interface_weights_, a, out);
     return;
   }
   // MPI: g1 and the step's C1 (u⁺ − u) of each row, from the rank computing it; rank 0 keeps the increments for
@@ -1306,9 +1347,7 @@ void SemModel::interface_acceleration(double* out) const {
 
 void SemModel::interpolate_at_interface(const std::vector<double>& field, double* out) const {
   if (ranks_ == nullptr) {
-    for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-      interpolate_row(interface_weights_[i].weights, field, out + 2 * i);
-    }
+    interpolate_rows(interface_weights_, field, out);
     return;
   }
   const std::vector<double> rows = gather_interface_rows(
@@ -1360,12 +1399,21 @@ std::vector<std::pair<Material, std::string>> SemModel::interface_materials() co
 void SemModel::apply_interface_multipliers(const double* multipliers) {
   std::vector<double>& a = integrator_->acceleration();
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
-  for (std::size_t i = 0; i < interface_weights_.size(); ++i) {
-    for (const auto& [point, w] : interface_weights_[i].weights) {
-      const auto g = static_cast<std::size_t>(point);
-      a[2 * g] -= inverse_mass[g] * w * multipliers[2 * i];
-      a[2 * g + 1] -= inverse_mass[g] * w * multipliers[2 * i + 1];
+  // a −= M⁻¹ C1ᵀ Λ, point by point: each point sums its rows in row order (interface_point_rows_), so the
+  // result does not depend on the number of threads, nor (MPI) on which rank holds the point.
+  const InterfacePointRows& by_point = interface_point_rows_;
+  const auto n_points = static_cast<std::ptrdiff_t>(by_point.point.size());
+#pragma omp parallel for schedule(static) if (n_points >= kParallelPoints / 4)
+  for (std::ptrdiff_t p = 0; p < n_points; ++p) {
+    double x = 0.0, z = 0.0;
+    for (std::size_t k = by_point.start[static_cast<std::size_t>(p)]; k < by_point.start[static_cast<std::size_t>(p) + 1]; ++k) {
+      const auto row = static_cast<std::size_t>(by_point.row[k]);
+      x += by_point.weight[k] * multipliers[2 * row];
+      z += by_point.weight[k] * multipliers[2 * row + 1];
     }
+    const auto g = static_cast<std::size_t>(by_point.point[static_cast<std::size_t>(p)]);
+    a[2 * g] -= inverse_mass[g] * x;
+    a[2 * g + 1] -= inverse_mass[g] * z;
   }
   // The interface force on the SEM is −C1ᵀ Λ: its work over the step, trapezoidal in Λ (MPI: on rank 0, from
   // every row's increment, in the serial order).

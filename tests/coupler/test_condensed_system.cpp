@@ -255,3 +255,29 @@ TEST_CASE("condensed system: a factored H1 = B D Bᵀ is solved through the inne
                       orphan.factor.end());
   CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2 * n_points, {orphan}), Catch::Contains("not positive definite"));
 }
+
+TEST_CASE("condensed system: the Woodbury products on several threads give the one-thread solution bit for bit",
+          "[unit][coupler]") {
+  // As large as the threshold at which the threads are chosen by default (B: 100 000 entries per component).
+  const int n_points = 4000, n_nodes = 500;
+  const OperatorContribution sem = factored_sem(n_points, n_nodes, 25, 5);
+  const OperatorContribution dem = diagonal_dem(n_points, 3.0);
+  std::vector<double> rhs(2 * n_points);
+  for (int i = 0; i < 2 * n_points; ++i) rhs[i] = std::cos(0.003 * i) - (i % 2 == 0 ? 0.25 : 0.0);
+  cosim::coupler::CondensedSystem one(2 * n_points, {sem, dem}, 1e-12, 1);
+  REQUIRE(one.woodbury());
+  CHECK(one.solve_threads() == 1);
+  std::vector<double> reference(2 * n_points);
+  one.solve(rhs.data(), reference.data());
+  for (const int threads : {2, 3, 4}) {
+    cosim::coupler::CondensedSystem team(2 * n_points, {sem, dem}, 1e-12, threads);
+    CHECK(team.solve_threads() == threads);
+    std::vector<double> solution(2 * n_points);
+    for (int repeat = 0; repeat < 3; ++repeat) {  // the team's helpers are reused between solves
+      team.solve(rhs.data(), solution.data());
+      CHECK(solution == reference);
+    }
+  }
+  CHECK_THROWS_WITH(cosim::coupler::CondensedSystem(2 * n_points, {sem, dem}, 1e-12, -1),
+                    Catch::Contains("threads must be >= 0"));
+}

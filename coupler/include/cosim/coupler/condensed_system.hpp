@@ -47,8 +47,11 @@ class CondensedSystem {
   /// Sums the contributions into H (n_rows × n_rows), checks that each explicit part is symmetric to
   /// `symmetry_tolerance` relative to its largest entry, and that H is positive definite (CHOLMOD's
   /// factorisation succeeds); throws cosim::Error naming the participant, the entry or the row otherwise.
+  /// `threads`: threads for the Woodbury path's products with B and Bᵀ (the participants wait while the coupler
+  /// solves); 0 chooses: the machine's cores (at most 4) when B has 100 000 entries or more, else 1. The
+  /// solution is the same bit for bit on any number of threads.
   CondensedSystem(std::int64_t n_rows, const std::vector<OperatorContribution>& contributions,
-                  double symmetry_tolerance = 1e-12);
+                  double symmetry_tolerance = 1e-12, int threads = 0);
   ~CondensedSystem();
   CondensedSystem(const CondensedSystem&) = delete;
   CondensedSystem& operator=(const CondensedSystem&) = delete;
@@ -69,6 +72,8 @@ class CondensedSystem {
   [[nodiscard]] bool split_components() const { return split_components_; }
   /// True when H is solved through the inner system K (Woodbury), false for the direct factorisation of H.
   [[nodiscard]] bool woodbury() const { return woodbury_; }
+  /// Threads the products with B and Bᵀ run on (1 on the direct path).
+  [[nodiscard]] int solve_threads() const;
   /// ‖H x − b‖∞ / ‖b‖∞ with H applied from its parts (allocates; for checks, not for every step).
   [[nodiscard]] double relative_residual(const double* rhs, const double* solution) const;
   /// One line for the log: which path, sizes, non-zeros, condition estimate.

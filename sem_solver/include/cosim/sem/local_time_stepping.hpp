@@ -63,6 +63,9 @@ class LocalTimeStepping {
   std::unique_ptr<SpectralMesh> fine_mesh_;
   std::unique_ptr<ElasticOperator> fine_operator_;
   std::vector<int> fine_to_whole_;  ///< fine mesh point → whole mesh point
+  /// fine_u_ = the whole mesh's two-component field at the fine region's points.
+  void gather_fine(const double* whole);
+
   std::vector<int> fine_points_, slow_points_, coarse_only_points_;
   std::vector<std::uint8_t> fine_flag_, slow_flag_;
   std::vector<double> fine_u_, fine_ku_;

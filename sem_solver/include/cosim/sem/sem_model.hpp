@@ -225,6 +225,16 @@ class SemModel {
   struct PointWeights {
     std::vector<std::pair<int, double>> weights;  ///< (global point, basis weight)
   };
+  /// C1ᵀ by points: the GLL points the interface rows touch, each with its rows (in row order) and weights.
+  struct InterfacePointRows {
+    std::vector<int> point;
+    std::vector<std::size_t> start{0};  ///< point p's entries are [start[p], start[p + 1])
+    std::vector<std::int32_t> row;
+    std::vector<double> weight;
+    static InterfacePointRows of(const std::vector<PointWeights>& rows);
+  };
+  /// out[2i], out[2i + 1] = row i's interpolation of the two-component field f (every row).
+  static void interpolate_rows(const std::vector<PointWeights>& rows, const std::vector<double>& f, double* out);
 
   /// Adds the source's forces times `amplitude` (R(t): N/m for a force, N·m/m for a moment) divided by the
   /// lumped mass to the acceleration a.
@@ -316,6 +326,8 @@ class SemModel {
 
   // Coupling: C1 as interpolation weights per interface point, and the multipliers' work bookkeeping.
   std::vector<PointWeights> interface_weights_;
+  InterfacePointRows interface_point_rows_;         ///< the same weights by point, for C1ᵀ Λ
+  std::vector<double> point_increment_;             ///< u⁺ − u of the step at the points the rows touch (work)
   std::vector<double> interface_increment_;         ///< C1 (u⁺ − u) of the current step
   std::vector<double> interface_force_previous_;    ///< Λ of the previous step
   double multiplier_work_ = 0.0;
