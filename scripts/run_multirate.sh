@@ -122,7 +122,10 @@ for name in ("x1000", "x1500"):
           f"{100 * rel(c['uz'][:n], su):.2f} / {100 * rel(c['ux'][:n], sx):.2f} % |")
 energy = np.genfromtxt(f"{out}/multirate/energy.csv", delimiter=",", names=True)
 u_max = max(np.abs(coupled[n][k]).max() for n in coupled for k in ("ux", "uz"))
+v_max = max(np.abs(np.gradient(coupled[n][k], coupled[n]["t"])).max() for n in coupled for k in ("ux", "uz"))
 print(f"\nmax drift |C1 U1 + C2 U2| = {energy['drift'].max():.3e} m = {energy['drift'].max() / u_max:.2e} max|u|; "
+      f"|C1 V1 + C2 V2| = {energy['velocity_drift'].max():.3e} m/s = {energy['velocity_drift'].max() / v_max:.2e} "
+      f"max|v| (max|u|, max|v| over the SEM's receivers); "
       f"max |balance| / source work = {np.abs(energy['balance']).max() / np.abs(energy['semsource_work']).max():.2e}")
 print(f"\n| run | wall s (median of {len(sys.argv[2].split())}) |\n|---|---|")
 for what, t in (("coupled, each model at its own step", multi), ("coupled, one step (the DEM's)", single),
