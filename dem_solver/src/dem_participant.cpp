@@ -538,24 +538,19 @@ std::vector<Seismogram> DemParticipant::gathered_seismograms() const {
   return gathered;
 }
 
-void DemParticipant::interface_displacement(double* out) const {
-  const auto& u = model_->integrator().displacement();
+void DemParticipant::interface_rows_of(const std::vector<double>& field, double* out) const {
   const std::vector<double> rows = gather_interface_rows(2, [&](std::size_t k, double* values) {
     const auto i = static_cast<std::size_t>(interface_local_[k]);
-    values[0] = -u[2 * i];
-    values[1] = -u[2 * i + 1];
+    values[0] = -field[2 * i];
+    values[1] = -field[2 * i + 1];
   });
   std::copy(rows.begin(), rows.end(), out);
 }
 
+void DemParticipant::interface_displacement(double* out) const { interface_rows_of(model_->integrator().displacement(), out); }
+
 bool DemParticipant::interface_velocity(double* out) const {
-  const auto& v = model_->integrator().velocity();
-  const std::vector<double> rows = gather_interface_rows(2, [&](std::size_t k, double* values) {
-    const auto i = static_cast<std::size_t>(interface_local_[k]);
-    values[0] = -v[2 * i];
-    values[1] = -v[2 * i + 1];
-  });
-  std::copy(rows.begin(), rows.end(), out);
+  interface_rows_of(model_->integrator().velocity(), out);
   return true;
 }
 

@@ -1403,7 +1403,9 @@ void SemModel::apply_interface_multipliers(const double* multipliers) {
   // result does not depend on the number of threads, nor (MPI) on which rank holds the point.
   const InterfacePointRows& by_point = interface_point_rows_;
   const auto n_points = static_cast<std::ptrdiff_t>(by_point.point.size());
-#pragma omp parallel for schedule(static) if (n_points >= kParallelPoints / 4)
+  // Few points, many rows each (the 1.25 m reference band: 1 629 points, 376 weights each): split by weights.
+  const auto n_weights = static_cast<std::ptrdiff_t>(by_point.row.size());
+#pragma omp parallel for schedule(static) if (n_weights >= 8 * kParallelPoints)
   for (std::ptrdiff_t p = 0; p < n_points; ++p) {
     double x = 0.0, z = 0.0;
     for (std::size_t k = by_point.start[static_cast<std::size_t>(p)]; k < by_point.start[static_cast<std::size_t>(p) + 1]; ++k) {
@@ -1482,6 +1484,7 @@ std::size_t SemModel::memory_bytes() const {
   bytes += block_energy_.capacity() * sizeof(double) + deferred_points_.capacity() * sizeof(int);
   if (integrator_) bytes += 3 * integrator_->n_dofs() * sizeof(double);
   if (local_) bytes += local_->memory_bytes() + (slow_acceleration_.capacity() + whole_stiffness_.capacity()) * sizeof(double);
+  bytes += point_increment_.capacity() * sizeof(double);  // coupled runs only: u⁺ − u at the touched points
   return bytes;
 }
 

@@ -116,6 +116,8 @@ class DemParticipant final : public runtime::CoupledModel {
   /// participant: gathered to rank 0, in row order; empty on the other ranks).
   [[nodiscard]] std::vector<double> gather_interface_rows(
       std::size_t per_row, const std::function<void(std::size_t, double*)>& values) const;
+  /// C2 f of a two-component particle field f: −f at each row's particle (rank 0 of an MPI participant).
+  void interface_rows_of(const std::vector<double>& field, double* out) const;
   /// The multipliers' work, the same on every rank (rank 0 sums it: a collective on an MPI participant).
   [[nodiscard]] double shared_multiplier_work() const;
 
