@@ -158,3 +158,65 @@ TEST_CASE("SEM alpha1 on Gamma2 through the elements' midlines does not depend o
   CHECK(on_gamma2 > 0);
   CHECK(worst <= 1e-12);  // the ramp's own change over 1e-13 m is ~2e-15
 }
+
+#ifdef COSIM_HAVE_OPENMP
+#include <omp.h>
+
+TEST_CASE("SEM interface rows on several threads: C1 a, C1^T Lambda and the multipliers' work bit for bit",
+          "[unit][sem][coupling]") {
+  // Tied points every metre over the band (12 641 rows, ~25 weights each: above the loops' thresholds, so the
+  // interface loops run on the threads), the same state and multipliers at 1 and at 2 threads. Only the
+  // interface operations change thread count; the sweeps run on one.
+  const int default_threads = omp_get_max_threads();
+  std::vector<double> x, z;
+  for (double px = 140.0; px <= 300.0; px += 1.0) {
+    for (double pz = -120.0; pz <= 0.0; pz += 1.0) {
+      if (px > 179.5 && px < 260.5 && pz > -80.5) continue;  // the hole [180, 260] x [-80, 0] and its edges
+      x.push_back(px);
+      z.push_back(pz);
+    }
+  }
+  struct Outcome {
+    std::vector<double> free, corrected, displacement;
+    double work = 0.0;
+  };
+  auto run = [&](int threads) {
+    omp_set_num_threads(1);
+    cosim::sem::SemModel model(small_config(), {patch()});
+    model.set_time_step(1e-4);
+    model.set_interface_points(x, z);
+    const std::size_t n = model.n_interface_rows();
+    std::vector<double> lambda(n);
+    std::mt19937 generator(3);
+    std::normal_distribution<double> normal(0.0, 1.0e3);
+    for (double& l : lambda) l = normal(generator);
+    Outcome out{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n), 0.0};
+    for (int step = 0; step < 400; ++step) model.step();
+    for (int level = 0; level < 2; ++level) {  // two levels: the work's trapezoid uses the previous Λ
+      omp_set_num_threads(threads);
+      model.predict();  // u⁺ − u at the touched points, C1 (u⁺ − u) per row
+      omp_set_num_threads(1);
+      model.compute_free_acceleration();
+      omp_set_num_threads(threads);
+      model.interface_acceleration(out.free.data());
+      model.apply_interface_multipliers(lambda.data());
+      model.interface_acceleration(out.corrected.data());
+      omp_set_num_threads(1);
+      model.correct();
+    }
+    omp_set_num_threads(threads);
+    model.interface_displacement(out.displacement.data());
+    out.work = model.multiplier_work();
+    return out;
+  };
+  const Outcome one = run(1), two = run(2);
+  std::printf("%zu interface rows; multipliers' work %.17g J/m on 1 thread, %.17g on 2\n", x.size(), one.work, two.work);
+  CHECK(x.size() > 8192);
+  CHECK(one.free == two.free);
+  CHECK(one.corrected == two.corrected);
+  CHECK(one.displacement == two.displacement);
+  CHECK(one.work == two.work);
+  CHECK(one.work != 0.0);
+  omp_set_num_threads(default_threads);
+}
+#endif
