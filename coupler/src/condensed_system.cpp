@@ -277,6 +277,9 @@ struct CondensedSystem::Impl {
   std::unique_ptr<RangeTeam> team;
   std::int64_t n_solved = 0;  // rows per component block solved: n_rows, or n_rows / 2 when split
   int n_columns = 1;
+  // Woodbury path: one step of iterative refinement after each solve, when the set-up probe needs it.
+  bool refine = false;
+  double probe_residual = 0.0;  // relative residual of the unrefined solve of the probe
 };
 
 CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<OperatorContribution>& contributions,
@@ -404,9 +407,29 @@ CondensedSystem::CondensedSystem(std::int64_t n_rows, const std::vector<Operator
     return message.str();
   });
   rcond_ = impl.factor->rcond();
+
+  // The refinement step costs four of the solve's six products with B. It is kept only when the unrefined
+  // solve of the probes leaves a relative residual above kRefinementThreshold. Two probes: a uniform S (the
+  // smoothest mode, whose Λ is largest, as the smooth interface accelerations of a run are) and pseudo-random
+  // entries in [−1, 1] (every mode).
+  std::vector<double> probe(static_cast<std::size_t>(n_rows_), 1.0), probe_solution(probe.size());
+  solve(probe.data(), probe_solution.data());
+  impl.probe_residual = relative_residual(probe.data(), probe_solution.data());
+  std::uint64_t state = 0x9E3779B97F4A7C15ULL;
+  for (double& value : probe) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;  // Knuth's MMIX LCG: deterministic
+    value = 2.0 * static_cast<double>(state >> 11) * 0x1.0p-53 - 1.0;
+  }
+  solve(probe.data(), probe_solution.data());
+  impl.probe_residual = std::max(impl.probe_residual, relative_residual(probe.data(), probe_solution.data()));
+  impl.refine = impl.probe_residual > kRefinementThreshold;
 }
 
 CondensedSystem::~CondensedSystem() = default;
+
+bool CondensedSystem::refines() const { return woodbury_ && impl_->refine; }
+
+double CondensedSystem::probe_residual() const { return woodbury_ ? impl_->probe_residual : 0.0; }
 
 bool CondensedSystem::supernodal() const { return impl_->factor->supernodal(); }
 
@@ -441,8 +464,9 @@ void CondensedSystem::solve(const double* rhs, double* solution) {
   }
   // Λ = y − A⁻¹ B u with y = A⁻¹ S and K u = Bᵀ y (one column per component when split). The two terms nearly
   // cancel where the SEM's share of H dominates (near Γ1, where α1 is small), which costs digits (residual
-  // ~1e-14 instead of the direct solve's 1e-16); one step of iterative refinement on the residual
-  // S − H Λ = S − A Λ − B (D Bᵀ Λ) restores them. S and Λ are interleaved n × columns, as they come and go.
+  // ~6e-15 on the Lamb bands instead of the direct solve's 2e-16); when the set-up probes lose more (see
+  // kRefinementThreshold), one step of iterative refinement on the residual S − H Λ = S − A Λ − B (D Bᵀ Λ)
+  // restores them. S and Λ are interleaved n × columns, as they come and go.
   if (columns == 2) {
     solve_woodbury<2>(impl, rhs, solution);
   } else {
@@ -473,6 +497,7 @@ void CondensedSystem::solve_woodbury(Impl& impl, const double* s, double* lambda
                                    }, impl.team.get());
   };
   apply_inverse(s, lambda);
+  if (!impl.refine) return;
   // The residual of the first solution: S − A Λ − B (D Bᵀ Λ).
   impl.solve_bt.multiply<Columns>([&](std::int32_t i, int c) { return lambda[Columns * i + c]; },
                                   [&](std::int64_t g, const double* sums) {
@@ -518,6 +543,10 @@ std::string CondensedSystem::describe() const {
   }
   out << ", reciprocal condition estimate " << rcond_;
   if (split_components_) out << "; the two components share one half-size block, solved at once";
+  if (woodbury_) {
+    out << "; unrefined residual of the probes " << impl_->probe_residual
+        << (impl_->refine ? ": one step of iterative refinement a solve" : ": no refinement step");
+  }
   if (solve_threads() > 1) out << "; the products with B on " << solve_threads() << " threads";
   return out.str();
 }

@@ -394,10 +394,16 @@ class CouplingRun {
       balance += get("kinetic") + get("strain") + get("contact") + get("absorbed") + get("released") +
                  get("friction") - get("source_work") - get("multiplier_work");
     }
+    // The participants' interface vectors in participants_ order (no map lookup per row: 10⁵ rows at 1.25 m).
+    std::vector<const double*> displacements, velocities_of;
+    for (const std::string& name : participants_) {
+      displacements.push_back(reports.at(name).interface_displacement_m.data());
+      velocities_of.push_back(reports.at(name).interface_velocity_m_per_s.data());
+    }
     double drift = 0.0;
     for (std::int64_t k = 0; k < n_rows_; ++k) {
       double sum = 0.0;
-      for (const std::string& name : participants_) sum += reports.at(name).interface_displacement_m[k];
+      for (const double* u : displacements) sum += u[k];
       drift = std::max(drift, std::abs(sum));
     }
     result_.max_drift = std::max(result_.max_drift, drift);
@@ -414,11 +420,11 @@ class CouplingRun {
     }
     for (std::int64_t k = 0; velocities && k < n_rows_; ++k) {
       double sum = 0.0;
-      for (const std::string& name : participants_) sum += reports.at(name).interface_velocity_m_per_s[k];
+      for (const double* v : velocities_of) sum += v[k];
       velocity_drift = std::max(velocity_drift, std::abs(sum));
     }
     result_.max_velocity_drift = std::max(result_.max_velocity_drift, velocity_drift);
-    if (velocities) plan_drift_correction(level, reports);
+    if (velocities) plan_drift_correction(level, displacements, velocities_of);
     row.insert(row.end(), {mechanical, balance, drift, velocity_drift});
     if (row.size() != columns_.size()) {
       throw protocol::ProtocolError("EnergyReport at time level " + std::to_string(level) +
@@ -436,16 +442,18 @@ class CouplingRun {
   // drifts (a single correction would zero the displacements and leave the velocities drifting: it grows). A plan
   // replaces the previous one (which the reports already include). In exact arithmetic d_u = d_v = 0 and c = 0:
   // the correction changes the run at round-off only.
-  void plan_drift_correction(std::int64_t level, const std::map<std::string, protocol::EnergyReport>& reports) {
+  // `displacements` and `velocities`: each participant's C_i U_i and C_i V_i, in participants_ order.
+  void plan_drift_correction(std::int64_t level, const std::vector<const double*>& displacements,
+                             const std::vector<const double*>& velocities) {
     const double dt = result_.time_step, dt2 = dt * dt;
     const auto n = static_cast<std::size_t>(n_rows_);
     correction_.assign(n, 0.0);
     second_correction_.assign(n, 0.0);
     for (std::size_t k = 0; k < n; ++k) {
       double du = 0.0, dv = 0.0;
-      for (const std::string& name : participants_) {
-        du += reports.at(name).interface_displacement_m[k];
-        dv += reports.at(name).interface_velocity_m_per_s[k];
+      for (std::size_t p = 0; p < displacements.size(); ++p) {
+        du += displacements[p][k];
+        dv += velocities[p][k];
       }
       const double applied = applied_correction_level_ == level ? applied_correction_[k] : 0.0;
       const double w = dv - 0.5 * dt * applied;

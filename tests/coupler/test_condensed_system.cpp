@@ -209,9 +209,9 @@ TEST_CASE("condensed system: a factored H1 = B D Bᵀ is solved through the inne
   const OperatorContribution sem = factored_sem(n_points, n_nodes, 25, 11);
   std::vector<double> rhs(2 * n_points), woodbury_solution(2 * n_points), direct_solution(2 * n_points);
   for (int i = 0; i < 2 * n_points; ++i) rhs[i] = std::sin(0.01 * i) + (i % 2 == 1 ? 0.5 : 0.0);
-  // The lattice's particles, and particles 100 times heavier (the SEM's share then dominates H: the two terms of
+  // The lattice's particles, and particles 1000 times heavier (the SEM's share then dominates H: the two terms of
   // the Woodbury formula nearly cancel, which the refinement step repairs).
-  for (const double heavy : {1.0, 100.0}) {
+  for (const double heavy : {1.0, 1000.0}) {
     const OperatorContribution dem = diagonal_dem(n_points, heavy);
     cosim::coupler::CondensedSystem woodbury(2 * n_points, {sem, dem});
     cosim::coupler::CondensedSystem direct(2 * n_points, {multiplied_out(sem), dem});
@@ -238,6 +238,12 @@ TEST_CASE("condensed system: a factored H1 = B D Bᵀ is solved through the inne
     // the condition grows with the particles' weight; 2e-16 in the Lamb runs).
     CHECK(residual < 2.0 * direct_residual + 1e-16);
     CHECK(difference <= 1e-12 * largest);
+    // The refinement step is taken only where the probes lose more than kRefinementThreshold: for the heavy
+    // particles, not for the lattice's (probe residual 1.2e-14).
+    std::printf("  probe residual %.2e: %s\n", woodbury.probe_residual(), woodbury.refines() ? "refined" : "not refined");
+    CHECK(woodbury.refines() == (heavy > 1.0));
+    CHECK(woodbury.refines() == (woodbury.probe_residual() > cosim::coupler::kRefinementThreshold));
+    if (!woodbury.refines()) CHECK(residual <= cosim::coupler::kRefinementThreshold);
     CHECK(woodbury.n_nonzeros() < direct.n_nonzeros() / 10);
   }
   // A non-diagonal explicit part: H is multiplied out and factorised directly, the same Λ.

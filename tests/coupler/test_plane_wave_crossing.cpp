@@ -73,6 +73,10 @@ constexpr double kElementSize = 20.0;      // h, m (= 4 a, as configs/lamb_coupl
 constexpr int kMaxBandElements = 3;        // the geometry is sized for the widest band, so that every band
                                            // width shares one monolithic reference
 constexpr double kAmplitude = 1.0e-3;      // A, m (the problem is linear)
+// The interface drift allowed, at round-off: the coupler's Woodbury solve without its refinement step leaves a
+// residual of 1–3e-14 here (coupler/include/cosim/coupler/condensed_system.hpp, kRefinementThreshold), which
+// the drift correction holds to 0.8–1.9e-12 of A (1e-10 of max|u| is the multi-rate issue's bound).
+constexpr double kDriftBound = 1e-11 * kAmplitude;
 constexpr double kSafetyFactor = 0.44;     // dt = 0.44 x the smallest stable step, as configs/lamb_coupled*.toml
 
 enum class WaveType { p, s };
@@ -571,7 +575,7 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
         record_result(key + ".broadband_reflection", r.reflection,
                       at_most(broadband_bound.at({scheme, wave, particles_per_wavelength})), Unit::fraction,
                       std::string(what) + ": reflected / incident energy of the Ricker pulse");
-        record_result(key + ".drift", r.coupled.max_drift, below(1e-12 * kAmplitude), Unit::metre,
+        record_result(key + ".drift", r.coupled.max_drift, below(kDriftBound), Unit::metre,
                       std::string(what) + ": max interface drift", Shown::round_off);
         record_result(key + ".reference_speed_error", std::abs(reference.check.speed_error), below(3e-3),
                       Unit::fraction, std::string(what) + ": monolithic reference, |measured / exact speed - 1|");
@@ -597,7 +601,7 @@ TEST_CASE("plane waves crossing the overlap: reflected energy at >= 10 particles
       // bring such a reflection near the 1 % target).
       CHECK(r.reflection_spread < 0.1 * r.reflection);
       CHECK((r.reflected_energy_late < 0.05 || r.reflected_energy_late * r.reflection < 1e-4));
-      CHECK(r.coupled.max_drift < 1e-12 * kAmplitude);
+      CHECK(r.coupled.max_drift < kDriftBound);
       // Issue 4, verification item 5, at the pulse's peak wavelength.
       CHECK(monochromatic <= 0.01);
       // Between the samples: with each SEM element integrating its own side's α on the band's edges the worst is
@@ -627,7 +631,7 @@ TEST_CASE("plane waves crossing the overlap: the reflection table of docs/COUPLI
           std::fflush(stdout);
           CHECK(std::abs(reference.check.speed_error) < 3e-3);
           CHECK(reference.check.late_energy_ratio < 2e-3);
-          CHECK(r.coupled.max_drift < 1e-12 * kAmplitude);
+          CHECK(r.coupled.max_drift < kDriftBound);
           table[{wave, scheme, band_elements}].push_back({r.reflection, monochromatic_at_peak(r, particles_per_wavelength)});
         }
       }

@@ -42,6 +42,13 @@ struct OperatorContribution {
   std::vector<double> inner;
 };
 
+/// Above this relative residual of the unrefined Woodbury solve of the set-up probes, each solve takes a step of
+/// iterative refinement (four more products with B). The bound is the one the coupling loop's verification holds
+/// H Λ = S to (RESULTS.md coupling_loop.condensed_residual): the ties then hold to 1e-12 of S a level, and the
+/// drift correction (docs/COUPLING.md) takes what that integrates to back to round-off. Every coupled
+/// configuration shipped has probes at 4e-14–1e-13 (the runs' own residuals: 2e-16 refined, 6e-15 not).
+inline constexpr double kRefinementThreshold = 1e-12;
+
 class CondensedSystem {
  public:
   /// Sums the contributions into H (n_rows × n_rows), checks that each explicit part is symmetric to
@@ -74,6 +81,11 @@ class CondensedSystem {
   [[nodiscard]] bool woodbury() const { return woodbury_; }
   /// Threads the products with B and Bᵀ run on (1 on the direct path).
   [[nodiscard]] int solve_threads() const;
+  /// Woodbury path: whether each solve takes a step of iterative refinement (false on the direct path). Chosen
+  /// at set-up: true when the unrefined solve of a probe leaves a relative residual above kRefinementThreshold.
+  [[nodiscard]] bool refines() const;
+  /// The relative residual of the unrefined Woodbury solve of the set-up probe (0 on the direct path).
+  [[nodiscard]] double probe_residual() const;
   /// ‖H x − b‖∞ / ‖b‖∞ with H applied from its parts (allocates; for checks, not for every step).
   [[nodiscard]] double relative_residual(const double* rhs, const double* solution) const;
   /// One line for the log: which path, sizes, non-zeros, condition estimate.
