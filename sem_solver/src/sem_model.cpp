@@ -495,7 +495,14 @@ double SemModel::max_eigenvalue(const std::function<void(const double*, double*)
   const auto mass_norm2 = [&](std::size_t g) { return mass[g] * (y[2 * g] * y[2 * g] + y[2 * g + 1] * y[2 * g + 1]); };
   const auto normalise = [&]() {
     const int exponent = std::ilogb(sum_owned(mass_norm2)) / 2;  // yᵀMy brought to about 1
-    for (double& value : y) value = std::ldexp(value, -exponent);
+    // A product with the normal number 2^−exponent is rounded as ldexp(value, −exponent) is (both are the exact
+    // product, correctly rounded), at a fraction of its cost (ldexp per value was ~7 % of a coupled set-up).
+    if (std::abs(exponent) < 1000) {
+      const double scale = std::ldexp(1.0, -exponent);
+      for (double& value : y) value *= scale;
+    } else {
+      for (double& value : y) value = std::ldexp(value, -exponent);
+    }
   };
   normalise();
   for (int it = 0; it < iterations; ++it) {
@@ -667,14 +674,14 @@ void SemModel::compute_step_increments(bool source_terms, bool absorbing_terms) 
   }
   if (interface_weights_.empty()) return;
   // C1 (u⁺ − u) per row: u⁺ − u once at each point the rows touch, then the rows' interpolation of it.
-  const std::vector<int>& touched = interface_point_rows_.point;
+  const std::vector<int>& touched = interface_touched_points();
   const auto n_touched = static_cast<std::ptrdiff_t>(touched.size());
 #pragma omp parallel for schedule(static) if (n_touched >= kParallelPoints)
   for (std::ptrdiff_t p = 0; p < n_touched; ++p) {
     const std::size_t dof = 2 * static_cast<std::size_t>(touched[static_cast<std::size_t>(p)]);
     for (std::size_t c = 0; c < 2; ++c) point_increment_[dof + c] = dt * v[dof + c] + 0.5 * dt * dt * a[dof + c];
   }
-  interpolate_rows(interface_weights_, point_increment_, interface_increment_.data());
+  if (!point_space_work()) apply_interface_rows(point_increment_, interface_increment_.data());
 }
 
 void SemModel::compute_free_acceleration() {
@@ -867,6 +874,22 @@ void SemModel::set_local_time_stepping(const std::vector<std::uint8_t>& fine_ele
                 "element wholly inside or outside that region");
   }
   source_on_fine_points_ = !source_points.empty() && on_coarse_only == 0;
+  // The pointwise passes of a coarse step, fused (predict_local, finish_coarse_step): which slow points drift,
+  // and which wait for the source's and the Stacey edges' terms before their end kick.
+  coarse_only_point_.assign(static_cast<std::size_t>(mesh_->n_points()), 0);
+  for (const int point : local->coarse_only_points()) coarse_only_point_[static_cast<std::size_t>(point)] = 1;
+  std::vector<std::uint8_t> later(static_cast<std::size_t>(mesh_->n_points()), 0);
+  for (const int dof : absorbing_dofs_) later[static_cast<std::size_t>(dof / 2)] = 1;
+  if (!source_on_fine_points_) {
+    for (const int point : source_points) later[static_cast<std::size_t>(point)] = 1;
+  }
+  kicked_later_.assign(later.size(), 0);
+  slow_kicked_later_.clear();
+  for (const int point : local->slow_points()) {
+    if (later[static_cast<std::size_t>(point)] == 0) continue;
+    kicked_later_[static_cast<std::size_t>(point)] = 1;
+    slow_kicked_later_.push_back(point);
+  }
   local_ = std::move(local);
   Logger("sem").info("local time stepping, " + std::to_string(local_->n_fine_elements()) + " of " +
            std::to_string(mesh_->n_elements()) + " elements at the fine step (" +
@@ -896,8 +919,7 @@ void SemModel::predict_local() {
   std::vector<double>& v = integrator_->velocity();
   const std::vector<double>& a = integrator_->acceleration();
   if (sub_level_ == 0) {
-    // The first half of the coarse kick; the start of the coarse step's work increments.
-    kick(local_->slow_points(), 0.5 * coarse_step, slow_acceleration_, v);
+    // The start of the coarse step's work increments.
     coarse_start_.clear();
     if (!source_on_fine_points_) {
       for (const auto& [point, w] : source_weights_.weights) {
@@ -907,6 +929,24 @@ void SemModel::predict_local() {
       for (const NodalForce& nodal : moment_forces_) {
         coarse_start_.push_back(u[2 * static_cast<std::size_t>(nodal.point)]);
         coarse_start_.push_back(u[2 * static_cast<std::size_t>(nodal.point) + 1]);
+      }
+    }
+    // The first half of the coarse kick and, in the same pass, the drift of the coarse-only points over the
+    // whole coarse step at the kicked velocity (u ← u + Δt v). Nothing moves those points' v during the fine
+    // levels (no fine element holds them, and the ties touch fine points only), so drifting now gives the bits
+    // of drifting at the step's end; between coarse levels they hold the coming coarse level's displacement.
+    const std::vector<int>& slow = local_->slow_points();
+    const auto n_slow = static_cast<std::ptrdiff_t>(slow.size());
+    const double half_step = 0.5 * coarse_step;
+#pragma omp parallel for schedule(static) if (n_slow >= kParallelPoints)
+    for (std::ptrdiff_t i = 0; i < n_slow; ++i) {
+      const auto point = static_cast<std::size_t>(slow[static_cast<std::size_t>(i)]);
+      const std::size_t dof = 2 * point;
+      v[dof] += half_step * slow_acceleration_[dof];
+      v[dof + 1] += half_step * slow_acceleration_[dof + 1];
+      if (coarse_only_point_[point] != 0) {
+        u[dof] += coarse_step * v[dof];
+        u[dof + 1] += coarse_step * v[dof + 1];
       }
     }
   }
@@ -943,18 +983,23 @@ void SemModel::finish_coarse_step() {
   const double coarse_step = integrator_->time_step() * local_->ratio();
   std::vector<double>& u = integrator_->displacement();
   std::vector<double>& v = integrator_->velocity();
-  // The coarse-only points drift over the whole coarse step at the kicked velocity.
-  kick(local_->coarse_only_points(), coarse_step, v, u);
+  // (The coarse-only points drifted with the step's first half kick: predict_local.)
   // f_coarse = −(K u − K_fine u) at the slow points; the whole sweep also gives the elements' strain energies.
   operator_->apply_stiffness(u.data(), whole_stiffness_.data(), block_energy_.data());
   local_->subtract_fine_stiffness(whole_stiffness_.data());
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
   const std::vector<int>& slow = local_->slow_points();
   const auto n_slow = static_cast<std::ptrdiff_t>(slow.size());
+  const double half_step = 0.5 * coarse_step;
+  // The slow acceleration and, in the same pass, the second half kick, except at the points whose acceleration
+  // the source and the Stacey edges still change (kicked below).
 #pragma omp parallel for schedule(static) if (n_slow >= kParallelPoints)
   for (std::ptrdiff_t i = 0; i < n_slow; ++i) {
     const auto point = static_cast<std::size_t>(slow[static_cast<std::size_t>(i)]);
     for (std::size_t c = 0; c < 2; ++c) slow_acceleration_[2 * point + c] = -whole_stiffness_[2 * point + c] * inverse_mass[point];
+    if (kicked_later_[point] == 0) {
+      for (std::size_t c = 0; c < 2; ++c) v[2 * point + c] += half_step * slow_acceleration_[2 * point + c];
+    }
   }
   if (source_ && !source_on_fine_points_) {
     const double amplitude = source_->time_function(time_);
@@ -986,7 +1031,7 @@ void SemModel::finish_coarse_step() {
     absorbed_work_ += 0.5 * (absorbing_force_previous_[k] + damping_force) * (coarse_step * v[dof]);
     absorbing_force_previous_[k] = damping_force;
   }
-  kick(local_->slow_points(), 0.5 * coarse_step, slow_acceleration_, v);
+  kick(slow_kicked_later_, half_step, slow_acceleration_, v);
 }
 
 SemEnergy SemModel::energy() const {
@@ -1088,6 +1133,7 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
   }
   // MPI: the first row (over all ranks) touching a Stacey edge, so that every rank refuses the same point.
   std::int64_t first_on_edge = std::numeric_limits<std::int64_t>::max();
+  std::vector<SpectralMesh::Location> locations(x.size());  // element −1: the row is another rank's
   for (std::size_t i = 0; i < x.size(); ++i) {
     PointWeights weights;
     if (ranks_ != nullptr && !std::binary_search(part_->global_element.begin(), part_->global_element.end(),
@@ -1102,6 +1148,7 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
     }
     try {
       weights.weights = mesh_->interpolation_weights(x[i], z[i]);
+      locations[i] = mesh_->locate(x[i], z[i]);
     } catch (const Error& error) {
       throw Error("interface point " + std::to_string(i) + " at (x, z) = (" + format_number(x[i]) + ", " +
                   format_number(z[i]) + ") m is not in the SEM mesh: " + error.what());
@@ -1127,7 +1174,13 @@ void SemModel::set_interface_points(const std::vector<double>& x, const std::vec
   root_increment_.assign(n_interface_rows(), 0.0);
   interface_force_previous_.assign(n_interface_rows(), 0.0);
   multiplier_work_ = 0.0;
-  interface_point_rows_ = InterfacePointRows::of(interface_weights_);
+  // The steps' C1 and C1ᵀ in tensor form; an MPI rank orders a point's elements by their global numbers.
+  std::vector<std::int64_t> order_keys;
+  if (part_) order_keys.assign(part_->global_element.begin(), part_->global_element.end());
+  interface_rows_ = InterfaceRows(*mesh_, locations, order_keys);
+  interface_point_force_.assign(2 * interface_rows_.points().size(), 0.0);
+  point_force_previous_.assign(interface_point_force_.size(), 0.0);
+  interface_point_rows_ = InterfacePointRows{};
   point_increment_.assign(2 * static_cast<std::size_t>(mesh_->n_points()), 0.0);
 }
 
@@ -1145,6 +1198,9 @@ void SemModel::set_interface_nodes(const std::vector<int>& points) {
             "SemModel::set_interface_nodes: GLL point " + std::to_string(point) + " lies on a Stacey absorbing edge");
     interface_weights_.push_back(PointWeights{{{point, -1.0}}});
   }
+  interface_rows_ = InterfaceRows{};
+  interface_point_force_.clear();
+  point_force_previous_.clear();
   interface_increment_.assign(n_interface_rows(), 0.0);
   interface_force_previous_.assign(n_interface_rows(), 0.0);
   multiplier_work_ = 0.0;
@@ -1324,16 +1380,36 @@ void SemModel::interpolate_rows(const std::vector<PointWeights>& rows, const std
   for (std::ptrdiff_t i = 0; i < n; ++i) interpolate_row(rows[static_cast<std::size_t>(i)].weights, f, out + 2 * i);
 }
 
+void SemModel::apply_interface_rows(const std::vector<double>& f, double* out) const {
+  if (interface_rows_.empty()) {
+    interpolate_rows(interface_weights_, f, out);
+  } else {
+    interface_rows_.interpolate(f.data(), out);
+  }
+}
+
+void SemModel::apply_interface_row(std::size_t i, const std::vector<double>& f, double* out) const {
+  if (interface_rows_.empty()) {
+    interpolate_row(interface_weights_[i].weights, f, out);
+  } else {
+    interface_rows_.interpolate_row(i, f.data(), out);
+  }
+}
+
+const std::vector<int>& SemModel::interface_touched_points() const {
+  return interface_rows_.empty() ? interface_point_rows_.point : interface_rows_.points();
+}
+
 void SemModel::interface_acceleration(double* out) const {
   const std::vector<double>& a = integrator_->acceleration();
   if (ranks_ == nullptr) {
-    interpolate_rows(interface_weights_, a, out);
+    apply_interface_rows(a, out);
     return;
   }
   // MPI: g1 and the step's C1 (u⁺ − u) of each row, from the rank computing it; rank 0 keeps the increments for
   // the multipliers' work.
   const std::vector<double> rows = gather_interface_rows(4, [&](std::size_t i, double* values) {
-    interpolate_row(interface_weights_[i].weights, a, values);
+    apply_interface_row(i, a, values);
     values[2] = interface_increment_[2 * i];
     values[3] = interface_increment_[2 * i + 1];
   });
@@ -1347,11 +1423,11 @@ void SemModel::interface_acceleration(double* out) const {
 
 void SemModel::interpolate_at_interface(const std::vector<double>& field, double* out) const {
   if (ranks_ == nullptr) {
-    interpolate_rows(interface_weights_, field, out);
+    apply_interface_rows(field, out);
     return;
   }
-  const std::vector<double> rows = gather_interface_rows(
-      2, [&](std::size_t i, double* values) { interpolate_row(interface_weights_[i].weights, field, values); });
+  const std::vector<double> rows =
+      gather_interface_rows(2, [&](std::size_t i, double* values) { apply_interface_row(i, field, values); });
   std::copy(rows.begin(), rows.end(), out);
 }
 
@@ -1399,26 +1475,50 @@ std::vector<std::pair<Material, std::string>> SemModel::interface_materials() co
 void SemModel::apply_interface_multipliers(const double* multipliers) {
   std::vector<double>& a = integrator_->acceleration();
   const std::vector<double>& inverse_mass = operator_->inverse_mass();
-  // a −= M⁻¹ C1ᵀ Λ, point by point: each point sums its rows in row order (interface_point_rows_), so the
-  // result does not depend on the number of threads, nor (MPI) on which rank holds the point.
-  const InterfacePointRows& by_point = interface_point_rows_;
-  const auto n_points = static_cast<std::ptrdiff_t>(by_point.point.size());
-  // Few points, many rows each (the 1.25 m reference band: 1 629 points, 376 weights each): split by weights.
-  const auto n_weights = static_cast<std::ptrdiff_t>(by_point.row.size());
-#pragma omp parallel for schedule(static) if (n_weights >= 8 * kParallelPoints)
-  for (std::ptrdiff_t p = 0; p < n_points; ++p) {
-    double x = 0.0, z = 0.0;
-    for (std::size_t k = by_point.start[static_cast<std::size_t>(p)]; k < by_point.start[static_cast<std::size_t>(p) + 1]; ++k) {
-      const auto row = static_cast<std::size_t>(by_point.row[k]);
-      x += by_point.weight[k] * multipliers[2 * row];
-      z += by_point.weight[k] * multipliers[2 * row + 1];
+  if (!interface_rows_.empty()) {
+    // a −= M⁻¹ C1ᵀ Λ: the same bit for bit on any number of threads, and (MPI) on every rank holding the point
+    // (InterfaceRows::transpose).
+    interface_rows_.transpose(multipliers, interface_point_force_.data());
+    const std::vector<int>& points = interface_rows_.points();
+    const auto n_points = static_cast<std::ptrdiff_t>(points.size());
+#pragma omp parallel for schedule(static) if (n_points >= kParallelPoints)
+    for (std::ptrdiff_t p = 0; p < n_points; ++p) {
+      const auto g = static_cast<std::size_t>(points[static_cast<std::size_t>(p)]);
+      a[2 * g] -= inverse_mass[g] * interface_point_force_[2 * static_cast<std::size_t>(p)];
+      a[2 * g + 1] -= inverse_mass[g] * interface_point_force_[2 * static_cast<std::size_t>(p) + 1];
     }
-    const auto g = static_cast<std::size_t>(by_point.point[static_cast<std::size_t>(p)]);
-    a[2 * g] -= inverse_mass[g] * x;
-    a[2 * g + 1] -= inverse_mass[g] * z;
+  } else {
+    // Node ties: point by point, each point summing its rows in row order (interface_point_rows_).
+    const InterfacePointRows& by_point = interface_point_rows_;
+    const auto n_points = static_cast<std::ptrdiff_t>(by_point.point.size());
+    for (std::ptrdiff_t p = 0; p < n_points; ++p) {
+      double x = 0.0, z = 0.0;
+      for (std::size_t k = by_point.start[static_cast<std::size_t>(p)]; k < by_point.start[static_cast<std::size_t>(p) + 1]; ++k) {
+        const auto row = static_cast<std::size_t>(by_point.row[k]);
+        x += by_point.weight[k] * multipliers[2 * row];
+        z += by_point.weight[k] * multipliers[2 * row + 1];
+      }
+      const auto g = static_cast<std::size_t>(by_point.point[static_cast<std::size_t>(p)]);
+      a[2 * g] -= inverse_mass[g] * x;
+      a[2 * g + 1] -= inverse_mass[g] * z;
+    }
   }
-  // The interface force on the SEM is −C1ᵀ Λ: its work over the step, trapezoidal in Λ (MPI: on rank 0, from
-  // every row's increment, in the serial order).
+  // The interface force on the SEM is −C1ᵀ Λ: its work over the step, trapezoidal in Λ. Serial, interpolated
+  // ties: from the points, Σ_r Λ_r (C1 Δu)_r = Σ_g (C1ᵀ Λ)_g Δu_g (1 629 points instead of 25 838 rows on the
+  // 1.25 m band, and no product C1 Δu). MPI: on rank 0, from every row's increment, in the serial order.
+  if (point_space_work()) {
+    const std::vector<int>& points = interface_rows_.points();
+    for (std::size_t p = 0; p < points.size(); ++p) {
+      const std::size_t dof = 2 * static_cast<std::size_t>(points[p]);
+      for (std::size_t c = 0; c < 2; ++c) {
+        multiplier_work_ -= 0.5 * (point_force_previous_[2 * p + c] + interface_point_force_[2 * p + c]) *
+                            point_increment_[dof + c];
+      }
+    }
+    point_force_previous_ = interface_point_force_;
+    std::copy(multipliers, multipliers + n_interface_rows(), interface_force_previous_.begin());
+    return;
+  }
   if (ranks_ != nullptr && ranks_->rank() != 0) return;
   const std::vector<double>& increment = ranks_ != nullptr ? root_increment_ : interface_increment_;
   for (std::size_t r = 0; r < n_interface_rows(); ++r) {
@@ -1485,6 +1585,8 @@ std::size_t SemModel::memory_bytes() const {
   if (integrator_) bytes += 3 * integrator_->n_dofs() * sizeof(double);
   if (local_) bytes += local_->memory_bytes() + (slow_acceleration_.capacity() + whole_stiffness_.capacity()) * sizeof(double);
   bytes += point_increment_.capacity() * sizeof(double);  // coupled runs only: u⁺ − u at the touched points
+  bytes += interface_rows_.memory_bytes() +
+           (interface_point_force_.capacity() + point_force_previous_.capacity()) * sizeof(double);
   return bytes;
 }
 
@@ -1534,6 +1636,8 @@ void SemModel::load_state(const StateArchive& archive, const std::string& prefix
   source_work_ = archive.number(prefix + ".source_work");
   interface_increment_ = archive.doubles(prefix + ".interface_increment", interface_increment_.size());
   interface_force_previous_ = archive.doubles(prefix + ".interface_force_previous", interface_force_previous_.size());
+  // C1ᵀ of the previous Λ, as the uninterrupted run computed it (the same function of the same numbers).
+  if (point_space_work()) interface_rows_.transpose(interface_force_previous_.data(), point_force_previous_.data());
   multiplier_work_ = archive.number(prefix + ".multiplier_work");
   time_ = archive.number(prefix + ".time");
   step_index_ = static_cast<long>(archive.integer(prefix + ".step_index"));

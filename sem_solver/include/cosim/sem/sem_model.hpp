@@ -39,6 +39,7 @@
 #include "cosim/common/sparse_triplets.hpp"
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/elastic_operator.hpp"
+#include "cosim/sem/interface_rows.hpp"
 #include "cosim/sem/local_time_stepping.hpp"
 #include "cosim/sem/mesh.hpp"
 #include "cosim/sem/mesh_partition.hpp"
@@ -235,6 +236,13 @@ class SemModel {
   };
   /// out[2i], out[2i + 1] = row i's interpolation of the two-component field f (every row).
   static void interpolate_rows(const std::vector<PointWeights>& rows, const std::vector<double>& f, double* out);
+  /// C1 f for every row (interface_rows_ for interpolated ties, the weights for node ties), and for row i alone.
+  void apply_interface_rows(const std::vector<double>& f, double* out) const;
+  void apply_interface_row(std::size_t i, const std::vector<double>& f, double* out) const;
+  /// The GLL points C1 reads and C1ᵀ writes.
+  [[nodiscard]] const std::vector<int>& interface_touched_points() const;
+  /// True when the multipliers' work is summed over the points (serial, interpolated ties), not the rows.
+  [[nodiscard]] bool point_space_work() const { return ranks_ == nullptr && !interface_rows_.empty(); }
 
   /// Adds the source's forces times `amplitude` (R(t): N/m for a force, N·m/m for a moment) divided by the
   /// lumped mass to the acceleration a.
@@ -325,10 +333,13 @@ class SemModel {
   double source_work_ = 0.0;
 
   // Coupling: C1 as interpolation weights per interface point, and the multipliers' work bookkeeping.
-  std::vector<PointWeights> interface_weights_;
-  InterfacePointRows interface_point_rows_;         ///< the same weights by point, for C1ᵀ Λ
+  std::vector<PointWeights> interface_weights_;     ///< (set-up: H1's factor, the fine region, the MPI ranks)
+  InterfaceRows interface_rows_;                    ///< C1 of interpolated ties in tensor form (the steps' C1, C1ᵀ)
+  std::vector<double> interface_point_force_;       ///< C1ᵀ Λ at interface_rows_.points() (work)
+  std::vector<double> point_force_previous_;        ///< the previous step's C1ᵀ Λ there (point_space_work())
+  InterfacePointRows interface_point_rows_;         ///< node ties (set_interface_nodes): the weights by point
   std::vector<double> point_increment_;             ///< u⁺ − u of the step at the points the rows touch (work)
-  std::vector<double> interface_increment_;         ///< C1 (u⁺ − u) of the current step
+  std::vector<double> interface_increment_;         ///< C1 (u⁺ − u) of the current step (unless point_space_work())
   std::vector<double> interface_force_previous_;    ///< Λ of the previous step
   double multiplier_work_ = 0.0;
   // MPI, coupled: each interface point's row is computed by one rank, the one owning the element the serial run
@@ -345,6 +356,9 @@ class SemModel {
   std::vector<double> whole_stiffness_;    ///< K u of the whole mesh at the coarse level (work)
   std::vector<double> coarse_start_;       ///< u at the coarse step's start at the slow source's and Stacey dofs
   bool source_on_fine_points_ = false;     ///< the source steps with the fine region (else with the coarse)
+  std::vector<std::uint8_t> coarse_only_point_;  ///< per point: on coarse elements only (drifts)
+  std::vector<std::uint8_t> kicked_later_;       ///< per point: a slow point whose end kick waits for point terms
+  std::vector<int> slow_kicked_later_;           ///< those points
   int sub_level_ = 0;                      ///< levels done in the current coarse step
 
   double time_ = 0.0;
