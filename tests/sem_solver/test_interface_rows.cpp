@@ -10,30 +10,14 @@
 
 #include "cosim/sem/interface_rows.hpp"
 #include "cosim/sem/mesh.hpp"
+#include "../support/distorted_mesh.hpp"
 
-namespace {
-
-cosim::sem::QuadMesh distorted_mesh() {
-  cosim::sem::QuadMesh mesh = cosim::sem::make_rectangle_mesh(0.0, 200.0, -150.0, 0.0, 8, 6);
-  std::mt19937_64 generator(11);
-  std::uniform_real_distribution<double> offset(-0.25 * 25.0, 0.25 * 25.0);
-  for (auto& v : mesh.vertices) {
-    const bool interior = v[0] > 1e-9 && v[0] < 200.0 - 1e-9 && v[1] > -150.0 + 1e-9 && v[1] < -1e-9;
-    if (interior) {
-      v[0] += offset(generator);
-      v[1] += offset(generator);
-    }
-  }
-  return mesh;
-}
-
-}  // namespace
 
 TEST_CASE("SEM interface rows in tensor form: C1 f and C1^T Lambda as the point weights give them",
           "[unit][sem][coupling]") {
   // Degree 4 (the rows' loops 8 wide) and 9 (11 wide).
   const int degree = GENERATE(4, 9);
-  const cosim::sem::SpectralMesh mesh(distorted_mesh(), degree);
+  const cosim::sem::SpectralMesh mesh(cosim::test::distorted_test_mesh(11, 0.25), degree);
   // Rows at random points, some on element edges and vertices (a GLL node of two or four elements), and one
   // row another MPI rank would hold (element −1).
   std::mt19937_64 generator(5);

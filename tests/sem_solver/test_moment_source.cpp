@@ -17,6 +17,7 @@
 #include "cosim/common/problem_config.hpp"
 #include "cosim/sem/mesh.hpp"
 #include "cosim/sem/sem_model.hpp"
+#include "../support/distorted_mesh.hpp"
 
 namespace {
 
@@ -24,22 +25,10 @@ using cosim::sem::SpectralMesh;
 using Tensor = std::array<std::array<double, 2>, 2>;
 
 // An 8 × 6 mesh of 25 m squares on [0, 200] × [−150, 0].
-cosim::sem::QuadMesh uniform_mesh() { return cosim::sem::make_rectangle_mesh(0.0, 200.0, -150.0, 0.0, 8, 6); }
+cosim::sem::QuadMesh uniform_mesh() { return cosim::test::uniform_test_mesh(); }
 
 // The same with every interior vertex moved by up to 30 % of the element size (bilinear, non-parallel sides).
-cosim::sem::QuadMesh distorted_mesh() {
-  cosim::sem::QuadMesh mesh = uniform_mesh();
-  std::mt19937_64 generator(7);
-  std::uniform_real_distribution<double> offset(-0.3 * 25.0, 0.3 * 25.0);
-  for (auto& v : mesh.vertices) {
-    const bool interior = v[0] > 1e-9 && v[0] < 200.0 - 1e-9 && v[1] > -150.0 + 1e-9 && v[1] < -1e-9;
-    if (interior) {
-      v[0] += offset(generator);
-      v[1] += offset(generator);
-    }
-  }
-  return mesh;
-}
+cosim::sem::QuadMesh distorted_mesh() { return cosim::test::distorted_test_mesh(7, 0.3); }
 
 // Curved 9-node elements: the uniform mesh under the smooth map (x, z) → (x + 6 sin(z/40), z + 5 sin(x/35)),
 // edge midpoints and centres mapped too (shared midpoints agree: the same point maps to the same point).
