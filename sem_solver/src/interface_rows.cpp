@@ -37,7 +37,7 @@ InterfaceRows::InterfaceRows(const SpectralMesh& mesh, const std::vector<Spectra
   for (std::size_t b = 0; b < elements.size(); ++b) index_of[static_cast<std::size_t>(elements[b])] = static_cast<std::int32_t>(b);
 
   row_element_.resize(locations.size(), -1);
-  row_basis_.assign(2 * np * locations.size(), 0.0);
+  std::vector<double> row_basis(2 * np * locations.size(), 0.0);  // per row: l(ξ), then l(η)
   std::vector<std::size_t> count(elements.size() + 1, 0);
   for (std::size_t i = 0; i < locations.size(); ++i) {
     const SpectralMesh::Location& location = locations[i];
@@ -51,8 +51,8 @@ InterfaceRows::InterfaceRows(const SpectralMesh& mesh, const std::vector<Spectra
     const std::int32_t b = index_of[static_cast<std::size_t>(location.element)];
     row_element_[i] = b;
     ++count[static_cast<std::size_t>(b) + 1];
-    lagrange_values(mesh.basis().nodes, location.xi, row_basis_.data() + 2 * np * i);
-    lagrange_values(mesh.basis().nodes, location.eta, row_basis_.data() + 2 * np * i + np);
+    lagrange_values(mesh.basis().nodes, location.xi, row_basis.data() + 2 * np * i);
+    lagrange_values(mesh.basis().nodes, location.eta, row_basis.data() + 2 * np * i + np);
   }
   // Each element's rows, in row order.
   std::partial_sum(count.begin(), count.end(), count.begin());
@@ -61,6 +61,27 @@ InterfaceRows::InterfaceRows(const SpectralMesh& mesh, const std::vector<Spectra
   std::vector<std::size_t> next(element_start_.begin(), element_start_.end() - 1);
   for (std::size_t i = 0; i < locations.size(); ++i) {
     if (row_element_[i] >= 0) element_rows_[next[static_cast<std::size_t>(row_element_[i])]++] = static_cast<std::int32_t>(i);
+  }
+  // Each element's rows' basis values by function, over its rows (padded with zeros to kLanes rows):
+  // l_k(ξ_r) for k < np, then l_j(η_r) for j < np, each a run of padded_rows(b) values.
+  basis_start_.assign(elements.size() + 1, 0);
+  row_local_.assign(locations.size(), 0);
+  std::size_t largest = 0;
+  for (std::size_t b = 0; b < elements.size(); ++b) {
+    const std::size_t padded = padded_rows(b);
+    basis_start_[b + 1] = basis_start_[b] + 2 * np * padded;
+    largest = std::max(largest, padded);
+  }
+  max_padded_rows_ = largest;
+  element_basis_.assign(basis_start_.back(), 0.0);
+  for (std::size_t b = 0; b < elements.size(); ++b) {
+    const std::size_t padded = padded_rows(b);
+    for (std::size_t r = element_start_[b]; r < element_start_[b + 1]; ++r) {
+      const auto i = static_cast<std::size_t>(element_rows_[r]);
+      const std::size_t local = r - element_start_[b];
+      row_local_[i] = static_cast<std::int32_t>(local);
+      for (std::size_t q = 0; q < 2 * np; ++q) element_basis_[basis_start_[b] + q * padded + local] = row_basis[2 * np * i + q];
+    }
   }
   // The elements' points, and for each point its elements' local sums in element order.
   require(2 * elements.size() * np * np < static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()),
@@ -114,28 +135,39 @@ void with_np(std::size_t np, Function&& function) {
   }
 }
 
-// A row's value from its element's field: v = Σ_j l_j(η) f(j, ·), then Σ_k l_k(ξ) v_k. `fx`, `fz`: the
-// element's NP × NP values of each component; `basis`: l(ξ) then l(η). Not inlined: interpolate() and
-// interpolate_row() (an MPI rank's rows) then run the same instructions, whose multiply-adds the compiler would
-// otherwise contract into FMAs differently in each caller (-march=native), and give the same bits.
+// An element's rows at once, over its padded rows (vector loops over the rows; each row's arithmetic is a fixed
+// sequence of multiply-adds whatever its place, the same as row_value()'s):
+//   g_j = Σ_k f(j, k) l_k(ξ),   value = Σ_j l_j(η) g_j.
+// `basis`: the element's runs of l_k(ξ) then l_j(η) (kPad rows each); `g`, `value`: work of NP kPad and kPad.
 template <std::size_t NP>
-[[gnu::noinline]] void row_value(const double* basis, const double* fx, const double* fz, double* out) {
-  const double* lx = basis;
-  const double* lz = basis + NP;
-  double vx[NP] = {}, vz[NP] = {};
+void element_values(std::size_t padded, const double* basis, const double* field, double* g, double* value) {
   for (std::size_t j = 0; j < NP; ++j) {
+    double* gj = g + j * padded;
+    std::fill(gj, gj + padded, 0.0);
     for (std::size_t k = 0; k < NP; ++k) {
-      vx[k] += lz[j] * fx[j * NP + k];
-      vz[k] += lz[j] * fz[j * NP + k];
+      const double f = field[j * NP + k];
+      const double* lk = basis + k * padded;
+      for (std::size_t r = 0; r < padded; ++r) gj[r] += f * lk[r];
     }
   }
-  double x = 0.0, z = 0.0;
-  for (std::size_t k = 0; k < NP; ++k) {
-    x += lx[k] * vx[k];
-    z += lx[k] * vz[k];
+  std::fill(value, value + padded, 0.0);
+  for (std::size_t j = 0; j < NP; ++j) {
+    const double* lj = basis + (NP + j) * padded;
+    const double* gj = g + j * padded;
+    for (std::size_t r = 0; r < padded; ++r) value[r] += lj[r] * gj[r];
   }
-  out[0] = x;
-  out[1] = z;
+}
+
+// The same for the one row `r` of the element (an MPI rank's row): the same multiply-adds in the same order.
+template <std::size_t NP>
+[[gnu::noinline]] double row_value(std::size_t padded, std::size_t r, const double* basis, const double* field) {
+  double value = 0.0;
+  for (std::size_t j = 0; j < NP; ++j) {
+    double g = 0.0;
+    for (std::size_t k = 0; k < NP; ++k) g += field[j * NP + k] * basis[k * padded + r];
+    value += basis[(NP + j) * padded + r] * g;
+  }
+  return value;
 }
 
 // The element's field, NP × NP per component.
@@ -148,23 +180,33 @@ inline void gather_element(const int* points, const double* f, double* fx, doubl
   }
 }
 
-// One element's local sums of C1ᵀ Λ over its rows (in row order): s(j, k) += (l_j(η) Λ) l_k(ξ).
+// Σ_r a_r b_r over `padded` (a multiple of kLanes) values: kLanes partial sums, added in lane order (vectorised,
+// and the same on any machine that runs this binary).
+inline double lane_dot(std::size_t padded, const double* a, const double* b) {
+  double lanes[InterfaceRows::kLanes] = {};
+  for (std::size_t r = 0; r < padded; r += InterfaceRows::kLanes) {
+    for (std::size_t l = 0; l < InterfaceRows::kLanes; ++l) lanes[l] += a[r + l] * b[r + l];
+  }
+  double sum = 0.0;
+  for (const double lane : lanes) sum += lane;
+  return sum;
+}
+
+// One element's local sums of C1ᵀ Λ: s(j, k) = Σ_r l_k(ξ_r) (l_j(η_r) Λ_r), from its rows' multipliers `mx`, `mz`
+// (padded with zeros); `wx`, `wz`: work of kPad.
 template <std::size_t NP>
-inline void element_sums(const double* row_basis, const std::int32_t* rows_begin, const std::int32_t* rows_end,
-                         const double* multipliers, double* sx, double* sz) {
-  std::fill(sx, sx + NP * NP, 0.0);
-  std::fill(sz, sz + NP * NP, 0.0);
-  for (const std::int32_t* r = rows_begin; r != rows_end; ++r) {
-    const auto i = static_cast<std::size_t>(*r);
-    const double* lx = row_basis + 2 * NP * i;
-    const double* lz = lx + NP;
-    const double mx = multipliers[2 * i], mz = multipliers[2 * i + 1];
-    for (std::size_t j = 0; j < NP; ++j) {
-      const double line_x = lz[j] * mx, line_z = lz[j] * mz;
-      for (std::size_t k = 0; k < NP; ++k) {
-        sx[j * NP + k] += line_x * lx[k];
-        sz[j * NP + k] += line_z * lx[k];
-      }
+void element_sums(std::size_t padded, const double* basis, const double* mx, const double* mz, double* wx, double* wz,
+                  double* sx, double* sz) {
+  for (std::size_t j = 0; j < NP; ++j) {
+    const double* lj = basis + (NP + j) * padded;
+    for (std::size_t r = 0; r < padded; ++r) {
+      wx[r] = lj[r] * mx[r];
+      wz[r] = lj[r] * mz[r];
+    }
+    for (std::size_t k = 0; k < NP; ++k) {
+      const double* lk = basis + k * padded;
+      sx[j * NP + k] = lane_dot(padded, wx, lk);
+      sz[j * NP + k] = lane_dot(padded, wz, lk);
     }
   }
 }
@@ -178,28 +220,42 @@ void InterfaceRows::interpolate_row(std::size_t i, const double* f, double* out)
     return;
   }
   const auto np = static_cast<std::size_t>(np_);
-  const int* points = element_points_.data() + static_cast<std::size_t>(b) * np * np;
+  const auto element = static_cast<std::size_t>(b);
+  const int* points = element_points_.data() + element * np * np;
   double field[2 * 11 * 11];
   with_np(np, [&](auto n) {
     constexpr std::size_t NP = decltype(n)::value;
     gather_element<NP>(points, f, field, field + NP * NP);
-    row_value<NP>(row_basis_.data() + 2 * NP * i, field, field + NP * NP, out);
+    const double* basis = element_basis_.data() + basis_start_[element];
+    const auto r = static_cast<std::size_t>(row_local_[i]);
+    out[0] = row_value<NP>(padded_rows(element), r, basis, field);
+    out[1] = row_value<NP>(padded_rows(element), r, basis, field + NP * NP);
   });
 }
 
 void InterfaceRows::interpolate(const double* f, double* out) const {
   const auto n_elements = static_cast<std::ptrdiff_t>(element_start_.size()) - 1;
   const bool parallel = static_cast<std::ptrdiff_t>(n_rows()) >= kParallelRows;
-  // Each element's field gathered once, then its rows (each row's arithmetic is interpolate_row's).
+  // Each element's field gathered once, then its rows together.
   with_np(static_cast<std::size_t>(np_), [&](auto n) {
     constexpr std::size_t NP = decltype(n)::value;
-#pragma omp parallel for schedule(static) if (parallel)
-    for (std::ptrdiff_t b = 0; b < n_elements; ++b) {
-      double fx[NP * NP], fz[NP * NP];
-      gather_element<NP>(element_points_.data() + static_cast<std::size_t>(b) * NP * NP, f, fx, fz);
-      for (std::size_t r = element_start_[static_cast<std::size_t>(b)]; r < element_start_[static_cast<std::size_t>(b) + 1]; ++r) {
-        const auto i = static_cast<std::size_t>(element_rows_[r]);
-        row_value<NP>(row_basis_.data() + 2 * NP * i, fx, fz, out + 2 * i);
+#pragma omp parallel if (parallel)
+    {
+      std::vector<double> work((NP + 1) * max_padded_rows_);
+      double* g = work.data();
+      double* value = work.data() + NP * max_padded_rows_;
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t b = 0; b < n_elements; ++b) {
+        const auto element = static_cast<std::size_t>(b);
+        const std::size_t padded = padded_rows(element);
+        const double* basis = element_basis_.data() + basis_start_[element];
+        double fx[NP * NP], fz[NP * NP];
+        gather_element<NP>(element_points_.data() + element * NP * NP, f, fx, fz);
+        const std::size_t first = element_start_[element], count = element_start_[element + 1] - first;
+        element_values<NP>(padded, basis, fx, g, value);
+        for (std::size_t r = 0; r < count; ++r) out[2 * static_cast<std::size_t>(element_rows_[first + r])] = value[r];
+        element_values<NP>(padded, basis, fz, g, value);
+        for (std::size_t r = 0; r < count; ++r) out[2 * static_cast<std::size_t>(element_rows_[first + r]) + 1] = value[r];
       }
     }
   });
@@ -208,21 +264,32 @@ void InterfaceRows::interpolate(const double* f, double* out) const {
 }
 
 void InterfaceRows::transpose(const double* multipliers, double* force) const {
-  const auto np = static_cast<std::size_t>(np_);
   const auto n_elements = static_cast<std::ptrdiff_t>(element_start_.size()) - 1;
   const auto n_points = static_cast<std::ptrdiff_t>(points_.size());
   const bool parallel = static_cast<std::ptrdiff_t>(n_rows()) >= kParallelRows;
-  // Each element's local sums over its rows (in row order), then each point's over its elements (in order).
-  with_np(np, [&](auto n) {
+  // Each element's local sums over its rows, then each point's over its elements (in order).
+  with_np(static_cast<std::size_t>(np_), [&](auto n) {
     constexpr std::size_t NP = decltype(n)::value;
 #pragma omp parallel if (parallel)
     {
+      std::vector<double> work(4 * max_padded_rows_, 0.0);
+      double* mx = work.data();
+      double* mz = mx + max_padded_rows_;
+      double* wx = mz + max_padded_rows_;
+      double* wz = wx + max_padded_rows_;
 #pragma omp for schedule(static)
       for (std::ptrdiff_t b = 0; b < n_elements; ++b) {
-        double* sx = partial_.data() + 2 * static_cast<std::size_t>(b) * NP * NP;
-        element_sums<NP>(row_basis_.data(), element_rows_.data() + element_start_[static_cast<std::size_t>(b)],
-                         element_rows_.data() + element_start_[static_cast<std::size_t>(b) + 1], multipliers, sx,
-                         sx + NP * NP);
+        const auto element = static_cast<std::size_t>(b);
+        const std::size_t padded = padded_rows(element);
+        const std::size_t first = element_start_[element], count = element_start_[element + 1] - first;
+        for (std::size_t r = 0; r < padded; ++r) {
+          const bool row = r < count;
+          const std::size_t i = row ? static_cast<std::size_t>(element_rows_[first + r]) : 0;
+          mx[r] = row ? multipliers[2 * i] : 0.0;
+          mz[r] = row ? multipliers[2 * i + 1] : 0.0;
+        }
+        double* sx = partial_.data() + 2 * element * NP * NP;
+        element_sums<NP>(padded, element_basis_.data() + basis_start_[element], mx, mz, wx, wz, sx, sx + NP * NP);
       }
 #pragma omp for schedule(static)
       for (std::ptrdiff_t p = 0; p < n_points; ++p) {
@@ -240,7 +307,8 @@ void InterfaceRows::transpose(const double* multipliers, double* force) const {
 }
 
 std::size_t InterfaceRows::memory_bytes() const {
-  return row_element_.capacity() * sizeof(std::int32_t) + row_basis_.capacity() * sizeof(double) +
+  return row_element_.capacity() * sizeof(std::int32_t) + element_basis_.capacity() * sizeof(double) +
+         basis_start_.capacity() * sizeof(std::size_t) + row_local_.capacity() * sizeof(std::int32_t) +
          element_points_.capacity() * sizeof(int) + element_start_.capacity() * sizeof(std::size_t) +
          element_rows_.capacity() * sizeof(std::int32_t) + points_.capacity() * sizeof(int) +
          point_start_.capacity() * sizeof(std::size_t) + point_entries_.capacity() * sizeof(std::int32_t) +

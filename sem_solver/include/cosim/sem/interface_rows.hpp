@@ -24,6 +24,8 @@ namespace cosim::sem {
 
 class InterfaceRows {
  public:
+  /// The width of the partial sums of C1ᵀ Λ's dot products over an element's rows.
+  static constexpr std::size_t kLanes = 8;
   InterfaceRows() = default;
   /// Row i at `locations[i]` (element −1: not held here, an MPI rank's row of another part: its values are 0 and
   /// it adds nothing to C1ᵀ Λ). `order_keys[e]`: the key that orders element e among the elements of a point
@@ -50,7 +52,15 @@ class InterfaceRows {
   int np_ = 0;                              ///< N + 1
   std::vector<std::int32_t> row_element_;   ///< per row: its element's index in elements_ (−1: none)
   std::vector<std::size_t> rows_elsewhere_; ///< the rows with no element here
-  std::vector<double> row_basis_;           ///< per row: l(ξ) then l(η), np values each
+  /// Element b's rows padded to a multiple of kLanes (the vector loops' partial sums).
+  [[nodiscard]] std::size_t padded_rows(std::size_t b) const {
+    const std::size_t count = element_start_[b + 1] - element_start_[b];
+    return (count + kLanes - 1) / kLanes * kLanes;
+  }
+  std::vector<double> element_basis_;       ///< per element: l_k(ξ_r) runs, then l_j(η_r) runs, padded rows
+  std::vector<std::size_t> basis_start_;    ///< element b's runs start at element_basis_[basis_start_[b]]
+  std::vector<std::int32_t> row_local_;     ///< per row: its place among its element's rows
+  std::size_t max_padded_rows_ = 0;
   std::vector<int> element_points_;         ///< per element of elements_: its np² points, (k, j) → j np + k
   std::vector<std::size_t> element_start_;  ///< element b's rows are element_rows_[element_start_[b] ...)
   std::vector<std::int32_t> element_rows_;  ///< in row order
