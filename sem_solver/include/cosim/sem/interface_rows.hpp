@@ -2,17 +2,19 @@
 // C1, the SEM's side of the ties, in tensor-product form: row i is the interpolation at an interface point x_i
 // inside element e_i, u(x_i) = Σ_j l_j(η_i) Σ_k l_k(ξ_i) u_e(k, j), with l the degree-N Lagrange polynomials of
 // the GLL nodes and (ξ_i, η_i) the point's reference coordinates. A row is stored as its element and its 2 (N + 1)
-// basis values (84 bytes at degree 4) instead of its (N + 1)² (point, weight) pairs (300–400 bytes): the rows of a
-// band tied at every particle are touched several times a level, and at the 1.25 m reference band (25 838 rows)
-// the pair lists were 10 MB streamed per product (docs/COUPLING.md, "Cost").
+// basis values (84 bytes at degree 4) instead of its (N + 1)² (point, weight) pairs (400 bytes), held by element
+// and by function (l_k(ξ) of all the element's rows, then the next k; each element's rows padded with zeros to a
+// multiple of kLanes), so that a product gathers each element's field once and runs vector loops over its rows:
+// the rows of a band tied at every particle are applied several times a level (docs/SEM.md, local time stepping).
 //
 //   interpolate(f)            out_i = (C1 f)_i, both components, every row
 //   transpose(Λ)              F_g = (C1ᵀ Λ)_g at every point the rows' elements hold
 //
-// Both are the same bit for bit on any number of OpenMP threads: each row is summed by one thread, and each
-// point's F_g sums its elements' partial sums in the order of the elements' `order_keys` (an MPI rank's global
-// element numbers, so that every rank holding the point gets the same value), each element's partial sum taking
-// its rows in row order. This class holds geometry and numbers only: no field, no I/O.
+// Both are the same bit for bit on any number of OpenMP threads, and interpolate_row() gives interpolate()'s
+// bits: each row's value is a fixed sequence of multiply-adds; each element's local sums of C1ᵀ Λ are dot products
+// over its rows with kLanes partial sums added in lane order; each point's F_g sums its elements' local sums in
+// the order of the elements' `order_keys` (an MPI rank's global element numbers, so that every rank holding the
+// point gets the same value). This class holds geometry and numbers only: no field, no I/O.
 
 #include <cstddef>
 #include <cstdint>
